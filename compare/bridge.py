@@ -1,0 +1,139 @@
+"""Scene → Mitsuba: the dict that ``mi.load_dict(..., optimize=False)`` takes.
+
+The geometry is the scene's own tessellation (the very triangles the local
+renderer rasterises or casts rays against), transformed to world space here in
+float64 and handed to Mitsuba as ``mi.Mesh`` objects with an identity
+``to_world``. Analytic Mitsuba shapes are used only when asked for
+(``analytic=True``). A Mitsuba variant must be set before calling
+:func:`to_mitsuba_dict`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from . import mapping
+from .scene import AreaLight, Object, Scene
+
+
+def sensor_dict(scene: Scene, mi, *, spp: int = 1, sampler: str = "independent", seed: int = 0) -> dict:
+    """Mitsuba's ``perspective`` sensor for the scene camera, with a ``box`` filter.
+
+    The box filter keeps each pixel's footprint exactly its own square (the
+    default Gaussian spreads samples across pixels), and makes same-seed
+    renders bit-identical.
+    """
+    cam = scene.camera
+    return {
+        "type": "perspective",
+        "fov": float(cam.fov),
+        "fov_axis": cam.fov_axis,
+        "near_clip": float(cam.near_clip),
+        "far_clip": float(cam.far_clip),
+        "to_world": mi.ScalarTransform4f().look_at(origin=list(cam.origin), target=list(cam.target), up=list(cam.up)),
+        "film": {
+            "type": "hdrfilm",
+            "width": int(cam.width),
+            "height": int(cam.height),
+            "rfilter": {"type": "box"},
+            "pixel_format": "rgb",
+            "component_format": "float32",
+        },
+        "sampler": {"type": sampler, "sample_count": int(spp), "seed": int(seed)},
+    }
+
+
+def mesh_object(obj: Object, mi, props: dict[str, Any]) -> Any:
+    """A ``mi.Mesh`` holding the object's world-space triangles (float32, as Mitsuba stores them)."""
+    world = obj.world_mesh()
+    p = mi.Properties()
+    for k, v in props.items():
+        p[k] = v
+    mesh = mi.Mesh(obj.name, world.vertex_count, world.face_count, props=p,
+                   has_vertex_normals=world.normals is not None)
+    params = mi.traverse(mesh)
+
+    def buffer(key, values, dtype):
+        # the buffer type differs between variants (a JIT array in LLVM/CUDA, a dynamic array in scalar)
+        flat = np.ascontiguousarray(np.asarray(values).reshape(-1), dtype=dtype)
+        return type(params[key])(flat)
+
+    params["vertex_positions"] = buffer("vertex_positions", world.positions, np.float32)
+    params["faces"] = buffer("faces", world.faces, np.uint32)
+    if world.normals is not None:
+        params["vertex_normals"] = buffer("vertex_normals", world.normals, np.float32)
+    params.update()
+    return mesh
+
+
+def _analytic_shape(obj: Object, mi) -> dict:
+    m = obj.world_from_object
+    kinds = {"sphere": "sphere", "rectangle": "rectangle", "disk": "disk", "cube": "cube"}
+    if obj.shape not in kinds:
+        raise ValueError(f"object {obj.name!r}: shape {obj.shape!r} has no analytic Mitsuba counterpart")
+    if obj.shape == "sphere":
+        s = np.linalg.svd(m[:3, :3], compute_uv=False)
+        if not np.allclose(s, s[0], rtol=1e-9):
+            raise ValueError(f"object {obj.name!r}: Mitsuba's analytic sphere cannot take a non-uniform scale {s}")
+    return {"type": kinds[obj.shape], "to_world": mi.ScalarTransform4f(m.tolist())}
+
+
+def to_mitsuba_dict(scene: Scene, mi, *, integrator: dict | None = None, spp: int | None = None,
+                    seed: int = 0, analytic: bool = False, force_plugin: bool = False,
+                    sampler: str = "independent") -> dict:
+    """The scene as a dict for ``mi.load_dict(d, optimize=False)``.
+
+    Parameters
+    ----------
+    scene : Scene
+    mi : module
+        ``mitsuba`` with a variant set.
+    integrator : dict, optional
+        Defaults to ``{'type': 'path', 'max_depth': scene.render.max_depth}``.
+    spp : int, optional
+        Sampler sample count; defaults to ``scene.render.spp``.
+    analytic : bool
+        Use Mitsuba's analytic shapes instead of the shared tessellation
+        (then the two renderers no longer see the same surfaces).
+    force_plugin : bool
+        Send every material through the ``lightgap_phong`` plugin, even
+        purely diffuse ones.
+
+    Notes
+    -----
+    Shapes are keyed by object name, so ``shape.id()`` is the object's name.
+    """
+    uses_plugin = force_plugin or any(m.has_specular for m in scene.materials.values())
+    if uses_plugin:
+        from .reference import bsdf as _bsdf  # registers the plugin with Mitsuba
+
+        _bsdf.register()
+    d: dict[str, Any] = {
+        "type": "scene",
+        "sensor": sensor_dict(scene, mi, spp=spp or scene.render.spp, sampler=sampler, seed=seed),
+        "integrator": integrator or {"type": "path", "max_depth": int(scene.render.max_depth)},
+    }
+    emissive = {l.object: l.radiance for l in scene.lights if isinstance(l, AreaLight)}
+    for obj in scene.objects:
+        mat = scene.materials[obj.material]
+        props: dict[str, Any] = {"bsdf": mi.load_dict(mapping.bsdf_dict(mat, force_plugin=force_plugin))}
+        if obj.name in emissive:
+            props["emitter"] = mi.load_dict(mapping.area_emitter_dict(emissive[obj.name]))
+        if analytic:
+            sd = _analytic_shape(obj, mi)
+            sd.update(props)
+            d[obj.name] = sd
+        else:
+            d[obj.name] = mesh_object(obj, mi, props)
+    for i, light in enumerate(scene.lights):
+        e = mapping.emitter_dict(light, mi)
+        if e is not None:
+            d[f"emitter-{i}-{light.name}"] = e
+    return d
+
+
+def load(scene: Scene, mi, **kwargs) -> Any:
+    """``mi.load_dict(to_mitsuba_dict(scene, mi, **kwargs), optimize=False)``."""
+    return mi.load_dict(to_mitsuba_dict(scene, mi, **kwargs), optimize=False)

@@ -1,0 +1,70 @@
+"""Exceptions raised by the library.
+
+The library raises; only the command line (:mod:`compare.cli`) turns these into
+messages and exit codes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+
+@dataclass(frozen=True)
+class SceneIssue:
+    """One problem found in a scene file.
+
+    Attributes
+    ----------
+    file : str
+        The scene file (or ``"<scene>"`` for a scene built from a dict).
+    path : str
+        Key path inside the file, e.g. ``objects[2].transform.scale``; empty for
+        problems with the file as a whole (syntax errors, unreadable file).
+    message : str
+        What was found and what was expected.
+    """
+
+    file: str
+    path: str
+    message: str
+
+    def __str__(self) -> str:
+        if self.path:
+            return f"{self.file}: {self.path}: {self.message}"
+        return f"{self.file}: {self.message}"
+
+
+class SceneError(ValueError):
+    """A scene file is invalid; carries every problem found, not just the first.
+
+    ``str(error)`` is one line per problem: ``FILE: key.path: message``.
+    """
+
+    def __init__(self, issues: list[SceneIssue] | SceneIssue):
+        if isinstance(issues, SceneIssue):
+            issues = [issues]
+        if not issues:
+            raise ValueError("SceneError needs at least one issue")
+        self.issues: tuple[SceneIssue, ...] = tuple(issues)
+        super().__init__("\n".join(str(i) for i in self.issues))
+
+    @property
+    def file(self) -> str:
+        return self.issues[0].file
+
+    @property
+    def paths(self) -> tuple[str, ...]:
+        return tuple(i.path for i in self.issues)
+
+    @classmethod
+    def single(cls, file: str | Path, path: str, message: str) -> "SceneError":
+        return cls([SceneIssue(str(file), path, message)])
+
+
+class MeshError(ValueError):
+    """A mesh file could not be read or holds invalid geometry."""
+
+
+class VariantError(RuntimeError):
+    """A requested Mitsuba variant is unknown or does not work on this machine."""

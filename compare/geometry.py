@@ -1,0 +1,409 @@
+"""Triangle meshes: the built-in shapes, mesh files and object transforms.
+
+Every object of a scene ends up here as a :class:`TriangleMesh` in object space
+plus a ``world_from_object`` matrix, so that the local renderer and Mitsuba see
+exactly the same triangles.
+
+Conventions follow Mitsuba's built-in shapes: ``sphere`` radius 1 at the
+origin, ``rectangle`` [-1, 1]² in the z = 0 plane facing +z, ``disk`` radius 1
+in z = 0 facing +z, ``cube`` [-1, 1]³. Triangles are wound counter-clockwise
+seen from the side their normal points to: the face normal is
+(v₂ − v₁) × (v₃ − v₁), as in the lecture and in Mitsuba.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import MeshError
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class TriangleMesh:
+    """An indexed triangle mesh.
+
+    Attributes
+    ----------
+    positions : ndarray, (V, 3) float64
+        Vertex positions (object space unless said otherwise).
+    faces : ndarray, (F, 3) int64
+        Vertex indices of each triangle, counter-clockwise around the outward
+        face normal.
+    normals : ndarray, (V, 3) float64, or None
+        Unit vertex normals for smooth shading; ``None`` for a faceted mesh
+        (every renderer then uses the face normal).
+    """
+
+    positions: np.ndarray
+    faces: np.ndarray
+    normals: np.ndarray | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "positions", _frozen(np.asarray(self.positions, dtype=np.float64)))
+        object.__setattr__(self, "faces", _frozen(np.asarray(self.faces, dtype=np.int64)))
+        if self.normals is not None:
+            object.__setattr__(self, "normals", _frozen(np.asarray(self.normals, dtype=np.float64)))
+
+    @property
+    def vertex_count(self) -> int:
+        return int(self.positions.shape[0])
+
+    @property
+    def face_count(self) -> int:
+        return int(self.faces.shape[0])
+
+    def face_normals(self) -> np.ndarray:
+        """Unit face normals (v₂ − v₁) × (v₃ − v₁) / ‖…‖, shape (F, 3)."""
+        v = self.positions[self.faces]
+        n = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
+        length = np.linalg.norm(n, axis=1, keepdims=True)
+        return n / np.where(length > 0, length, 1.0)
+
+    def face_areas(self) -> np.ndarray:
+        v = self.positions[self.faces]
+        return 0.5 * np.linalg.norm(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), axis=1)
+
+    def transformed(self, world_from_object: np.ndarray) -> "TriangleMesh":
+        """The mesh in the frame ``world_from_object`` maps to.
+
+        Positions are carried by the matrix, normals by the normal matrix
+        (M⁻¹)ᵀ of its upper 3×3 block, then renormalised.
+        """
+        m = np.asarray(world_from_object, dtype=np.float64)
+        p = self.positions @ m[:3, :3].T + m[:3, 3]
+        n = None
+        if self.normals is not None:
+            n = self.normals @ normal_matrix(m).T
+            n /= np.linalg.norm(n, axis=1, keepdims=True)
+        return TriangleMesh(p, self.faces, n)
+
+    def with_flipped_winding(self) -> "TriangleMesh":
+        return TriangleMesh(self.positions, self.faces[:, ::-1], self.normals)
+
+    def check(self) -> None:
+        """Raise :class:`MeshError` if the mesh is unusable."""
+        if self.positions.ndim != 2 or self.positions.shape[1] != 3:
+            raise MeshError(f"vertex positions have shape {self.positions.shape}, expected (V, 3)")
+        if self.faces.ndim != 2 or self.faces.shape[1] != 3:
+            raise MeshError(f"faces have shape {self.faces.shape}, expected (F, 3)")
+        if self.face_count == 0:
+            raise MeshError("the mesh has no faces")
+        bad = ~np.isfinite(self.positions).all(axis=1)
+        if bad.any():
+            raise MeshError(f"{int(bad.sum())} vertices are NaN or infinite (first: vertex {int(np.argmax(bad))})")
+        out = (self.faces < 0) | (self.faces >= self.vertex_count)
+        if out.any():
+            f = int(np.argmax(out.any(axis=1)))
+            raise MeshError(
+                f"face {f} has vertex index {int(self.faces[f][out[f]][0])} outside [0, {self.vertex_count - 1}]"
+            )
+        if self.normals is not None:
+            if self.normals.shape != self.positions.shape:
+                raise MeshError(f"normals have shape {self.normals.shape}, expected {self.positions.shape}")
+            if not np.isfinite(self.normals).all():
+                raise MeshError("vertex normals contain NaN or infinite values")
+        if not (self.face_areas() > 0).any():
+            raise MeshError("every face of the mesh is degenerate (zero area)")
+
+
+def normal_matrix(world_from_object: np.ndarray) -> np.ndarray:
+    """The normal matrix (M⁻¹)ᵀ of the upper 3×3 block of a 4×4 transform."""
+    return np.linalg.inv(np.asarray(world_from_object, dtype=np.float64)[:3, :3]).T
+
+
+def vertex_normals_from_faces(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Area-weighted average of the face normals around each vertex (unit length)."""
+    v = positions[faces]
+    fn = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])  # length = 2 × area: area weighting
+    n = np.zeros_like(positions)
+    for k in range(3):
+        np.add.at(n, faces[:, k], fn)
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    fallback = np.array([0.0, 0.0, 1.0])
+    return np.where(length > 0, n / np.where(length > 0, length, 1.0), fallback)
+
+
+# --------------------------------------------------------------------------- transforms
+
+
+def translation(t) -> np.ndarray:
+    m = np.eye(4)
+    m[:3, 3] = t
+    return m
+
+
+def scaling(s) -> np.ndarray:
+    return np.diag([*np.broadcast_to(np.asarray(s, dtype=np.float64), (3,)), 1.0])
+
+
+def rotation(axis, angle_deg: float) -> np.ndarray:
+    """Right-handed rotation by ``angle_deg`` degrees about ``axis`` (Rodrigues)."""
+    a = np.asarray(axis, dtype=np.float64)
+    a = a / np.linalg.norm(a)
+    t = math.radians(angle_deg)
+    k = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    m = np.eye(4)
+    m[:3, :3] = np.eye(3) + math.sin(t) * k + (1 - math.cos(t)) * (k @ k)
+    return m
+
+
+def world_from_object(translate=(0, 0, 0), rotations=(), scale=1.0) -> np.ndarray:
+    """T·R·S: scale first, then the rotations in the order listed, then translate."""
+    r = np.eye(4)
+    for axis, angle in rotations:
+        r = rotation(axis, angle) @ r
+    return translation(translate) @ r @ scaling(scale)
+
+
+def look_at(origin, target, up) -> np.ndarray:
+    """Mitsuba's ``look_at``: world_from_camera with +z forward, +x to the left.
+
+    fwd = normalize(target − origin), left = normalize(up × fwd),
+    up' = fwd × left; the columns of the 3×3 block are (left, up', fwd).
+    """
+    o = np.asarray(origin, dtype=np.float64)
+    fwd = np.asarray(target, dtype=np.float64) - o
+    fwd /= np.linalg.norm(fwd)
+    left = np.cross(np.asarray(up, dtype=np.float64), fwd)
+    left /= np.linalg.norm(left)
+    new_up = np.cross(fwd, left)
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = left, new_up, fwd, o
+    return m
+
+
+def any_perpendicular(d) -> np.ndarray:
+    """A unit vector perpendicular to ``d`` (for an up vector that is never parallel)."""
+    d = np.asarray(d, dtype=np.float64)
+    d = d / np.linalg.norm(d)
+    helper = np.array([0.0, 1.0, 0.0]) if abs(d[1]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    p = np.cross(d, helper)
+    return p / np.linalg.norm(p)
+
+
+# --------------------------------------------------------------------------- built-in shapes
+
+
+def sphere(segments: int = 64, rings: int = 32, smooth: bool = True) -> TriangleMesh:
+    """UV sphere of radius 1: ``segments`` around the z axis, ``rings`` from pole to pole.
+
+    Triangle count: 2·segments·(rings − 1). The normals of a smooth sphere are
+    the analytic ones (the positions themselves).
+    """
+    if segments < 3 or rings < 2:
+        raise MeshError(f"a sphere needs segments >= 3 and rings >= 2, got {segments} and {rings}")
+    theta = np.linspace(0.0, np.pi, rings + 1)[1:-1]  # interior rings, from +z down
+    phi = np.linspace(0.0, 2 * np.pi, segments, endpoint=False)
+    st, ct = np.sin(theta)[:, None], np.cos(theta)[:, None]
+    ring_pts = np.stack([st * np.cos(phi), st * np.sin(phi), np.broadcast_to(ct, (rings - 1, segments))], -1)
+    positions = np.concatenate([[[0.0, 0.0, 1.0]], ring_pts.reshape(-1, 3), [[0.0, 0.0, -1.0]]])
+    top, bottom = 0, positions.shape[0] - 1
+
+    def idx(r, s):
+        return 1 + r * segments + (s % segments)
+
+    faces = []
+    s = np.arange(segments)
+    faces.append(np.stack([np.full(segments, top), idx(0, s), idx(0, s + 1)], -1))
+    for r in range(rings - 2):
+        a, b, c, d = idx(r, s), idx(r + 1, s), idx(r + 1, s + 1), idx(r, s + 1)
+        faces.append(np.stack([a, b, c], -1))
+        faces.append(np.stack([a, c, d], -1))
+    last = rings - 2
+    faces.append(np.stack([idx(last, s), np.full(segments, bottom), idx(last, s + 1)], -1))
+    faces = np.concatenate(faces)
+    return TriangleMesh(positions, faces, positions.copy() if smooth else None)
+
+
+def rectangle(subdivisions: int = 1) -> TriangleMesh:
+    """[-1, 1]² in z = 0 facing +z, as a grid of ``subdivisions``² quads."""
+    if subdivisions < 1:
+        raise MeshError(f"subdivisions must be >= 1, got {subdivisions}")
+    n = subdivisions
+    u = np.linspace(-1.0, 1.0, n + 1)
+    x, y = np.meshgrid(u, u, indexing="xy")
+    positions = np.stack([x.ravel(), y.ravel(), np.zeros(x.size)], -1)
+    i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="xy")
+    v00 = (j * (n + 1) + i).ravel()
+    v10, v01, v11 = v00 + 1, v00 + n + 1, v00 + n + 2
+    faces = np.concatenate([np.stack([v00, v10, v11], -1), np.stack([v00, v11, v01], -1)])
+    return TriangleMesh(positions, faces, None)
+
+
+def disk(segments: int = 64) -> TriangleMesh:
+    """Radius 1 in z = 0 facing +z: a fan of ``segments`` triangles around the centre."""
+    if segments < 3:
+        raise MeshError(f"a disk needs segments >= 3, got {segments}")
+    phi = np.linspace(0.0, 2 * np.pi, segments, endpoint=False)
+    positions = np.concatenate([[[0.0, 0.0, 0.0]], np.stack([np.cos(phi), np.sin(phi), np.zeros(segments)], -1)])
+    s = np.arange(segments)
+    faces = np.stack([np.zeros(segments, dtype=np.int64), 1 + s, 1 + (s + 1) % segments], -1)
+    return TriangleMesh(positions, faces, None)
+
+
+def cube(subdivisions: int = 1) -> TriangleMesh:
+    """[-1, 1]³ with outward faces; each face a ``subdivisions``² grid with its own vertices."""
+    face = rectangle(subdivisions)
+    parts = []
+    # the rectangle faces +z; rotate it onto the six faces, then push it out to distance 1
+    for axis, angle in [((1, 0, 0), 0), ((1, 0, 0), 180), ((1, 0, 0), -90), ((1, 0, 0), 90), ((0, 1, 0), 90), ((0, 1, 0), -90)]:
+        m = translation((0, 0, 0)) @ rotation(axis, angle) @ translation((0, 0, 1))
+        parts.append(face.transformed(m))
+    positions = np.concatenate([p.positions for p in parts])
+    offsets = np.cumsum([0] + [p.vertex_count for p in parts[:-1]])
+    faces = np.concatenate([p.faces + o for p, o in zip(parts, offsets)])
+    return TriangleMesh(np.round(positions, 15), faces, None)
+
+
+# --------------------------------------------------------------------------- mesh files
+
+
+def load_mesh(path: Path, smooth: bool) -> TriangleMesh:
+    """Read a Wavefront .obj or a .ply file (ASCII or binary) into a triangle mesh.
+
+    Polygons are triangulated as fans. ``smooth`` keeps the file's vertex
+    normals (or computes area-weighted ones if it has none); ``smooth=False``
+    drops them so every renderer uses face normals.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    try:
+        if suffix == ".obj":
+            positions, faces, normals = _read_obj(path)
+        elif suffix == ".ply":
+            positions, faces, normals = _read_ply(path)
+        else:
+            raise MeshError(f"unsupported mesh format {path.suffix!r}: expected .obj or .ply")
+    except OSError as e:
+        raise MeshError(f"cannot read {path}: {e.strerror or e}") from None
+    mesh = TriangleMesh(positions, faces, None)
+    mesh.check()
+    if smooth:
+        if normals is not None and normals.shape == positions.shape and np.isfinite(normals).all():
+            length = np.linalg.norm(normals, axis=1, keepdims=True)
+            if (length > 0).all():
+                return TriangleMesh(positions, faces, normals / length)
+        return TriangleMesh(positions, faces, vertex_normals_from_faces(mesh.positions, mesh.faces))
+    return mesh
+
+
+def _read_obj(path: Path):
+    """Wavefront OBJ: ``v``, ``vn`` and ``f`` records; other records are ignored.
+
+    Vertices that are referenced with different normals are split, so the
+    result has one normal per vertex.
+    """
+    positions, normals = [], []
+    corners: list[tuple[int, int]] = []  # (position index, normal index or -1)
+    polygons: list[list[int]] = []
+    key_of: dict[tuple[int, int], int] = {}
+    with open(path, encoding="utf-8", errors="replace") as f:
+        for lineno, line in enumerate(f, 1):
+            parts = line.split()
+            if not parts or parts[0].startswith("#"):
+                continue
+            tag = parts[0]
+            try:
+                if tag == "v":
+                    positions.append([float(x) for x in parts[1:4]])
+                    if len(positions[-1]) != 3:
+                        raise ValueError("a vertex needs 3 coordinates")
+                elif tag == "vn":
+                    normals.append([float(x) for x in parts[1:4]])
+                    if len(normals[-1]) != 3:
+                        raise ValueError("a normal needs 3 components")
+                elif tag == "f":
+                    if len(parts) < 4:
+                        raise ValueError("a face needs at least 3 vertices")
+                    poly = []
+                    for ref in parts[1:]:
+                        fields = ref.split("/")
+                        vi = int(fields[0])
+                        vi = vi - 1 if vi > 0 else len(positions) + vi
+                        ni = -1
+                        if len(fields) >= 3 and fields[2]:
+                            ni = int(fields[2])
+                            ni = ni - 1 if ni > 0 else len(normals) + ni
+                            if not 0 <= ni < len(normals):
+                                raise ValueError(f"normal index {fields[2]} out of range")
+                        if not 0 <= vi < len(positions):
+                            raise ValueError(f"vertex index {fields[0]} out of range (have {len(positions)})")
+                        key = (vi, ni)
+                        if key not in key_of:
+                            key_of[key] = len(corners)
+                            corners.append(key)
+                        poly.append(key_of[key])
+                    polygons.append(poly)
+            except ValueError as e:
+                raise MeshError(f"{path.name} line {lineno}: {e}") from None
+    if not polygons:
+        raise MeshError(f"{path.name} has no faces")
+    tris = [(p[0], p[k], p[k + 1]) for p in polygons for k in range(1, len(p) - 1)]
+    pos = np.array(positions, dtype=np.float64)[[c[0] for c in corners]]
+    nrm = None
+    if normals and all(c[1] >= 0 for c in corners):
+        nrm = np.array(normals, dtype=np.float64)[[c[1] for c in corners]]
+    return pos, np.array(tris, dtype=np.int64), nrm
+
+
+def _read_ply(path: Path):
+    from plyfile import PlyData
+
+    try:
+        ply = PlyData.read(str(path))
+    except OSError:
+        raise
+    except Exception as e:  # plyfile raises several types on malformed files
+        raise MeshError(f"{path.name} is not a valid PLY file: {e}") from None
+    names = [el.name for el in ply.elements]
+    if "vertex" not in names:
+        raise MeshError(f"{path.name} has no 'vertex' element")
+    if "face" not in names:
+        raise MeshError(f"{path.name} has no faces")
+    v = ply["vertex"].data
+    try:
+        pos = np.stack([v["x"], v["y"], v["z"]], -1).astype(np.float64)
+    except (ValueError, KeyError):
+        raise MeshError(f"{path.name}: vertices need x, y and z properties") from None
+    nrm = None
+    if all(k in v.dtype.names for k in ("nx", "ny", "nz")):
+        nrm = np.stack([v["nx"], v["ny"], v["nz"]], -1).astype(np.float64)
+    fdata = ply["face"].data
+    key = next((k for k in ("vertex_indices", "vertex_index") if k in fdata.dtype.names), None)
+    if key is None:
+        raise MeshError(f"{path.name}: faces need a 'vertex_indices' list property")
+    tris = []
+    for poly in fdata[key]:
+        poly = [int(i) for i in poly]
+        if len(poly) < 3:
+            raise MeshError(f"{path.name}: a face has {len(poly)} vertices, expected at least 3")
+        tris.extend((poly[0], poly[k], poly[k + 1]) for k in range(1, len(poly) - 1))
+    if not tris:
+        raise MeshError(f"{path.name} has no faces")
+    return pos, np.array(tris, dtype=np.int64), nrm
+
+
+def write_ply(path: Path, mesh: TriangleMesh) -> None:
+    """Write a binary little-endian PLY (positions, normals if any, triangles)."""
+    from plyfile import PlyData, PlyElement
+
+    fields = [("x", "f4"), ("y", "f4"), ("z", "f4")]
+    if mesh.normals is not None:
+        fields += [("nx", "f4"), ("ny", "f4"), ("nz", "f4")]
+    vertex = np.empty(mesh.vertex_count, dtype=fields)
+    vertex["x"], vertex["y"], vertex["z"] = mesh.positions.T
+    if mesh.normals is not None:
+        vertex["nx"], vertex["ny"], vertex["nz"] = mesh.normals.T
+    face = np.empty(mesh.face_count, dtype=[("vertex_indices", "i4", (3,))])
+    face["vertex_indices"] = mesh.faces
+    PlyData([PlyElement.describe(vertex, "vertex"), PlyElement.describe(face, "face")], text=False).write(str(path))

@@ -1,0 +1,90 @@
+"""The Phong-term → Mitsuba mapping (DESIGN.md §1), in one place.
+
+==============================  ==============================  =============================
+lecture term (shader uniform)   physical meaning                Mitsuba counterpart
+==============================  ==============================  =============================
+kDiffuse·colorDiffuse           diffuse albedo ρ_d, BRDF ρ_d/π  ``diffuse`` (no specular) or
+                                                                the ``lightgap_phong`` plugin
+kSpecular·colorSpecular, n      specular albedo ρ_s of the      ``lightgap_phong`` plugin
+                                energy-normalised lobe          (``lobe`` phong/blinn-phong)
+kAmbient·colorAmbient           ambient reflectance ρ_a         — (scales the ambient light
+                                                                only, in the local model)
+point light at lightPos         radiant intensity I [W/sr]      ``point``, ``intensity``
+spot light                      I times the spot falloff        ``spot`` (axis = +z of
+                                                                ``to_world``)
+directional light lightDir      irradiance E [W/m²]             ``directional``, ``irradiance``
+ambient light                   uniform sky radiance L_a        ``constant``, ``radiance``
+area light / emission           radiance L_e of the front side  ``area`` on the same shape
+==============================  ==============================  =============================
+
+The functions here return plain dicts for ``mi.load_dict``; nothing here needs a
+Mitsuba variant to be set.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import geometry
+from .scene import AmbientLight, AreaLight, DirectionalLight, Light, Material, PointLight, SpotLight
+
+#: Name under which :mod:`compare.reference.bsdf` registers the Phong/Blinn-Phong BSDF.
+PLUGIN_NAME = "lightgap_phong"
+
+
+def rgb(value) -> dict:
+    """An RGB spectrum dict; values are linear and may exceed 1 for emitters."""
+    return {"type": "rgb", "value": [float(x) for x in np.asarray(value, dtype=np.float64).reshape(3)]}
+
+
+def bsdf_dict(material: Material, *, force_plugin: bool = False) -> dict:
+    """Mitsuba BSDF for a material.
+
+    A material without a specular term maps to Mitsuba's ``diffuse`` (exact:
+    ρ_d/π), wrapped in ``twosided`` when ``two_sided``; otherwise (or with
+    ``force_plugin``) to the project's ``lightgap_phong`` plugin with parameters
+    ``diffuse_reflectance`` (ρ_d), ``specular_reflectance`` (ρ_s), ``exponent``
+    (n), ``lobe`` (``"phong"`` | ``"blinn-phong"``) and ``two_sided``.
+    """
+    if material.has_specular or force_plugin:
+        return {
+            "type": PLUGIN_NAME,
+            "diffuse_reflectance": rgb(material.rho_d),
+            "specular_reflectance": rgb(material.rho_s),
+            "exponent": float(material.exponent),
+            "lobe": material.model,
+            "two_sided": bool(material.two_sided),
+        }
+    d = {"type": "diffuse", "reflectance": rgb(material.rho_d)}
+    return {"type": "twosided", "bsdf": d} if material.two_sided else d
+
+
+def area_emitter_dict(radiance) -> dict:
+    """Mitsuba ``area`` emitter (front side only, like the local model's emission)."""
+    return {"type": "area", "radiance": rgb(radiance)}
+
+
+def emitter_dict(light: Light, mi) -> dict | None:
+    """Mitsuba emitter for a light; ``None`` for area lights (they live on their shape).
+
+    ``mi`` is the ``mitsuba`` module with a variant set (for transforms).
+    """
+    if isinstance(light, PointLight):
+        return {"type": "point", "position": [float(x) for x in light.position], "intensity": rgb(light.intensity)}
+    if isinstance(light, SpotLight):
+        up = geometry.any_perpendicular(light.axis)
+        to_world = mi.ScalarTransform4f().look_at(origin=list(light.position), target=list(light.target), up=list(up))
+        return {
+            "type": "spot",
+            "to_world": to_world,
+            "intensity": rgb(light.intensity),
+            "cutoff_angle": float(light.cutoff_angle),
+            "beam_width": float(light.beam_width),
+        }
+    if isinstance(light, DirectionalLight):
+        return {"type": "directional", "direction": [float(x) for x in light.direction], "irradiance": rgb(light.irradiance)}
+    if isinstance(light, AmbientLight):
+        return {"type": "constant", "radiance": rgb(light.radiance)}
+    if isinstance(light, AreaLight):
+        return None
+    raise TypeError(f"unknown light type {type(light).__name__}")

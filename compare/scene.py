@@ -254,6 +254,20 @@ class RenderSettings:
 
 
 @dataclass(frozen=True)
+class Sweep:
+    """A parameter sweep: the scene rendered once per value of the key path ``key``.
+
+    ``key`` is a key path as in error messages (``materials.shiny.exponent``,
+    ``lights[0].position``, ``lights``); each value replaces what is there (any
+    TOML value, tables and arrays of tables included); ``labels`` name the points.
+    """
+
+    key: str
+    values: tuple[Any, ...]
+    labels: tuple[str, ...]
+
+
+@dataclass(frozen=True)
 class Scene:
     """A validated scene. Build it with :func:`load_scene` or :func:`scene_from_dict`."""
 
@@ -267,6 +281,8 @@ class Scene:
     source: str = "<scene>"
     raw: Mapping[str, Any] = field(default_factory=dict, repr=False)
     digest: str = ""
+    sweep: Sweep | None = None
+    base_dir: Path = field(default_factory=Path.cwd, repr=False)
 
     def object_index(self, name: str) -> int:
         for i, o in enumerate(self.objects):
@@ -277,9 +293,12 @@ class Scene:
     def material_of(self, obj: Object) -> Material:
         return self.materials[obj.material]
 
-    @property
-    def base_dir(self) -> Path:
-        return Path(self.source).parent if self.source != "<scene>" else Path.cwd()
+    def sweep_points(self) -> list[tuple[str, "Scene"]]:
+        """Every point of the scene's sweep as (label, scene); ``[("", self)]`` without one."""
+        if self.sweep is None:
+            return [("", self)]
+        return [(label, with_value(self, self.sweep.key, value))
+                for label, value in zip(self.sweep.labels, self.sweep.values)]
 
 
 # --------------------------------------------------------------------------- energy of the lobes
@@ -793,6 +812,95 @@ def _read_render(c: _Checker, data: Any) -> RenderSettings | None:
     return RenderSettings(spp, passes, max_depth, bounces, local_spp, seed)
 
 
+# --------------------------------------------------------------------------- key paths and sweeps
+
+_KEY_PATH_RE = re.compile(r"^[A-Za-z0-9_-]+(\[\d+\])*(\.[A-Za-z0-9_-]+(\[\d+\])*)*$")
+_TOKEN_RE = re.compile(r"([A-Za-z0-9_-]+)|\[(\d+)\]")
+
+
+def parse_key_path(path: str) -> list[str | int]:
+    """``"lights[0].position"`` → ``["lights", 0, "position"]``; ValueError if malformed."""
+    if not isinstance(path, str) or not _KEY_PATH_RE.match(path):
+        raise ValueError(f"malformed key path {path!r}; expected e.g. 'lights[0].position'")
+    return [m.group(1) if m.group(1) is not None else int(m.group(2)) for m in _TOKEN_RE.finditer(path)]
+
+
+def set_key_path(data: dict, path: str, value: Any) -> dict:
+    """A deep copy of ``data`` with the value at key path ``path`` replaced (or added).
+
+    Raises ``KeyError`` naming the first missing part (arrays must hold the
+    index; a table may get a new key, which validation then judges).
+    """
+    out = json.loads(json.dumps(data))
+    tokens = parse_key_path(path)
+    target = out
+    for i, tok in enumerate(tokens[:-1]):
+        where = "".join(f"[{t}]" if isinstance(t, int) else ("." if j else "") + t for j, t in enumerate(tokens[: i + 1]))
+        if isinstance(tok, int):
+            if not isinstance(target, list) or not 0 <= tok < len(target):
+                raise KeyError(f"{where}: no such array element")
+        elif not isinstance(target, dict) or tok not in target:
+            if isinstance(target, dict):
+                target[tok] = {}
+            else:
+                raise KeyError(f"{where}: not a table")
+        target = target[tok]
+    last = tokens[-1]
+    if isinstance(last, int):
+        if not isinstance(target, list) or not 0 <= last < len(target):
+            raise KeyError(f"{path}: no such array element")
+    elif not isinstance(target, dict):
+        raise KeyError(f"{path}: the parent is not a table")
+    target[last] = json.loads(json.dumps(value))
+    return out
+
+
+def with_value(scene: "Scene", key: str, value: Any) -> "Scene":
+    """The scene re-validated with the value at ``key`` replaced (no sweep of its own)."""
+    data = {k: v for k, v in scene.raw.items() if k != "sweep"}
+    try:
+        data = set_key_path(data, key, value)
+    except (KeyError, ValueError) as e:
+        raise SceneError.single(scene.source, "sweep.key", str(e).strip("'\"")) from None
+    return scene_from_dict(data, source=scene.source, base_dir=scene.base_dir)
+
+
+def _read_sweep(c: _Checker, data: Any) -> Sweep | None:
+    t = _Table(c, data, "sweep")
+    key = t.string("key", required=True)
+    values = t.raw("values", required=True)
+    labels = t.raw("labels", None)
+    t.finish()
+    if key is None or values is _MISSING:
+        return None
+    try:
+        tokens = parse_key_path(key)
+    except ValueError as e:
+        c.error("sweep.key", str(e))
+        return None
+    if tokens[0] in ("name", "sweep"):
+        c.error("sweep.key", f"{key!r} cannot be swept")
+        return None
+    if not isinstance(values, list) or not values:
+        c.error("sweep.values", f"expected a non-empty array of values, found {_describe(values)}")
+        return None
+    if labels is None:
+        labels = [_label(key, v) for v in values]
+    elif not (isinstance(labels, list) and len(labels) == len(values) and all(isinstance(x, str) for x in labels)):
+        c.error("sweep.labels", f"expected {len(values)} strings, one per value, found {_describe(labels)}")
+        return None
+    if len(set(labels)) != len(labels):
+        c.error("sweep.labels", "labels must be distinct")
+        return None
+    return Sweep(key, tuple(values), tuple(labels))
+
+
+def _label(key: str, value: Any) -> str:
+    last = parse_key_path(key)[-1]
+    text = json.dumps(value, separators=(",", ":")) if not isinstance(value, str) else value
+    return f"{last}={text}" if len(text) <= 24 else f"{last}#{hashlib.sha256(text.encode()).hexdigest()[:6]}"
+
+
 # --------------------------------------------------------------------------- entry points
 
 
@@ -858,6 +966,7 @@ def scene_from_dict(data: Any, *, source: str | Path = "<scene>", base_dir: Path
             lights.append(AreaLight(f"emitter:{o.name}", o.name, materials[o.material].emission))
 
     render = _read_render(c, top.raw("render", {}))
+    sweep = _read_sweep(c, top.raw("sweep")) if top.has("sweep") else None
     top.finish()
     if not c.issues and not lights:
         c.error("lights", "the scene has no lights and no emissive objects: every image would be black")
@@ -872,7 +981,7 @@ def scene_from_dict(data: Any, *, source: str | Path = "<scene>", base_dir: Path
         if o.file is not None:
             h.update(o.file.read_bytes())
     h.update(extra_digest)
-    return Scene(
+    scene = Scene(
         name=name,
         description=description,
         camera=camera,
@@ -883,7 +992,20 @@ def scene_from_dict(data: Any, *, source: str | Path = "<scene>", base_dir: Path
         source=source,
         raw=MappingProxyType(json.loads(raw_json)),
         digest=h.hexdigest(),
+        sweep=sweep,
+        base_dir=base_dir,
     )
+    if sweep is not None:
+        # every sweep point must be a valid scene too: report the first problem of each
+        issues = []
+        for i, value in enumerate(sweep.values):
+            try:
+                with_value(scene, sweep.key, value)
+            except SceneError as e:
+                issues.append(SceneIssue(source, f"sweep.values[{i}]", f"makes the scene invalid: {e.issues[0].path}: {e.issues[0].message}"))
+        if issues:
+            raise SceneError(issues)
+    return scene
 
 
 def read_scene_file(path: str | Path) -> dict:

@@ -1,0 +1,65 @@
+"""Sweeps declared in scene files: every point is a validated scene."""
+
+from __future__ import annotations
+
+import pytest
+
+from compare.errors import SceneError
+from compare.scene import parse_key_path, scene_from_dict, set_key_path
+
+from .helpers import base_scene
+
+
+def test_sweep_points_replace_the_swept_value():
+    d = base_scene()
+    d["sweep"] = {"key": "materials.shiny.exponent", "values": [1.0, 8.0, 64.0]}
+    scene = scene_from_dict(d, source="s.toml")
+    points = scene.sweep_points()
+    assert [label for label, _ in points] == ["exponent=1.0", "exponent=8.0", "exponent=64.0"]
+    assert [p.materials["shiny"].exponent for _, p in points] == [1.0, 8.0, 64.0]
+    assert len({p.digest for _, p in points}) == 3
+
+
+def test_sweep_can_replace_whole_tables():
+    d = base_scene()
+    d["sweep"] = {"key": "lights[0]", "labels": ["point", "sun"], "values": [
+        {"type": "point", "position": [0, 3, 0], "intensity": 5},
+        {"type": "directional", "direction": [0, -1, 0], "irradiance": 2},
+    ]}
+    points = scene_from_dict(d).sweep_points()
+    assert [type(p.lights[0]).__name__ for _, p in points] == ["PointLight", "DirectionalLight"]
+
+
+def test_sweep_point_that_breaks_the_scene_is_reported():
+    d = base_scene()
+    d["sweep"] = {"key": "materials.shiny.exponent", "values": [4.0, -1.0]}
+    with pytest.raises(SceneError) as info:
+        scene_from_dict(d, source="s.toml")
+    [issue] = info.value.issues
+    assert issue.path == "sweep.values[1]"
+    assert "materials.shiny.exponent" in issue.message
+
+
+@pytest.mark.parametrize("sweep, where", [
+    ({"key": "lights[0]..x", "values": [1]}, "sweep.key"),
+    ({"key": "name", "values": ["a"]}, "sweep.key"),
+    ({"key": "render.spp", "values": []}, "sweep.values"),
+    ({"key": "render.spp", "values": [1, 2], "labels": ["one"]}, "sweep.labels"),
+    ({"key": "render.spp", "values": [1, 2], "steps": 3}, "sweep.steps"),
+    ({"key": "objects[9].material", "values": ["white"]}, "sweep.values[0]"),
+])
+def test_malformed_sweep_is_rejected(sweep, where):
+    d = base_scene()
+    d["sweep"] = sweep
+    with pytest.raises(SceneError) as info:
+        scene_from_dict(d, source="s.toml")
+    assert where in info.value.paths, str(info.value)
+
+
+def test_key_paths_parse_and_set():
+    assert parse_key_path("lights[0].position") == ["lights", 0, "position"]
+    d = {"a": [{"b": 1}]}
+    assert set_key_path(d, "a[0].b", 2) == {"a": [{"b": 2}]}
+    assert d == {"a": [{"b": 1}]}, "the original is not modified"
+    with pytest.raises(KeyError):
+        set_key_path(d, "a[3].b", 2)

@@ -1,0 +1,529 @@
+"""Image metrics: errors on linear HDR values and on display values.
+
+Every function takes ``reference`` first and ``test`` second, float arrays of
+linear radiance of shape ``(..., 3)`` (Rec. 709 primaries, Mitsuba units,
+channels last; float16/32/64 accepted, computed in float64); options are
+keyword-only; shapes are checked before anything else, then NaN/±inf and
+negative values are refused (:class:`~compare.metrics._checks.ImageValueError`).
+Each returns a :class:`~compare.metrics.results.MetricResult` with the value,
+the per-pixel map (channels reduced by their mean; shape ``(...)``) and the
+parameters used.
+
+Linear metrics
+==============
+
+==============  ==========================================  ================================
+name            per-element term (x: test, r: reference)     value
+==============  ==========================================  ================================
+mse             (x − r)²                                    mean, [radiance²]
+rmse            —                                           √mse, [radiance]
+mae             |x − r|                                     mean, [radiance]
+relmse          (x − r)² / (r² + ε)                         mean (Rousselle et al. 2011)
+mrse            (x − r)² / (r + ε)²                         mean (pbrt-v4 ``Image::MRSE``)
+smape           |x − r| / (x + r + ε)                       mean, in [0, 1)
+psnr            —                                           10 log10(peak² / mse) [dB]
+energy_ratio    —                                           Σ Y(x) / Σ Y(r), Rec. 709 Y
+==============  ==========================================  ================================
+
+Means run over every pixel and channel.
+
+Display metrics
+===============
+
+Computed on the picture a :class:`~compare.metrics.display.DisplayModel` shows
+(recorded in the result's parameters): SSIM (scikit-image, on encoded sRGB
+values, ``data_range=1``), LDR-FLIP (on encoded sRGB values), HDR-FLIP (on
+exposed linear values; FLIP sweeps its own exposures with its own tone
+mapper), ΔE 2000 (CIE L*a*b* from display-linear sRGB through XYZ) and ΔE ITP
+(ICtCp with display white at the model's paper white).  SSIM and FLIP need
+images of at least ``(H, W, 3)``; leading axes ``(..., H, W, 3)`` are treated
+as a stack of images.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+
+from . import display as _display
+from ._checks import ImageValueError, check_pair
+from .display import DisplayImage, DisplayModel, luminance
+from .results import MetricResult
+
+#: Default ε of relMSE, MRSE and SMAPE (radiance units).
+DEFAULT_EPSILON = 1e-2
+
+#: FLIP's tone mappers for HDR-FLIP, by DisplayModel tone-mapper name.
+_FLIP_TONE_MAPPERS = (("aces", "ACES"), ("reinhard", "Reinhard"))
+_FLIP_VALID_TONE_MAPPERS = ("ACES", "Hable", "Reinhard")
+
+#: SSIM settings of Wang et al. (2004): Gaussian window σ = 1.5, K1 = 0.01, K2 = 0.03.
+_SSIM_SIGMA = 1.5
+
+
+class Pair:
+    """A checked reference/test pair with shared intermediate results, computed once.
+
+    Used by :func:`compare.metrics.compute_all` so that the difference image and
+    the colour conversions are computed once for all metrics.
+    """
+
+    def __init__(self, reference, test, *, checked: bool = False):
+        if checked:
+            self.reference, self.test = reference, test
+        else:
+            self.reference, self.test = check_pair(reference, test)
+        self._display: dict[DisplayModel, tuple[DisplayImage, DisplayImage]] = {}
+
+    @cached_property
+    def difference(self) -> np.ndarray:
+        return self.test - self.reference
+
+    @cached_property
+    def squared(self) -> np.ndarray:
+        return self.difference * self.difference
+
+    @cached_property
+    def absolute(self) -> np.ndarray:
+        return np.abs(self.difference)
+
+    @cached_property
+    def reference_squared(self) -> np.ndarray:
+        return self.reference * self.reference
+
+    @cached_property
+    def mse(self) -> float:
+        return float(self.squared.mean())
+
+    def display(self, model: DisplayModel) -> tuple[DisplayImage, DisplayImage]:
+        """The pair under ``model`` (conversions cached per model)."""
+        if not isinstance(model, DisplayModel):
+            raise TypeError(f"display must be a DisplayModel, got {type(model).__name__}")
+        if model not in self._display:
+            self._display[model] = (DisplayImage(self.reference, model), DisplayImage(self.test, model))
+        return self._display[model]
+
+
+def _check_epsilon(epsilon: float) -> float:
+    epsilon = float(epsilon)
+    if not (np.isfinite(epsilon) and epsilon > 0.0):
+        raise ValueError(f"epsilon must be a positive finite radiance, got {epsilon}")
+    return epsilon
+
+
+def _channel_mean(a: np.ndarray) -> np.ndarray:
+    return a.mean(axis=-1)
+
+
+# --------------------------------------------------------------------------- linear kernels
+
+
+def _mse(pair: Pair) -> MetricResult:
+    return MetricResult("mse", pair.mse, _channel_mean(pair.squared),
+                        {"domain": "linear", "definition": "mean((test - reference)^2)"})
+
+
+def _rmse(pair: Pair) -> MetricResult:
+    return MetricResult("rmse", np.sqrt(pair.mse), np.sqrt(_channel_mean(pair.squared)),
+                        {"domain": "linear", "definition": "sqrt(mean((test - reference)^2))"})
+
+
+def _mae(pair: Pair) -> MetricResult:
+    return MetricResult("mae", pair.absolute.mean(), _channel_mean(pair.absolute),
+                        {"domain": "linear", "definition": "mean(|test - reference|)"})
+
+
+def _relmse(pair: Pair, *, epsilon: float = DEFAULT_EPSILON) -> MetricResult:
+    epsilon = _check_epsilon(epsilon)
+    term = pair.squared / (pair.reference_squared + epsilon)
+    return MetricResult("relmse", term.mean(), _channel_mean(term),
+                        {"domain": "linear", "epsilon": epsilon,
+                         "definition": "mean((test - reference)^2 / (reference^2 + epsilon))"})
+
+
+def _mrse(pair: Pair, *, epsilon: float = DEFAULT_EPSILON) -> MetricResult:
+    epsilon = _check_epsilon(epsilon)
+    denominator = pair.reference + epsilon
+    term = pair.squared / (denominator * denominator)
+    return MetricResult("mrse", term.mean(), _channel_mean(term),
+                        {"domain": "linear", "epsilon": epsilon,
+                         "definition": "mean((test - reference)^2 / (reference + epsilon)^2)  (pbrt-v4 MRSE)"})
+
+
+def _smape(pair: Pair, *, epsilon: float = DEFAULT_EPSILON) -> MetricResult:
+    epsilon = _check_epsilon(epsilon)
+    term = pair.absolute / (pair.test + pair.reference + epsilon)
+    return MetricResult("smape", term.mean(), _channel_mean(term),
+                        {"domain": "linear", "epsilon": epsilon,
+                         "definition": "mean(|test - reference| / (|test| + |reference| + epsilon))"})
+
+
+def _check_peak(peak) -> float:
+    peak = float(peak)
+    if not (np.isfinite(peak) and peak > 0.0):
+        raise ValueError(f"peak must be a positive finite radiance, got {peak}")
+    return peak
+
+
+def _psnr_from_mse(mse: float, peak: float) -> float:
+    if mse <= 0.0:
+        return float("inf")
+    return float(10.0 * np.log10(peak * peak / mse))
+
+
+def _psnr(pair: Pair, *, peak: float) -> MetricResult:
+    peak = _check_peak(peak)
+    return MetricResult("psnr", _psnr_from_mse(pair.mse, peak), None,
+                        {"domain": "linear", "peak": peak, "unit": "dB",
+                         "definition": "10 log10(peak^2 / mse)"})
+
+
+def _energy_ratio_value(reference_energy: float, test_energy: float) -> float:
+    if reference_energy == 0.0:
+        return float("nan") if test_energy == 0.0 else float("inf")
+    return test_energy / reference_energy
+
+
+def _energy_ratio(pair: Pair) -> MetricResult:
+    value = _energy_ratio_value(float(luminance(pair.reference).sum()), float(luminance(pair.test).sum()))
+    return MetricResult("energy_ratio", value, None,
+                        {"domain": "linear", "luminance_weights": _display.LUMINANCE_WEIGHTS.tolist(),
+                         "definition": "sum(Y(test)) / sum(Y(reference)), Rec. 709 Y"})
+
+
+# --------------------------------------------------------------------------- display kernels
+
+
+def _images(a: np.ndarray) -> tuple[np.ndarray, tuple[int, ...]]:
+    """View ``(..., H, W, 3)`` as a stack ``(N, H, W, 3)``; refuse fewer than 2 pixel axes."""
+    if a.ndim < 3:
+        raise ImageValueError(f"this metric needs images of shape (..., H, W, 3), got shape {a.shape}")
+    return a.reshape((-1,) + a.shape[-3:]), a.shape[:-1]
+
+
+def _ssim(pair: Pair, *, display: DisplayModel = DisplayModel()) -> MetricResult:
+    from skimage.metrics import structural_similarity
+
+    ref_image, test_image = pair.display(display)
+    ref, shape = _images(ref_image.encoded)
+    tst, _ = _images(test_image.encoded)
+    win = 2 * int(3.5 * _SSIM_SIGMA + 0.5) + 1
+    if min(ref.shape[1:3]) < win:
+        raise ImageValueError(f"SSIM with a Gaussian window of σ = {_SSIM_SIGMA} needs images of at "
+                              f"least {win}×{win} pixels, got {ref.shape[1]}×{ref.shape[2]}")
+    values, maps = [], []
+    for r, t in zip(ref, tst):
+        value, s_map = structural_similarity(r, t, data_range=1.0, channel_axis=-1,
+                                             gaussian_weights=True, sigma=_SSIM_SIGMA,
+                                             use_sample_covariance=False, full=True)
+        values.append(value)
+        maps.append(s_map.mean(axis=-1))
+    return MetricResult("ssim", float(np.mean(values)), np.stack(maps).reshape(shape),
+                        {"domain": "display", "display": display.to_dict(), "input": "encoded",
+                         "data_range": 1.0, "channel_axis": -1, "gaussian_weights": True,
+                         "sigma": _SSIM_SIGMA, "use_sample_covariance": False, "K1": 0.01, "K2": 0.03})
+
+
+def _flip_parameters(ppd, tone_mapper, start_exposure, stop_exposure, num_exposures) -> dict:
+    """Validate FLIP options here: flip_evaluator prints and exits on bad ones."""
+    out: dict = {}
+    if ppd is not None:
+        ppd = float(ppd)
+        if not (np.isfinite(ppd) and ppd > 0):
+            raise ValueError(f"ppd (pixels per degree) must be positive and finite, got {ppd}")
+        out["ppd"] = ppd
+    if tone_mapper is not None:
+        if tone_mapper not in _FLIP_VALID_TONE_MAPPERS:
+            raise ValueError(f"unknown FLIP tone mapper {tone_mapper!r}; valid: "
+                             + ", ".join(repr(t) for t in _FLIP_VALID_TONE_MAPPERS))
+        out["tonemapper"] = tone_mapper
+    if (start_exposure is None) != (stop_exposure is None):
+        raise ValueError("give both start_exposure and stop_exposure, or neither")
+    if start_exposure is not None:
+        start_exposure, stop_exposure = float(start_exposure), float(stop_exposure)
+        if not (np.isfinite(start_exposure) and np.isfinite(stop_exposure) and start_exposure <= stop_exposure):
+            raise ValueError(f"need finite start_exposure <= stop_exposure, got {start_exposure}, {stop_exposure}")
+        out["startExposure"], out["stopExposure"] = start_exposure, stop_exposure
+    if num_exposures is not None:
+        if int(num_exposures) != num_exposures or num_exposures < 1:
+            raise ValueError(f"num_exposures must be a positive integer, got {num_exposures}")
+        out["numExposures"] = int(num_exposures)
+    return out
+
+
+def _run_flip(ref: np.ndarray, tst: np.ndarray, dynamic_range: str, parameters: dict):
+    import flip_evaluator
+
+    maps, used = [], {}
+    for r, t in zip(ref, tst):
+        error_map, _, used = flip_evaluator.evaluate(
+            np.ascontiguousarray(r, dtype=np.float32), np.ascontiguousarray(t, dtype=np.float32),
+            dynamic_range, inputsRGB=(dynamic_range == "LDR"), applyMagma=False,
+            computeMeanError=False, parameters=dict(parameters))
+        maps.append(np.asarray(error_map, dtype=np.float64).reshape(r.shape[:2]))
+    stack = np.stack(maps)
+    return float(stack.mean()), stack, {str(k): (v.item() if isinstance(v, np.generic) else v)
+                                         for k, v in dict(used).items()}
+
+
+def _flip_ldr(pair: Pair, *, display: DisplayModel = DisplayModel(), ppd: float | None = None) -> MetricResult:
+    ref_image, test_image = pair.display(display)
+    ref, shape = _images(ref_image.encoded)
+    tst, _ = _images(test_image.encoded)
+    value, stack, used = _run_flip(ref, tst, "LDR", _flip_parameters(ppd, None, None, None, None))
+    return MetricResult("flip_ldr", value, stack.reshape(shape),
+                        {"domain": "display", "display": display.to_dict(), "input": "encoded",
+                         "ppd": used.get("ppd")})
+
+
+def _flip_hdr(pair: Pair, *, display: DisplayModel = DisplayModel(), ppd: float | None = None,
+              tone_mapper: str | None = None, start_exposure: float | None = None,
+              stop_exposure: float | None = None, num_exposures: int | None = None) -> MetricResult:
+    if tone_mapper is None:
+        tone_mapper = dict(_FLIP_TONE_MAPPERS).get(display.tone_mapper, "ACES")
+    options = _flip_parameters(ppd, tone_mapper, start_exposure, stop_exposure, num_exposures)
+    ref, shape = _images(pair.reference * display.scale)
+    tst, _ = _images(pair.test * display.scale)
+    value, stack, used = _run_flip(ref, tst, "HDR", options)
+    return MetricResult("flip_hdr", value, stack.reshape(shape),
+                        {"domain": "display", "display": display.to_dict(), "input": "exposed linear",
+                         "ppd": used.get("ppd"), "tone_mapper": used.get("tonemapper"),
+                         "start_exposure": used.get("startExposure"), "stop_exposure": used.get("stopExposure"),
+                         "num_exposures": used.get("numExposures")})
+
+
+def _delta_e_2000(pair: Pair, *, display: DisplayModel = DisplayModel()) -> MetricResult:
+    import colour
+
+    ref_image, test_image = pair.display(display)
+    with colour.domain_range_scale("reference"):
+        d = np.asarray(colour.delta_E(ref_image.lab, test_image.lab, method="CIE 2000"), dtype=np.float64)
+    return MetricResult("delta_e_2000", d.mean(), d,
+                        {"domain": "display", "display": display.to_dict(),
+                         "colour_space": "CIE L*a*b* (D65) from display-linear sRGB via XYZ",
+                         "method": "CIE 2000"})
+
+
+def _delta_e_itp(pair: Pair, *, display: DisplayModel = DisplayModel()) -> MetricResult:
+    import colour
+
+    ref_image, test_image = pair.display(display)
+    with colour.domain_range_scale("reference"):
+        d = np.asarray(colour.delta_E(ref_image.ictcp, test_image.ictcp, method="ITP"), dtype=np.float64)
+    return MetricResult("delta_e_itp", d.mean(), d,
+                        {"domain": "display", "display": display.to_dict(),
+                         "colour_space": "ICtCp (ITU-R BT.2100-2 PQ), display white = paper_white cd/m²",
+                         "method": "ITP (ITU-R BT.2124)"})
+
+
+# --------------------------------------------------------------------------- public functions
+
+
+def mse(reference, test) -> MetricResult:
+    """Mean squared error, mean over pixels and channels of (test − reference)².
+
+    Parameters
+    ----------
+    reference, test : array_like, shape (..., 3)
+        Linear radiance [W·m⁻²·sr⁻¹], non-negative, finite.
+
+    Returns
+    -------
+    MetricResult
+        ``value`` in radiance²; ``map`` the per-pixel mean over channels.
+    """
+    return _mse(Pair(reference, test))
+
+
+def rmse(reference, test) -> MetricResult:
+    """Root mean squared error √MSE, in radiance units; map: per-pixel √(mean over channels)."""
+    return _rmse(Pair(reference, test))
+
+
+def mae(reference, test) -> MetricResult:
+    """Mean absolute error, mean over pixels and channels of |test − reference|, in radiance units."""
+    return _mae(Pair(reference, test))
+
+
+def relmse(reference, test, *, epsilon: float = DEFAULT_EPSILON) -> MetricResult:
+    """Relative MSE: mean of (test − reference)² / (reference² + ε) over pixels and channels.
+
+    Parameters
+    ----------
+    reference, test : array_like, shape (..., 3)
+        Linear radiance, non-negative, finite.
+    epsilon : float
+        ε > 0 in radiance² units (default 1e-2), keeps dark pixels from dominating.
+
+    Returns
+    -------
+    MetricResult
+        Dimensionless value; ``map`` per pixel (mean over channels).
+
+    Notes
+    -----
+    The definition of Rousselle, Knaus and Zwicker (2011); see :func:`mrse` for
+    pbrt-v4's variant.
+    """
+    return _relmse(Pair(reference, test), epsilon=epsilon)
+
+
+def mrse(reference, test, *, epsilon: float = DEFAULT_EPSILON) -> MetricResult:
+    """pbrt-v4's mean relative squared error: mean of (test − reference)² / (reference + ε)².
+
+    Parameters
+    ----------
+    reference, test : array_like, shape (..., 3)
+        Linear radiance, non-negative, finite.
+    epsilon : float
+        ε > 0 in radiance units (default 1e-2, pbrt's 0.01).
+    """
+    return _mrse(Pair(reference, test), epsilon=epsilon)
+
+
+def smape(reference, test, *, epsilon: float = DEFAULT_EPSILON) -> MetricResult:
+    """Symmetric mean absolute percentage error: mean of |x − r| / (|x| + |r| + ε), in [0, 1).
+
+    Parameters
+    ----------
+    reference, test : array_like, shape (..., 3)
+        Linear radiance, non-negative, finite.
+    epsilon : float
+        ε > 0 in radiance units (default 1e-2).
+    """
+    return _smape(Pair(reference, test), epsilon=epsilon)
+
+
+def psnr(reference, test, *, peak: float) -> MetricResult:
+    """Peak signal-to-noise ratio 10·log10(peak² / MSE) in dB, with an explicit peak.
+
+    Parameters
+    ----------
+    reference, test : array_like, shape (..., 3)
+        Linear radiance, non-negative, finite.
+    peak : float
+        Peak radiance (required: an HDR image has no natural peak).
+
+    Returns
+    -------
+    MetricResult
+        ``value`` in dB, ``inf`` for identical images; no map.
+    """
+    return _psnr(Pair(reference, test), peak=peak)
+
+
+def energy_ratio(reference, test) -> MetricResult:
+    """Energy ratio Σ Y(test) / Σ Y(reference), Y the Rec. 709 luminance.
+
+    Returns
+    -------
+    MetricResult
+        Dimensionless; 1 when the test image carries the reference's energy;
+        ``nan`` when both are black, ``inf`` when only the reference is.
+    """
+    return _energy_ratio(Pair(reference, test))
+
+
+def ssim(reference, test, *, display: DisplayModel = DisplayModel()) -> MetricResult:
+    """Structural similarity (scikit-image) of the encoded display images.
+
+    Parameters
+    ----------
+    reference, test : array_like, shape (..., H, W, 3)
+        Linear radiance, non-negative, finite; H, W ≥ 11.
+    display : DisplayModel
+        How radiance is shown; SSIM runs on its encoded values with
+        ``data_range=1``, ``channel_axis=-1``, a Gaussian window σ = 1.5 and
+        population covariances (Wang et al. 2004).
+
+    Returns
+    -------
+    MetricResult
+        ``value`` in [-1, 1], 1 for identical images; ``map`` the per-pixel SSIM
+        (mean over channels).
+    """
+    return _ssim(Pair(reference, test), display=display)
+
+
+def flip_ldr(reference, test, *, display: DisplayModel = DisplayModel(), ppd: float | None = None) -> MetricResult:
+    """LDR-FLIP (NVIDIA ``flip-evaluator``) of the encoded sRGB display images.
+
+    Parameters
+    ----------
+    reference, test : array_like, shape (..., H, W, 3)
+        Linear radiance, non-negative, finite.
+    display : DisplayModel
+        How radiance is shown; FLIP receives its encoded sRGB values.
+    ppd : float, optional
+        Pixels per degree of visual angle; FLIP's default (≈ 67, a 0.7 m wide
+        4K display at 0.7 m) when None.
+
+    Returns
+    -------
+    MetricResult
+        Mean FLIP error in [0, 1], 0 for identical images; ``map`` FLIP's error map.
+    """
+    return _flip_ldr(Pair(reference, test), display=display, ppd=ppd)
+
+
+def flip_hdr(reference, test, *, display: DisplayModel = DisplayModel(), ppd: float | None = None,
+             tone_mapper: str | None = None, start_exposure: float | None = None,
+             stop_exposure: float | None = None, num_exposures: int | None = None) -> MetricResult:
+    """HDR-FLIP (NVIDIA ``flip-evaluator``) of the exposed linear images.
+
+    Parameters
+    ----------
+    reference, test : array_like, shape (..., H, W, 3)
+        Linear radiance, non-negative, finite; multiplied by ``display.scale``.
+    display : DisplayModel
+        Exposure of the input; its tone mapper is passed to FLIP when FLIP has
+        it (``aces`` → ``"ACES"``, ``reinhard`` → ``"Reinhard"``; ``clip`` →
+        FLIP's default ``"ACES"``).
+    ppd : float, optional
+        Pixels per degree (FLIP's default when None).
+    tone_mapper : {"ACES", "Hable", "Reinhard"}, optional
+        Overrides the tone mapper taken from ``display``.
+    start_exposure, stop_exposure : float, optional
+        FLIP's exposure range in stops (computed by FLIP from the reference when
+        None).
+    num_exposures : int, optional
+        Number of exposures (computed by FLIP when None).
+
+    Returns
+    -------
+    MetricResult
+        Mean HDR-FLIP error, 0 for identical images; ``parameters`` hold the
+        exposures FLIP used.
+    """
+    return _flip_hdr(Pair(reference, test), display=display, ppd=ppd, tone_mapper=tone_mapper,
+                     start_exposure=start_exposure, stop_exposure=stop_exposure,
+                     num_exposures=num_exposures)
+
+
+def delta_e_2000(reference, test, *, display: DisplayModel = DisplayModel()) -> MetricResult:
+    """CIEDE2000 colour difference of the display images, mean over pixels.
+
+    Display-linear sRGB → CIE XYZ (``colour.RGB_to_XYZ``) → CIE L*a*b* with the
+    D65 white (``colour.XYZ_to_Lab``) → ``colour.delta_E(..., method="CIE 2000")``.
+
+    Returns
+    -------
+    MetricResult
+        Mean ΔE₀₀ (about 1 is a just-noticeable difference); ``map`` per pixel.
+    """
+    return _delta_e_2000(Pair(reference, test), display=display)
+
+
+def delta_e_itp(reference, test, *, display: DisplayModel = DisplayModel()) -> MetricResult:
+    """ΔE ITP (ITU-R BT.2124) of the display images, mean over pixels.
+
+    Display-linear sRGB → BT.2020 RGB × ``display.paper_white`` [cd/m²] → ICtCp
+    (``colour.RGB_to_ICtCp``, BT.2100-2 PQ) → ``colour.delta_E(..., method="ITP")``.
+
+    Returns
+    -------
+    MetricResult
+        Mean ΔE ITP (1 ≈ a just-noticeable difference); ``map`` per pixel.
+    """
+    return _delta_e_itp(Pair(reference, test), display=display)

@@ -1,0 +1,197 @@
+"""One table of image metrics and one dispatcher, after colour-science's ``delta_E``.
+
+:data:`METRICS` maps each name to a :class:`MetricSpec` (the function, whether
+it works on linear or display values, whether it has a per-pixel map, whether
+lower is better).  :func:`compute` validates the method name (naming the valid
+ones when it is unknown) and its options; :func:`compute_all` computes many
+metrics on one pair, sharing the difference image and the colour conversions.
+"""
+
+from __future__ import annotations
+
+import inspect
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Callable, Iterable, Mapping
+
+from . import images as _images
+from .results import MetricResult
+
+
+@dataclass(frozen=True)
+class MetricSpec:
+    """Metadata of one metric.
+
+    Parameters
+    ----------
+    name : str
+        Registry name.
+    function : callable
+        Public function ``f(reference, test, **options) -> MetricResult``.
+    kernel : callable
+        ``k(pair, **options)`` on a checked :class:`~compare.metrics.images.Pair`.
+    domain : {"linear", "display"}
+        Linear HDR values, or display values under a DisplayModel.
+    has_map : bool
+        Whether the result carries a per-pixel map.
+    lower_is_better : bool
+        Direction of improvement.
+    identical_value : float
+        Value for two identical images (0 for errors, 1 for SSIM and the energy
+        ratio, inf for PSNR).
+    unit : str
+        Unit of the value.
+    description : str
+        One line for reports.
+    """
+
+    name: str
+    function: Callable[..., MetricResult]
+    kernel: Callable[..., MetricResult]
+    domain: str
+    has_map: bool
+    lower_is_better: bool
+    identical_value: float
+    unit: str
+    description: str
+
+    @property
+    def options(self) -> tuple[str, ...]:
+        """Names of the keyword options the metric accepts."""
+        params = inspect.signature(self.kernel).parameters
+        return tuple(n for n, p in params.items() if p.kind is inspect.Parameter.KEYWORD_ONLY)
+
+    @property
+    def required_options(self) -> tuple[str, ...]:
+        """Options without a default (``peak`` of PSNR)."""
+        params = inspect.signature(self.kernel).parameters
+        return tuple(n for n, p in params.items()
+                     if p.kind is inspect.Parameter.KEYWORD_ONLY and p.default is inspect.Parameter.empty)
+
+
+def _spec(name, function, kernel, domain, has_map, lower, identical, unit, description) -> tuple[str, MetricSpec]:
+    return name, MetricSpec(name, function, kernel, domain, has_map, lower, identical, unit, description)
+
+
+#: Every image metric, by name, in report order.  Read-only.
+METRICS: Mapping[str, MetricSpec] = MappingProxyType(dict([
+    _spec("mse", _images.mse, _images._mse, "linear", True, True, 0.0, "radiance²",
+          "mean squared error"),
+    _spec("rmse", _images.rmse, _images._rmse, "linear", True, True, 0.0, "radiance",
+          "root mean squared error"),
+    _spec("mae", _images.mae, _images._mae, "linear", True, True, 0.0, "radiance",
+          "mean absolute error"),
+    _spec("relmse", _images.relmse, _images._relmse, "linear", True, True, 0.0, "1",
+          "relative MSE, (x−r)²/(r²+ε)"),
+    _spec("mrse", _images.mrse, _images._mrse, "linear", True, True, 0.0, "1",
+          "pbrt-v4 MRSE, (x−r)²/(r+ε)²"),
+    _spec("smape", _images.smape, _images._smape, "linear", True, True, 0.0, "1",
+          "symmetric mean absolute percentage error"),
+    _spec("psnr", _images.psnr, _images._psnr, "linear", False, False, float("inf"), "dB",
+          "peak signal-to-noise ratio (explicit peak)"),
+    _spec("energy_ratio", _images.energy_ratio, _images._energy_ratio, "linear", False, False, 1.0, "1",
+          "Σ luminance(test) / Σ luminance(reference)"),
+    _spec("ssim", _images.ssim, _images._ssim, "display", True, False, 1.0, "1",
+          "structural similarity of the encoded display images"),
+    _spec("flip_hdr", _images.flip_hdr, _images._flip_hdr, "display", True, True, 0.0, "1",
+          "HDR-FLIP"),
+    _spec("flip_ldr", _images.flip_ldr, _images._flip_ldr, "display", True, True, 0.0, "1",
+          "LDR-FLIP of the encoded display images"),
+    _spec("delta_e_2000", _images.delta_e_2000, _images._delta_e_2000, "display", True, True, 0.0, "ΔE00",
+          "CIEDE2000 colour difference"),
+    _spec("delta_e_itp", _images.delta_e_itp, _images._delta_e_itp, "display", True, True, 0.0, "ΔE ITP",
+          "ITU-R BT.2124 colour difference"),
+]))
+
+
+def metric_spec(name: str) -> MetricSpec:
+    """The :class:`MetricSpec` of ``name`` (case-insensitive, as colour-science's methods are).
+
+    Raises
+    ------
+    ValueError
+        Unknown name; the message lists the valid ones.
+    """
+    spec = METRICS.get(name.lower()) if isinstance(name, str) else None
+    if spec is None:
+        raise ValueError(f"unknown metric {name!r}; valid: {', '.join(METRICS)}")
+    return spec
+
+
+def _check_options(spec: MetricSpec, options: Mapping) -> None:
+    accepted = spec.options
+    unknown = [k for k in options if k not in accepted]
+    if unknown:
+        raise TypeError(f"metric {spec.name!r} takes no option {unknown[0]!r}; valid options: "
+                        + (", ".join(accepted) if accepted else "none"))
+    missing = [k for k in spec.required_options if k not in options]
+    if missing:
+        raise TypeError(f"metric {spec.name!r} needs option {missing[0]!r}")
+
+
+def compute(name: str, reference, test, **options) -> MetricResult:
+    """Compute the metric ``name`` on a reference/test pair.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`METRICS` (``"mse"``, ``"relmse"``, ``"flip_hdr"``, …).
+    reference, test : array_like, shape (..., 3)
+        Linear radiance, non-negative, finite.
+    **options
+        The metric's keyword options (``epsilon``, ``peak``, ``display``, …).
+
+    Returns
+    -------
+    MetricResult
+
+    Raises
+    ------
+    ValueError
+        Unknown metric name (the message lists the valid ones) or bad input.
+    TypeError
+        An option the metric does not take, or a missing required one.
+    """
+    spec = metric_spec(name)
+    _check_options(spec, options)
+    return spec.kernel(_images.Pair(reference, test), **options)
+
+
+def compute_all(reference, test, *, names: Iterable[str] | None = None, **options) -> dict[str, MetricResult]:
+    """Compute many metrics on one pair, sharing the checks, differences and colour conversions.
+
+    Parameters
+    ----------
+    reference, test : array_like, shape (..., 3)
+        Linear radiance, non-negative, finite.  SSIM and FLIP need
+        ``(..., H, W, 3)``.
+    names : iterable of str, optional
+        Metrics to compute.  Default: every metric of :data:`METRICS` whose
+        required options are given (PSNR only when ``peak`` is given).
+    **options
+        Options, each passed to every selected metric that takes it (e.g.
+        ``display=DisplayModel(...)`` for all display metrics, ``epsilon`` for
+        relMSE, MRSE and SMAPE).  An option that no selected metric takes is an
+        error.
+
+    Returns
+    -------
+    dict of str to MetricResult
+        In registry order.
+    """
+    if names is None:
+        specs = [s for s in METRICS.values() if all(k in options for k in s.required_options)]
+    else:
+        specs = [metric_spec(n) for n in names]
+    accepted = {k for s in specs for k in s.options}
+    unknown = [k for k in options if k not in accepted]
+    if unknown:
+        raise TypeError(f"no selected metric takes option {unknown[0]!r}; options of the selected "
+                        f"metrics: {', '.join(sorted(accepted)) or 'none'}")
+    pair = _images.Pair(reference, test)
+    results = {}
+    for spec in specs:
+        own = {k: v for k, v in options.items() if k in spec.options}
+        _check_options(spec, own)
+        results[spec.name] = spec.kernel(pair, **own)
+    return results

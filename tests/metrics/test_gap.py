@@ -1,0 +1,207 @@
+"""The gap decomposition on simulated scenes with known answers."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from compare import metrics
+from compare.metrics import ImageValueError
+
+
+@pytest.mark.parametrize("albedo", [0.3, 0.5, 0.8])
+def test_integrating_sphere_indirect_fraction_is_albedo(sims, albedo):
+    """Inside a closed diffuse sphere lit from its centre G = D / (1 − ρ) everywhere, so the indirect
+    fraction of the reference's energy, (G − D) / G, is exactly ρ; local illumination is exact for the
+    direct light (no occlusion), so the total gap is ρ too and the shadowing is 0."""
+    d = metrics.decompose(**sims.integrating_sphere(albedo=albedo))
+    indirect = d.indirect.energy_fraction
+    assert indirect.contains(albedo), (albedo, indirect)
+    assert indirect.ci_high - indirect.ci_low < 0.05
+    assert d.total.energy_fraction.contains(albedo)
+    assert d.shadowing.energy_fraction.value == 0.0
+    assert d.light_shape.energy_fraction.explained_by_noise
+    assert not d.indirect.energy_fraction.explained_by_noise
+
+
+def test_integrating_sphere_interval_covers_albedo_at_its_confidence(sims):
+    """Over 150 independent simulations the 95 % interval of the indirect fraction holds ρ ~95 % of the time."""
+    albedo, trials = 0.6, 150
+    hits = sum(
+        metrics.decompose(**sims.integrating_sphere(albedo=albedo, size=4, sigma=0.3, seed=s))
+        .indirect.energy_fraction.contains(albedo)
+        for s in range(trials))
+    # binomial(150, 0.95): mean 142.5, sd 2.7
+    assert 0.88 * trials <= hits <= trials, hits
+
+
+def test_integrating_sphere_bounces_add_powers_of_albedo(sims):
+    """G_k = D (1 + ρ + … + ρ^(k−1)): bounce k + 1 adds D ρ^k, i.e. a fraction ρ^k (1 − ρ) of G; beyond K
+    bounces remains ρ^K."""
+    albedo, K = 0.5, 4
+    d = metrics.decompose(**sims.integrating_sphere(albedo=albedo, bounces=K, sigma=0.1))
+    assert [b.bounce for b in d.bounces] == [2, 3, 4]
+    for b in d.bounces:
+        k = b.bounce - 1
+        assert b.energy_fraction.contains(albedo ** k * (1 - albedo)), (b.bounce, b.energy_fraction)
+    assert d.bounces_beyond.energy_fraction.contains(albedo ** K)
+
+
+def test_total_gap_is_the_sum_of_its_components(sims):
+    scene = sims.sphere_above_plane()
+    scene.pop("shadow")
+    d = metrics.decompose(**scene)
+    np.testing.assert_allclose(d.total.image, d.shadowing.image + d.light_shape.image + d.indirect.image,
+                               rtol=0, atol=1e-12)
+    parts = sum(c.energy_fraction.value for c in (d.shadowing, d.light_shape, d.indirect))
+    assert parts == pytest.approx(d.total.energy_fraction.value, abs=1e-12)
+    shares = sum(c.relmse_share for c in (d.shadowing, d.light_shape, d.indirect))
+    assert shares == pytest.approx(1.0, abs=1e-9)
+    assert d.total.relmse_share == pytest.approx(1.0, abs=1e-12)
+
+
+def test_unoccluded_scene_total_gap_is_not_significant(sims):
+    """Local == truth and the reference passes are truth + noise: the total gap's interval includes 0
+    and the significance map flags < 1 % of pixels."""
+    truth = sims.smooth_image(40, seed=21)
+    rng = np.random.default_rng(22)
+    d = metrics.decompose(local=truth, local_shadowed=truth,
+                          direct_passes=np.abs(sims.noisy_passes(truth, 0.2, 8, rng)),
+                          global_passes=np.abs(sims.noisy_passes(truth, 0.2, 8, rng)))
+    assert d.total.energy_fraction.explained_by_noise, d.total.energy_fraction
+    assert d.to_dict()["gap.total"]["explained_by_noise"] is True
+    significance = metrics.significance_map(np.abs(sims.noisy_passes(truth, 0.2, 8, rng)), truth)
+    assert significance.fraction < 0.01
+
+
+def test_sphere_shadow_is_the_largest_component_and_lies_in_the_shadow(sims):
+    """Local illumination lights the sphere's shadow on the plane: shadowing (Lv − L ≤ 0) is the largest
+    component in energy and in error share, it lies inside the shadow disc, and it belongs to the plane."""
+    scene = sims.sphere_above_plane()
+    shadow = scene.pop("shadow")
+    d = metrics.decompose(**scene)
+    magnitudes = {c.name: abs(c.energy_fraction.value) for c in (d.shadowing, d.light_shape, d.indirect)}
+    assert max(magnitudes, key=magnitudes.get) == "gap.shadowing", magnitudes
+    assert d.shadowing.energy_fraction.ci_high < 0  # light removed, significantly
+    assert d.shadowing.relmse_share == max(c.relmse_share for c in (d.shadowing, d.light_shape, d.indirect))
+    y = np.abs(metrics.luminance(d.shadowing.image))
+    assert y[shadow].sum() / y.sum() > 0.99
+    assert d.shadowing.per_object["plane"].ci_high < 0
+    assert d.shadowing.per_object["sphere"].value == 0.0
+    assert d.objects["plane"].pixels == int((scene["object_id"] == 1).sum())
+
+
+def test_ambient_fit_recovers_a_constant_ambient(sims):
+    """If the reference is the local image plus a constant ambient c·ρ_a, the fit finds c within its
+    interval and leaves (almost) no error.  (99 % intervals: all three channels must hold c.)"""
+    scene = sims.sphere_above_plane(sigma=0.05)
+    scene.pop("shadow")
+    rho = np.where((scene["object_id"] > 0)[..., None], np.array([0.5, 0.4, 0.3]), 0.0)
+    c = np.array([0.2, 0.1, 0.05])
+    truth = scene["local"] + c * rho
+    rng = np.random.default_rng(3)
+    scene["global_passes"] = np.abs(sims.noisy_passes(truth, 0.05, 8, rng))
+    d = metrics.decompose(**scene, ambient_reflectance=rho, confidence=0.99)
+    fit = d.ambient_fit
+    assert np.all(fit.radiance_ci_low <= c) and np.all(c <= fit.radiance_ci_high), fit
+    assert fit.residual.energy_fraction.explained_by_noise
+    assert fit.error_remaining < 0.05
+    assert fit.relmse_after < fit.relmse_before
+    # …whereas for the shadowed scene no constant ambient can put the shadow back.
+    scene = sims.sphere_above_plane()
+    scene.pop("shadow")
+    rho = np.where((scene["object_id"] > 0)[..., None], 0.5, 0.0) * np.ones(3)
+    assert metrics.decompose(**scene, ambient_reflectance=rho).ambient_fit.error_remaining > 0.5
+
+
+def test_per_object_fractions_follow_each_objects_albedo(sims):
+    """Two integrating-sphere halves of albedo 0.3 and 0.7: each object's indirect fraction is its own ρ."""
+    size = 16
+    ids = np.ones((size, size), dtype=np.int64)
+    ids[:, size // 2:] = 2
+    albedo = np.where(ids == 1, 0.3, 0.7)[..., None] * np.ones(3)
+    D = np.ones((size, size, 3))
+    G = D / (1 - albedo)
+    rng = np.random.default_rng(4)
+    d = metrics.decompose(local=D, local_shadowed=D,
+                          direct_passes=np.abs(sims.noisy_passes(D, 0.1, 8, rng)),
+                          global_passes=np.abs(sims.noisy_passes(G, 0.1, 8, rng)),
+                          object_id=ids, object_names={1: "grey", 2: "white"})
+    assert d.indirect.per_object["grey"].contains(0.3)
+    assert d.indirect.per_object["white"].contains(0.7)
+    # the image's fraction is the energy-weighted mix: (ΣG − ΣD) / ΣG
+    expected = 1 - D.sum() / G.sum()
+    assert d.indirect.energy_fraction.contains(expected)
+    assert d.objects["white"].energy_share > d.objects["grey"].energy_share
+
+
+def test_to_dict_gives_the_report_interface_in_plain_values(sims):
+    scene = sims.sphere_above_plane(size=24)
+    scene.pop("shadow")
+    K = 3
+    scene["bounce_passes"] = np.stack([scene["global_passes"] * (0.9 + 0.05 * k) for k in range(K)])
+    rho = np.full(scene["local"].shape, 0.5)
+    out = metrics.decompose(**scene, ambient_reflectance=rho).to_dict()
+    for key in ("gap.total", "gap.shadowing", "gap.light_shape", "gap.indirect"):
+        assert set(out[key]) >= {"value", "ci_low", "ci_high", "relmse_share"}
+        assert all(type(out[key][k]) is float for k in ("value", "ci_low", "ci_high"))
+    assert len(out["gap.bounces"]) == K - 1 and out["gap.bounces"][0]["bounce"] == 2
+    assert set(out["ambient_fit"]) >= {"radiance", "residual", "relmse_before", "relmse_after"}
+    assert set(out["per_object"]) == {"plane", "sphere"}
+    assert set(out["per_object"]["plane"]["gap.total"]) >= {"value", "ci_low", "ci_high"}
+    text = json.dumps(out)
+    assert json.loads(text)["gap.total"]["value"] == out["gap.total"]["value"]
+
+
+def test_decompose_without_options_has_no_bounces_ambient_or_objects(sims):
+    scene = sims.integrating_sphere()
+    out = metrics.decompose(**scene).to_dict()
+    assert out["gap.bounces"] == [] and out["ambient_fit"] is None and out["per_object"] == {}
+
+
+def test_decompose_refuses_inconsistent_inputs(sims):
+    scene = sims.integrating_sphere(size=8)
+    with pytest.raises(ImageValueError, match="same number of passes"):
+        metrics.decompose(**{**scene, "direct_passes": scene["direct_passes"][:5]})
+    with pytest.raises(ImageValueError, match="local_shadowed"):
+        metrics.decompose(**{**scene, "local_shadowed": scene["local"][:4]})
+    bad = scene["global_passes"].copy()
+    bad[2, 1, 3, 0] = np.nan
+    with pytest.raises(ImageValueError, match=r"global_passes has 1 pixel with NaN.*\(2, 1, 3\)"):
+        metrics.decompose(**{**scene, "global_passes": bad})
+    with pytest.raises(ImageValueError, match="bounce_passes"):
+        metrics.decompose(**scene, bounce_passes=scene["global_passes"])
+    ids = np.zeros((8, 8), dtype=int)
+    ids[0, 0] = 3
+    with pytest.raises(ValueError, match="no name for object id 3"):
+        metrics.decompose(**scene, object_id=ids, object_names=["background", "a"])
+    with pytest.raises(TypeError, match="integer"):
+        metrics.decompose(**scene, object_id=ids.astype(float))
+
+
+def test_decompose_accepts_float32_passes_and_bootstrap(sims):
+    scene = {k: v.astype(np.float32) for k, v in sims.integrating_sphere(albedo=0.5).items()}
+    jack = metrics.decompose(**scene)
+    boot = metrics.decompose(**scene, resampling="bootstrap", resamples=300, rng_seed=1)
+    assert jack.indirect.energy_fraction.value == boot.indirect.energy_fraction.value
+    assert boot.indirect.energy_fraction.contains(0.5)
+    assert boot.parameters["resampling"] == "bootstrap" and boot.parameters["rng_seed"] == 1
+    assert jack.reference.dtype == np.float64
+
+
+def test_component_diverging_map_is_symmetric_and_recorded(sims):
+    scene = sims.sphere_above_plane(size=24)
+    shadow = scene.pop("shadow")
+    d = metrics.decompose(**scene)
+    picture = d.shadowing.diverging_map()
+    assert picture.image.shape == (24, 24, 3) and picture.image.dtype == np.uint8
+    assert picture.vmin == -picture.vmax
+    assert picture.vmax == pytest.approx(np.abs(metrics.luminance(d.shadowing.image)).max())
+    # shadowing is negative: blue in the shadow, white elsewhere
+    inside = picture.image[shadow].astype(int)
+    assert np.all(inside[:, 2] > inside[:, 0])
+    assert np.all(picture.image[~shadow] == 255)
+    assert math.isfinite(d.relmse)

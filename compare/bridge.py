@@ -18,7 +18,7 @@ from . import mapping
 from .scene import AreaLight, Object, Scene
 
 
-def sensor_dict(scene: Scene, mi, *, spp: int = 1, sampler: str = "independent", seed: int = 0) -> dict:
+def sensor_dict(scene: Scene, mi, *, spp: int = 1, sampler: str | dict = "independent", seed: int = 0) -> dict:
     """Mitsuba's ``perspective`` sensor for the scene camera, with a ``box`` filter.
 
     The box filter keeps each pixel's footprint exactly its own square (the
@@ -41,7 +41,7 @@ def sensor_dict(scene: Scene, mi, *, spp: int = 1, sampler: str = "independent",
             "pixel_format": "rgb",
             "component_format": "float32",
         },
-        "sampler": {"type": sampler, "sample_count": int(spp), "seed": int(seed)},
+        "sampler": dict(sampler) if isinstance(sampler, dict) else {"type": sampler, "sample_count": int(spp), "seed": int(seed)},
     }
 
 
@@ -82,7 +82,7 @@ def _analytic_shape(obj: Object, mi) -> dict:
 
 def to_mitsuba_dict(scene: Scene, mi, *, integrator: dict | None = None, spp: int | None = None,
                     seed: int = 0, analytic: bool = False, force_plugin: bool = False,
-                    sampler: str = "independent") -> dict:
+                    sampler: str | dict = "independent") -> dict:
     """The scene as a dict for ``mi.load_dict(d, optimize=False)``.
 
     Parameters
@@ -100,6 +100,8 @@ def to_mitsuba_dict(scene: Scene, mi, *, integrator: dict | None = None, spp: in
     force_plugin : bool
         Send every material through the ``lightgap_phong`` plugin, even
         purely diffuse ones.
+    sampler : str or dict
+        A sampler type (given ``spp`` and ``seed``), or a whole sampler dict.
 
     Notes
     -----

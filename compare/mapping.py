@@ -65,10 +65,15 @@ def area_emitter_dict(radiance) -> dict:
 
 
 def emitter_dict(light: Light, mi) -> dict | None:
-    """Mitsuba emitter for a light; ``None`` for area lights (they live on their shape).
+    """Mitsuba emitter for a light; ``None`` for area lights (they live on their shape) and dark lights.
 
+    A light whose intensity, irradiance or radiance is zero emits nothing and is
+    left out: Mitsuba's emitter sampling would otherwise spend samples on it.
     ``mi`` is the ``mitsuba`` module with a variant set (for transforms).
     """
+    power = getattr(light, "intensity", None) or getattr(light, "irradiance", None) or getattr(light, "radiance", None)
+    if power is not None and not any(float(x) > 0 for x in power):
+        return None
     if isinstance(light, PointLight):
         return {"type": "point", "position": [float(x) for x in light.position], "intensity": rgb(light.intensity)}
     if isinstance(light, SpotLight):

@@ -1,0 +1,626 @@
+"""The local renderer: visibility, interpolation, shading and the pixel filter, put together.
+
+One frame runs the stages of the lecture's pipeline:
+
+1. vertex stage (:mod:`~compare.local.vertices`): object → world → camera
+   space, normals by the normal matrix;
+2. coverage and depth test (:mod:`~compare.local.raycast`): the triangle
+   each sub-pixel sample sees, found by Mitsuba with the reference's own
+   triangles and rays;
+3. interpolation: perspective-correct barycentrics of each sample from the
+   camera-space triangle (below), then every varying interpolated with them;
+4. shading (:mod:`~compare.local.shading`) per triangle, vertex or sample;
+5. the pixel filter: a box, the mean of the pixel's samples, as Mitsuba's
+   ``box`` reconstruction filter.
+
+Perspective-correct barycentrics: for a sample direction d through the eye
+(camera space, eye at the origin) and a triangle p₀p₁p₂, the edge functions of
+homogeneous rasterisation are e₀ = d·(p₁×p₂), e₁ = d·(p₂×p₀), e₂ = d·(p₀×p₁),
+and λᵢ = eᵢ / (e₀ + e₁ + e₂). They are the barycentrics of the point where
+the ray meets the triangle's plane (each eᵢ is proportional to the volume of
+the tetrahedron from the eye to the opposite sub-triangle), which is what
+screen-space barycentrics divided by w and renormalised give in hardware.
+
+The stages that do not depend on the shading options (visibility, the
+geometric buffers, the shadow rays) run once per :class:`LocalRenderer` and
+are shared by all its frames.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..scene import Scene
+from .lights import LocalLight, ambient_radiance, local_lights
+from .options import SHADINGS, LocalRenderError, check_shading, check_spp, check_units
+from .raycast import NO_FACE, Raycaster
+from .shading import MaterialTable, Shaded, Shader, interpolate
+from .vertices import VertexBuffer
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class LocalImage:
+    """One local-illumination frame and its buffers.
+
+    Every image is H × W, float32, linear, in Mitsuba's units (W·m⁻²·sr⁻¹ per
+    RGB channel in ``physical`` units), and box-filtered like the reference:
+    each pixel is the mean over its ``spp`` sub-pixel samples, a sample that
+    sees the background counting 0 (except in ``emission``, where it sees the
+    ambient sky). The geometric buffers (``object_id``, ``depth``,
+    ``normal``, ``alpha``) do not depend on the shading options: frames of
+    one :class:`LocalRenderer` share the same arrays.
+
+    Attributes
+    ----------
+    total : ndarray, (H, W, 3)
+        ambient + diffuse + specular + emission.
+    ambient : ndarray, (H, W, 3)
+        ρ_a·L_a (unshadowed, even with ``shadows``), equal to
+        ``rho_a * L_a`` per channel.
+    diffuse, specular : ndarray, (H, W, 3)
+        The diffuse and specular terms summed over the lights.
+    emission : ndarray, (H, W, 3)
+        Emitters seen directly: emissive surfaces from their front side,
+        and the ambient sky L_a where a sample sees no surface (the
+        reference's ``constant`` emitter is visible to the camera too).
+    object_id : ndarray, (H, W) int32
+        0 for the background, i + 1 for ``scene.objects[i]``: the object
+        most of the pixel's samples see (ties: an object before the
+        background, then the smaller id).
+    depth : ndarray, (H, W) float32
+        Distance from the eye to the visible surface [m], the mean over the
+        pixel's samples with 0 for those that see no surface, like
+        Mitsuba's ``depth`` AOV, which measures from the near plane instead
+        (subtract near_clip/d_z per sample, d the camera-space ray).
+    normal : ndarray, (H, W, 3) float32
+        Shading normal (interpolated vertex normal, the face normal on
+        faceted meshes), camera space (+x left, +y up, +z forward), not
+        flipped toward the viewer; the mean of unit vectors, so shorter than
+        1 on silhouettes.
+    rho_a : ndarray, (H, W, 3) float32
+        Ambient reflectance ρ_a where the ambient term applies (0 on the
+        background and on one-sided surfaces seen from behind), filtered
+        and, for Gouraud, interpolated like the ambient term itself.
+    alpha : ndarray, (H, W) float32
+        Fraction of the pixel's samples that see a surface.
+    shading, units : str
+    shadows : bool
+    spp : int
+        Sub-pixel samples per pixel.
+    """
+
+    total: np.ndarray
+    ambient: np.ndarray
+    diffuse: np.ndarray
+    specular: np.ndarray
+    emission: np.ndarray
+    object_id: np.ndarray
+    depth: np.ndarray
+    normal: np.ndarray
+    rho_a: np.ndarray
+    alpha: np.ndarray
+    shading: str
+    units: str
+    shadows: bool
+    spp: int
+
+    def layers(self) -> dict[str, np.ndarray]:
+        """Every image by name (for an EXR writer): the radiance terms and the buffers."""
+        names = ("total", "ambient", "diffuse", "specular", "emission", "object_id", "depth", "normal", "rho_a", "alpha")
+        return {n: getattr(self, n) for n in names}
+
+
+def jit_mitsuba(mi=None):
+    """The ``mitsuba`` module with a JIT (LLVM or CUDA) variant set.
+
+    With ``mi`` None, Mitsuba's current variant is used, or chosen by
+    :func:`compare.variants.activate` if none is set yet.
+
+    Raises
+    ------
+    LocalRenderError
+        The variant is a scalar one: the local renderer runs vectorised only.
+    """
+    if mi is None:
+        import mitsuba as mi
+
+        if mi.variant() is None:
+            from .. import variants
+
+            variants.activate("auto")
+    variant = mi.variant()
+    if variant is None or not variant.startswith(("llvm_", "cuda_")):
+        raise LocalRenderError(
+            f"the local renderer needs an LLVM or CUDA Mitsuba variant, the current one is {variant!r}; "
+            "install libLLVM >= 17 (e.g. Debian's libllvm19) or use a GPU")
+    return mi
+
+
+#: Up to this many samples per pixel, the object-id vote runs unrolled in a Dr.Jit kernel.
+_UNROLLED_MAJORITY = 16
+_ID_LIMIT = 1 << 20  # object ids above this tie-break as if equal (far more objects than any scene has)
+
+
+def _majority_unrolled(mi, ids, spp: int):
+    """Per pixel, the id most of its ``spp`` samples carry (ties: non-zero first, then the smaller).
+
+    ``ids`` holds one id per sample, the samples of a pixel contiguous; every
+    candidate's count is unrolled (spp² comparisons), for the small sample
+    counts of the local renderer.
+    """
+    import drjit as dr
+
+    if spp == 1:
+        return mi.UInt32(ids)
+    base = dr.arange(mi.UInt32, dr.width(ids) // spp) * spp
+    cand = [dr.gather(mi.UInt32, ids, base + j) for j in range(spp)]
+    best, best_score = cand[0], mi.UInt32(0)
+    for j in range(spp):
+        count = mi.UInt32(0)
+        for k in range(spp):
+            count += dr.select(cand[j] == cand[k], 1, 0)
+        # count first, then an object over the background, then the smaller id
+        score = (count * (2 * _ID_LIMIT) + dr.select(cand[j] > 0, _ID_LIMIT, 0)
+                 + (_ID_LIMIT - 1 - dr.minimum(cand[j], _ID_LIMIT - 1)))
+        better = score > best_score
+        best = dr.select(better, cand[j], best)
+        best_score = dr.select(better, score, best_score)
+    return best
+
+
+def _majority(ids: np.ndarray) -> np.ndarray:
+    """The same vote as :func:`_majority_unrolled` for ids of shape (P, spp), by sorting each row."""
+    s = np.sort(ids.astype(np.int64), axis=1)
+    n, k = s.shape
+    col = np.broadcast_to(np.arange(k), s.shape)
+    new_run = np.ones(s.shape, dtype=bool)
+    new_run[:, 1:] = s[:, 1:] != s[:, :-1]
+    start = np.maximum.accumulate(np.where(new_run, col, 0), axis=1)
+    end_run = np.ones(s.shape, dtype=bool)
+    end_run[:, :-1] = new_run[:, 1:]
+    end = np.minimum.accumulate(np.where(end_run, col, k - 1)[:, ::-1], axis=1)[:, ::-1]
+    count = end - start + 1
+    limit = _ID_LIMIT
+    score = count * (2 * limit) + (s > 0) * limit + (limit - 1 - np.minimum(s, limit - 1))
+    return s[np.arange(n), np.argmax(score, axis=1)]
+
+
+class LocalRenderer:
+    """Local illumination of one scene: the frames of several shading options share their visibility.
+
+    Parameters
+    ----------
+    scene : Scene
+    spp : int, optional
+        Sub-pixel samples per pixel, a perfect square; defaults to
+        ``scene.render.local_spp``.
+    mi : module, optional
+        ``mitsuba`` with a JIT variant set (see :func:`jit_mitsuba`).
+    vertices : VertexBuffer, optional
+        The vertex stage's output; by default
+        ``VertexBuffer.from_scene(scene)``.
+
+    Notes
+    -----
+    The Dr.Jit arrays it holds belong to the Mitsuba variant active when it
+    was made; do not switch variants while using it.
+    """
+
+    def __init__(self, scene: Scene, *, spp: int | None = None, mi=None, vertices: VertexBuffer | None = None):
+        self.mi = mi = jit_mitsuba(mi)
+        self.scene = scene
+        self.camera = scene.camera
+        self.spp = check_spp(scene.render.local_spp if spp is None else spp)
+        self.vertices = vb = vertices if vertices is not None else VertexBuffer.from_scene(scene)
+        self.materials = MaterialTable.from_scene(scene)
+        self.lights: tuple[LocalLight, ...] = local_lights(scene)
+        self.ambient = ambient_radiance(scene)
+        self.raycaster = Raycaster(scene, mi)
+        if not np.array_equal(self.raycaster.face_offsets, vb.face_offsets):
+            raise LocalRenderError("the vertex buffer's faces do not match the scene's objects")
+
+        def vec3(a):
+            return mi.Vector3f(np.ascontiguousarray(np.asarray(a).T, dtype=np.float32))
+
+        self._positions = vec3(vb.positions)
+        self._normals = vec3(vb.normals)
+        self._faces = mi.Vector3u(np.ascontiguousarray(vb.faces.T, dtype=np.uint32))
+        self._face_normals = vec3(vb.face_normals)
+        self._centroids = vec3(vb.face_centroids)
+        om = self.materials.object_material
+        self._face_material = mi.UInt32(om[vb.face_object].astype(np.uint32))
+        self._vertex_material = mi.UInt32(om[vb.vertex_object].astype(np.uint32))
+        self._face_object = mi.UInt32(vb.face_object.astype(np.uint32))
+        # shared between frames, filled by the first one that needs them
+        self._seen = None
+        self._buffers: dict[str, np.ndarray] | None = None
+        self._visibility: dict[int, object] = {}
+        self._shaders: dict[str, Shader] = {}
+        self._stage_colours: dict[tuple[str, str, bool], Shaded] = {}
+
+    # ------------------------------------------------------------------ stages
+
+    def _shader(self, units: str) -> Shader:
+        if units not in self._shaders:
+            self._shaders[units] = Shader(self.mi, self.materials, self.lights, self.ambient, units)
+        return self._shaders[units]
+
+    def _fragments(self, face, d_cam=None, lam=None):
+        """Interpolation stage: perspective-correct barycentrics and the varyings of fragments.
+
+        Parameters
+        ----------
+        face : mitsuba.UInt32
+            Global face index of each fragment (:data:`NO_FACE`: none).
+        d_cam : mitsuba.Vector3f, optional
+            Camera-space direction of each fragment's ray; its barycentrics
+            come from the edge functions (module notes).
+        lam : list of 3 mitsuba.Float, optional
+            Barycentrics given directly instead of ``d_cam``.
+        """
+        import drjit as dr
+
+        mi = self.mi
+        valid = face != NO_FACE
+        fi = dr.select(valid, face, 0)
+        vidx = dr.gather(mi.Vector3u, self._faces, fi, valid)
+        corners = [vidx.x, vidx.y, vidx.z]
+        p = [dr.gather(mi.Vector3f, self._positions, c, valid) for c in corners]  # camera space
+        if lam is None:
+            e = [dr.dot(d_cam, dr.cross(p[1], p[2])), dr.dot(d_cam, dr.cross(p[2], p[0])),
+                 dr.dot(d_cam, dr.cross(p[0], p[1]))]  # homogeneous edge functions
+            total = e[0] + e[1] + e[2]
+            # perspective-correct barycentrics; Mitsuba found the hit inside the triangle, so only
+            # rounding can make one negative (or the sum vanish, for a ray in the triangle's plane)
+            e = [dr.mulsign(dr.maximum(dr.mulsign(x, total), 0.0), total) for x in e]
+            inv = dr.rcp(e[0] + e[1] + e[2])
+            ok = dr.isfinite(inv)
+            lam = [dr.select(ok, x * inv, 1.0 / 3.0) for x in e]
+        n = dr.normalize(interpolate([dr.gather(mi.Vector3f, self._normals, c, valid) for c in corners], lam))
+        return {
+            "valid": valid, "face": fi, "corners": corners, "lam": lam,
+            "p": interpolate(p, lam),  # camera space [m]
+            "n": n,  # interpolated shading normal, camera space
+            "material": dr.gather(mi.UInt32, self._face_material, fi, valid),
+        }
+
+    def _shade_fragments(self, frag, shading: str, units: str, per_light: bool) -> dict:
+        """The radiance terms of fragments for one shading frequency (Dr.Jit).
+
+        Returns a dict with ``ambient``, ``emission``, ``rho_a`` (Color3f) and
+        ``diffuse``, ``specular`` (lists of Color3f: one per light if
+        ``per_light``, else one summed over the lights, empty without lights).
+        """
+        import drjit as dr
+
+        mi = self.mi
+        valid = frag["valid"]
+        if shading == "phong":  # the reflection model per fragment
+            shaded = self._shader(units).shade(frag["p"], frag["n"], frag["material"], valid, per_light=per_light)
+
+            def at(x):
+                return x
+        elif shading == "gouraud":  # colours per vertex, interpolated with the perspective-correct barycentrics
+            shaded = self._colours_at("gouraud", units, per_light)
+            corners, lam = frag["corners"], frag["lam"]
+
+            def at(x):
+                return interpolate([dr.gather(mi.Color3f, x, c, valid) for c in corners], lam)
+        else:  # one colour per triangle
+            shaded = self._colours_at("flat", units, per_light)
+
+            def at(x):
+                return dr.gather(mi.Color3f, x, frag["face"], valid)
+
+        return {"ambient": at(shaded.ambient), "emission": at(shaded.emission), "rho_a": at(shaded.ambient_reflectance),
+                "diffuse": [at(x) for x in shaded.diffuse], "specular": [at(x) for x in shaded.specular]}
+
+    def _colours_at(self, kind: str, units: str, per_light: bool) -> Shaded:
+        """Flat (per face) or Gouraud (per vertex) colours, evaluated once per option set."""
+        import drjit as dr
+
+        key = (kind, units, per_light)
+        if key not in self._stage_colours:
+            mi = self.mi
+            shader = self._shader(units)
+            if kind == "flat":
+                p, n, mat = self._centroids, self._face_normals, self._face_material
+            else:
+                p, n, mat = self._positions, self._normals, self._vertex_material
+            shaded = shader.shade(p, n, mat, dr.full(mi.Bool, True, dr.width(mat)), per_light=per_light)
+            dr.eval(shaded)
+            self._stage_colours[key] = shaded
+        return self._stage_colours[key]
+
+    def _light_visible(self, light: LocalLight, frag):
+        """Shadow ray of every sample toward ``light`` (world space): True where nothing blocks it."""
+        import drjit as dr
+
+        mi = self.mi
+        m = self.camera.world_from_camera
+        left, up, fwd = (mi.ScalarVector3f(*m[:3, c]) for c in range(3))
+        eye = mi.ScalarPoint3f(*m[:3, 3])
+        p, valid = frag["p"], frag["valid"]
+        p_w = eye + left * p.x + up * p.y + fwd * p.z  # world space
+        ng = dr.gather(mi.Vector3f, self._face_normals, frag["face"], valid)
+        ng_w = left * ng.x + up * ng.y + fwd * ng.z  # geometric normal, world space
+        # Mitsuba's Interaction::offset_p: leave the surface along the geometric normal
+        mag = (1.0 + dr.maximum(dr.maximum(dr.abs(p_w.x), dr.abs(p_w.y)), dr.abs(p_w.z))) * mi.math.RayEpsilon
+        if light.kind == "directional":
+            d = -mi.ScalarVector3f(*light.world_direction)
+            o = p_w + ng_w * dr.mulsign(mag, dr.dot(ng_w, d))
+            return valid & ~self.raycaster.occluded(o, mi.Vector3f(d), mi.Float(np.inf), valid)
+        target = mi.ScalarPoint3f(*light.world_position)
+        o = p_w + ng_w * dr.mulsign(mag, dr.dot(ng_w, target - p_w))
+        to = target - o
+        dist = dr.norm(to)
+        d = to / dist
+        maxt = dist * (1.0 - mi.math.ShadowEpsilon)
+        if light.kind != "area":
+            return valid & ~self.raycaster.occluded(o, d, maxt, valid)
+        # area light as a point at its centre: reaching the emitter itself counts as reaching the light
+        hit = self.raycaster.first_face(o, d, maxt, valid)
+        lo, hi = (int(x) for x in self.raycaster.face_offsets[light.object_index:light.object_index + 2])
+        return valid & ((hit == NO_FACE) | ((hit >= lo) & (hit < hi)))
+
+    # ------------------------------------------------------------------ frames
+
+    def render(self, *, shading: str = "phong", units: str = "physical", shadows: bool = False) -> LocalImage:
+        """Render one frame.
+
+        Parameters
+        ----------
+        shading : str
+            ``"flat"``, ``"gouraud"`` or ``"phong"`` (:data:`~compare.local.options.SHADINGS`).
+        units : str
+            ``"physical"`` or ``"classic"`` (:data:`~compare.local.options.UNITS`).
+        shadows : bool
+            Multiply each point, spot, directional and area-as-point light
+            by a hard shadow ray from the sample's surface point; the ambient
+            term stays unshadowed. Not local illumination: it only splits
+            the gap (DESIGN.md §4).
+
+        Returns
+        -------
+        LocalImage
+
+        Notes
+        -----
+        The first frame casts the primary rays, one lane per sample, and
+        keeps the face each sample sees (and, with ``shadows``, each light's
+        shadow test) for later frames. The frame itself is one kernel: each
+        lane is a pixel and loops over its ``spp`` samples, accumulating the
+        box filter in registers.
+        """
+        import drjit as dr
+
+        mi = self.mi
+        shading = check_shading(shading)
+        units = check_units(units)
+        shadows = bool(shadows)
+        cam, spp = self.camera, self.spp
+        n_pix = cam.width * cam.height
+        first = self._buffers is None
+        if self._seen is None:
+            self._cast_primary_rays()
+        new_vis = {}
+        if shadows:
+            for light in self.lights:
+                if light.index not in self._visibility:
+                    new_vis[light.index] = dr.zeros(mi.UInt32, n_pix * spp)
+        self._shader(units)  # its arrays and the colours below exist before the frame's kernel records
+        if shading != "phong":
+            self._colours_at(shading, units, shadows)
+        names = ["ambient", "diffuse", "specular", "emission", "rho_a"] + (["alpha", "depth", "normal"] if first else [])
+        colour_names = {"ambient", "diffuse", "specular", "emission", "rho_a"}
+        acc0 = [dr.zeros(mi.Color3f if n in colour_names else mi.Vector3f if n == "normal" else mi.Float, n_pix)
+                for n in names]
+        pixel = dr.arange(mi.UInt32, n_pix)
+        sky = mi.ScalarColor3f(*self.ambient)  # the ambient light seen directly, where no surface is
+
+        def sample(j):
+            """Everything sample j of every pixel contributes."""
+            index = pixel * spp + j
+            ray, d_cam = self.raycaster.rays(spp, index)
+            face = dr.gather(mi.UInt32, self._seen, index)
+            frag = self._fragments(face, d_cam)
+            valid = frag["valid"]
+            terms = self._shade_fragments(frag, shading, units, per_light=shadows)
+            diffuse, specular = mi.Color3f(0.0), mi.Color3f(0.0)
+            if shadows:
+                for light, dl, sl in zip(self.lights, terms["diffuse"], terms["specular"]):
+                    if light.index in new_vis:
+                        vis = self._light_visible(light, frag)
+                        dr.scatter(new_vis[light.index], dr.select(vis, mi.UInt32(1), mi.UInt32(0)), index)
+                    else:
+                        vis = dr.gather(mi.UInt32, self._visibility[light.index], index) != 0
+                    diffuse += dr.select(vis, dl, 0.0)
+                    specular += dr.select(vis, sl, 0.0)
+            elif self.lights:
+                diffuse, specular = terms["diffuse"][0], terms["specular"][0]
+
+            def keep(x):
+                return dr.select(valid, x, 0.0)
+
+            out = {"ambient": keep(terms["ambient"]), "diffuse": keep(diffuse), "specular": keep(specular),
+                   "emission": dr.select(valid, terms["emission"], sky), "rho_a": keep(terms["rho_a"])}
+            if first:
+                out["alpha"] = dr.select(valid, 1.0, 0.0)
+                out["depth"] = keep(dr.norm(frag["p"]))
+                out["normal"] = dr.select(valid, frag["n"], 0.0)
+            return [out[n] for n in names]
+
+        def body(j, *acc):
+            return (j + 1, *[a + x for a, x in zip(acc, sample(j))])
+
+        _, *acc = dr.while_loop((dr.zeros(mi.UInt32, n_pix), *acc0), lambda j, *acc: j < spp, body,
+                                label="lightgap-local-frame")
+        # the box filter: the mean over the pixel's samples
+        acc = [a * (1.0 / spp) for a in acc]
+        dr.eval(acc, *new_vis.values())  # one kernel: interpolation, shading, shadow rays, filter
+        self._visibility.update(new_vis)
+        h, w = cam.height, cam.width
+        images = {}
+        for n, a in zip(names, acc):
+            if isinstance(a, mi.Float):
+                images[n] = _frozen(a.numpy().reshape(h, w))
+            else:
+                out = np.empty((h * w, 3), dtype=np.float32)
+                for k in range(3):
+                    out[:, k] = a[k].numpy()
+                images[n] = _frozen(out.reshape(h, w, 3))
+        if first:
+            self._buffers = {"object_id": _frozen(self._pixel_ids()),
+                             **{k: images[k] for k in ("depth", "normal", "alpha")}}
+        total = images["ambient"] + images["diffuse"] + images["specular"] + images["emission"]
+        return LocalImage(total=_frozen(total), **{k: images[k] for k in ("ambient", "diffuse", "specular", "emission", "rho_a")},
+                          **self._buffers, shading=shading, units=units, shadows=shadows, spp=spp)
+
+    def _pixel_ids(self) -> np.ndarray:
+        """Object id of every pixel (H, W) int32, from the faces its samples see."""
+        import drjit as dr
+
+        mi, spp = self.mi, self.spp
+        seen = self._seen != NO_FACE
+        ids = dr.select(seen, dr.gather(mi.UInt32, self._face_object, self._seen, seen) + 1, 0)
+        if spp <= _UNROLLED_MAJORITY:
+            out = _majority_unrolled(mi, ids, spp).numpy()
+        else:
+            out = _majority(ids.numpy().reshape(-1, spp))
+        return out.astype(np.int32).reshape(self.camera.height, self.camera.width)
+
+    def _cast_primary_rays(self) -> None:
+        """Coverage and depth test: the face every sub-pixel sample sees (one kernel, all samples)."""
+        import drjit as dr
+
+        ray, _ = self.raycaster.rays(self.spp)
+        face = self.raycaster.first_face_of(ray)
+        dr.eval(face)
+        self._seen = face
+
+    def reset(self) -> None:
+        """Forget what frames share (visibility, shadow tests, per-vertex and per-face colours).
+
+        The next frame then recomputes everything, as a renderer made anew
+        would (without rebuilding the vertex stage and Mitsuba's BVH): what
+        a benchmark of whole frames needs.
+        """
+        self._seen = None
+        self._buffers = None
+        self._visibility.clear()
+        self._stage_colours.clear()
+
+    # ------------------------------------------------------------------ inspection
+
+    def faces_seen(self) -> np.ndarray:
+        """Global face index each sub-pixel sample sees, shape (H, W, spp) int64, −1 for the background.
+
+        Faces index :attr:`vertices` (``vertices.face_object`` gives the
+        object). Casts the primary rays if no frame has been rendered yet.
+        """
+        import drjit as dr
+
+        cam, spp = self.camera, self.spp
+        if self._seen is None:
+            self._cast_primary_rays()
+        f = self._seen.numpy().astype(np.int64)
+        f[f == NO_FACE] = -1
+        return f.reshape(cam.height, cam.width, spp)
+
+    def shade_fragments(self, faces, barycentrics, *, shading: str = "phong", units: str = "physical") -> dict[str, np.ndarray]:
+        """The radiance terms of arbitrary fragments, through the same stages as a frame (no shadows).
+
+        Parameters
+        ----------
+        faces : array_like, (N,) int
+            Global face indices (into :attr:`vertices`).
+        barycentrics : array_like, (N, 3)
+            Barycentric coordinates (λ₀, λ₁, λ₂) of each fragment in its face.
+        shading, units : str
+            As for :meth:`render`.
+
+        Returns
+        -------
+        dict
+            ``ambient``, ``diffuse``, ``specular``, ``emission``, ``rho_a``:
+            (N, 3) float32 arrays (radiance terms summed over the lights).
+        """
+        import drjit as dr
+
+        mi = self.mi
+        shading, units = check_shading(shading), check_units(units)
+        faces = np.asarray(faces, dtype=np.int64).reshape(-1)
+        lam_np = np.asarray(barycentrics, dtype=np.float32).reshape(-1, 3)
+        if lam_np.shape[0] != faces.shape[0]:
+            raise LocalRenderError(f"{faces.shape[0]} faces but {lam_np.shape[0]} barycentric triples")
+        if faces.size and (faces.min() < 0 or faces.max() >= self.vertices.face_count):
+            raise LocalRenderError(f"face indices must lie in [0, {self.vertices.face_count - 1}]")
+        frag = self._fragments(mi.UInt32(faces.astype(np.uint32)), lam=[mi.Float(np.ascontiguousarray(lam_np[:, k])) for k in range(3)])
+        self._shader(units)
+        if shading != "phong":
+            self._colours_at(shading, units, False)
+        terms = self._shade_fragments(frag, shading, units, per_light=False)
+        zero = mi.Color3f(0.0)
+        out = {"ambient": terms["ambient"], "diffuse": terms["diffuse"][0] if terms["diffuse"] else zero,
+               "specular": terms["specular"][0] if terms["specular"] else zero, "emission": terms["emission"], "rho_a": terms["rho_a"]}
+        out = {k: v + dr.zeros(mi.Color3f, faces.shape[0]) for k, v in out.items()}
+        dr.eval(out)
+        return {k: np.stack([v.x.numpy(), v.y.numpy(), v.z.numpy()], -1).astype(np.float32) for k, v in out.items()}
+
+
+def render_local(scene: Scene, *, shading: str = "phong", units: str = "physical", shadows: bool = False,
+                 spp: int | None = None, mi=None) -> LocalImage:
+    """Render ``scene`` with local illumination (one frame; see :class:`LocalRenderer`).
+
+    Parameters
+    ----------
+    scene : Scene
+    shading : {"flat", "gouraud", "phong"}
+    units : {"physical", "classic"}
+    shadows : bool
+        Hard shadow rays for point, spot, directional and area-as-point
+        lights (ambient unshadowed); only to split the gap.
+    spp : int, optional
+        Sub-pixel samples per pixel (a perfect square); defaults to
+        ``scene.render.local_spp``.
+    mi : module, optional
+        ``mitsuba`` with a JIT variant set.
+
+    Returns
+    -------
+    LocalImage
+    """
+    return LocalRenderer(scene, spp=spp, mi=mi).render(shading=shading, units=units, shadows=shadows)
+
+
+def render_local_set(scene: Scene, *, shadings=tuple(SHADINGS), shadows=(False, True), units: str = "physical",
+                     spp: int | None = None, mi=None) -> dict[tuple[str, bool], LocalImage]:
+    """Several frames of ``scene`` sharing one visibility pass (and one set of shadow rays).
+
+    Parameters
+    ----------
+    shadings : sequence of str
+        Shading frequencies to render.
+    shadows : sequence of bool
+        For each shading, a frame without (False) and/or with (True) shadow rays.
+    units, spp, mi
+        As for :func:`render_local`.
+
+    Returns
+    -------
+    dict
+        ``{(shading, shadows): LocalImage}``, in the order asked for.
+    """
+    shadings = [check_shading(s) for s in shadings]
+    if not shadings or not len(shadows):
+        raise LocalRenderError("render_local_set needs at least one shading and one shadows value")
+    renderer = LocalRenderer(scene, spp=spp, mi=mi)
+    return {(s, bool(sh)): renderer.render(shading=s, units=units, shadows=bool(sh)) for s in shadings for sh in shadows}

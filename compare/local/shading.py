@@ -1,0 +1,213 @@
+"""The shader: the reflection model at a point, and the three shading frequencies.
+
+The shader knows nothing of triangles; it takes camera-space points, normals
+and material indices and returns radiance terms. The frequencies decide where
+it runs:
+
+=========  ======================================================  =================================
+shading    where the reflection model is evaluated                 what is interpolated (per sample)
+=========  ======================================================  =================================
+flat       once per triangle: face normal (v₂−v₁)×(v₃−v₁) at the   nothing: the colour is constant
+           centroid, viewer and lights seen from the centroid
+gouraud    once per vertex: vertex normal and position             the colours (perspective-correct)
+phong      once per sample: interpolated, renormalised normal and  normal and position
+           interpolated position
+=========  ======================================================  =================================
+
+Sidedness (Mitsuba's convention, the reference's ``diffuse``/``twosided``
+and area emitters): with v the unit direction to the eye and n the normal
+the shader gets, a point is *seen from the front* when n·v > 0. A one-sided
+material seen from behind reflects nothing, ambient included: Mitsuba's
+one-sided BSDFs return 0 for a back-facing ω_i, so the reference's constant
+emitter leaves such points black too. A two-sided material flips n toward the
+viewer. Emission (an ``area`` emitter) is seen from the front only, for both
+kinds of material. A light contributes only where l·n > 0 with the (flipped)
+normal, for the specular term too.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..scene import Scene
+from .lights import LocalLight, incident
+from .reflection import diffuse_lobe, specular_lobe
+
+
+@dataclass(frozen=True, eq=False)
+class MaterialTable:
+    """The scene's materials as arrays, one row per material used by an object.
+
+    Attributes
+    ----------
+    names : tuple of str
+    rho_a, rho_d, rho_s : ndarray, (M, 3)
+        Ambient reflectance, diffuse albedo, specular albedo (per channel, [0, 1]).
+    exponent : ndarray, (M,)
+        Phong / Blinn-Phong exponent n.
+    blinn : ndarray, (M,) bool
+        Blinn-Phong (True) or Phong (False) lobe.
+    two_sided : ndarray, (M,) bool
+    emission : ndarray, (M, 3)
+        Radiance of the front side [W·m⁻²·sr⁻¹] (0 for non-emissive materials).
+    object_material : ndarray, (O,) int32
+        Row of each object of the scene.
+    """
+
+    names: tuple[str, ...]
+    rho_a: np.ndarray
+    rho_d: np.ndarray
+    rho_s: np.ndarray
+    exponent: np.ndarray
+    blinn: np.ndarray
+    two_sided: np.ndarray
+    emission: np.ndarray
+    object_material: np.ndarray
+
+    @property
+    def models(self) -> frozenset:
+        """The reflection models that some material with a specular term uses."""
+        has_spec = (self.rho_s > 0).any(axis=1)
+        return frozenset("blinn-phong" if b else "phong" for b, s in zip(self.blinn, has_spec) if s)
+
+    @classmethod
+    def from_scene(cls, scene: Scene) -> "MaterialTable":
+        names = tuple(dict.fromkeys(o.material for o in scene.objects))
+        mats = [scene.materials[n] for n in names]
+        return cls(
+            names=names,
+            rho_a=np.array([m.rho_a for m in mats], dtype=np.float64).reshape(-1, 3),
+            rho_d=np.array([m.rho_d for m in mats], dtype=np.float64).reshape(-1, 3),
+            rho_s=np.array([m.rho_s for m in mats], dtype=np.float64).reshape(-1, 3),
+            exponent=np.array([m.exponent for m in mats], dtype=np.float64),
+            blinn=np.array([m.model == "blinn-phong" for m in mats], dtype=bool),
+            two_sided=np.array([m.two_sided for m in mats], dtype=bool),
+            emission=np.array([m.emission if m.is_emissive else (0.0, 0.0, 0.0) for m in mats],
+                              dtype=np.float64).reshape(-1, 3),
+            object_material=np.array([names.index(o.material) for o in scene.objects], dtype=np.int32),
+        )
+
+
+@dataclass(eq=False)
+class Shaded:
+    """Radiance terms at shaded points (Dr.Jit ``Color3f`` arrays).
+
+    ``diffuse`` and ``specular`` hold one entry per light of ``lights`` (in
+    that order) when the shader was asked for them per light, else a single
+    entry summed over the lights; both are empty in a scene without lights.
+    """
+
+    ambient_reflectance: object
+    ambient: object
+    emission: object
+    diffuse: list = field(default_factory=list)
+    specular: list = field(default_factory=list)
+
+
+class Shader:
+    """The reflection model of one scene, ready to run on Dr.Jit arrays.
+
+    Parameters
+    ----------
+    mi : module
+        ``mitsuba`` with a JIT variant set.
+    materials : MaterialTable
+    lights : tuple of LocalLight
+        The scene's non-ambient lights, camera space.
+    ambient : ndarray, (3,)
+        Total ambient radiance L_a [W·m⁻²·sr⁻¹].
+    units : str
+        ``"physical"`` or ``"classic"``.
+    """
+
+    def __init__(self, mi, materials: MaterialTable, lights: tuple[LocalLight, ...], ambient: np.ndarray, units: str):
+        self.mi = mi
+        self.materials = materials
+        self.lights = lights
+        self.ambient_radiance = np.asarray(ambient, dtype=np.float64)
+        self.units = units
+        self.models = materials.models
+        m = materials
+        self._rho_a = mi.Color3f(np.ascontiguousarray(m.rho_a.T, dtype=np.float32))
+        self._rho_d = mi.Color3f(np.ascontiguousarray(m.rho_d.T, dtype=np.float32))
+        self._rho_s = mi.Color3f(np.ascontiguousarray(m.rho_s.T, dtype=np.float32))
+        self._emission = mi.Color3f(np.ascontiguousarray(m.emission.T, dtype=np.float32))
+        self._exponent = mi.Float(m.exponent.astype(np.float32))
+        self._blinn = mi.Bool(m.blinn)
+        self._two_sided = mi.Bool(m.two_sided)
+        self._any_two_sided = bool(m.two_sided.any())
+        self._any_emission = bool((m.emission > 0).any())
+
+    def shade(self, p, n, material, active, *, per_light: bool) -> Shaded:
+        """Evaluate the reflection model at camera-space points.
+
+        Parameters
+        ----------
+        p : mitsuba.Vector3f
+            Shaded points, camera space [m] (the eye at the origin).
+        n : mitsuba.Vector3f
+            Unit normals, camera space, as the mesh orients them.
+        material : mitsuba.UInt32
+            Row of :class:`MaterialTable` of each point.
+        active : mitsuba.Bool
+            Points to shade; the others get 0.
+        per_light : bool
+            Keep the diffuse and specular terms of each light apart (to
+            multiply them by a shadow test later).
+        """
+        import drjit as dr
+
+        mi = self.mi
+        v = dr.normalize(-p)  # toward the eye, camera space
+        cos_v = dr.dot(n, v)
+        front = cos_v > 0
+        if self._any_two_sided:
+            two = dr.gather(mi.Bool, self._two_sided, material, active)
+            n = dr.select(two & ~front, -n, n)  # two-sided: the normal flipped toward the viewer
+            seen = active & (front | two)
+        else:
+            seen = active & front
+        zero = mi.Color3f(0.0)
+        rho_a = dr.gather(mi.Color3f, self._rho_a, material, seen)
+        out = Shaded(ambient_reflectance=rho_a, ambient=rho_a * mi.ScalarColor3f(*self.ambient_radiance),
+                     emission=dr.gather(mi.Color3f, self._emission, material, active & front)
+                     if self._any_emission else zero)
+        if not self.lights:
+            return out
+        rho_d = dr.gather(mi.Color3f, self._rho_d, material, seen)
+        has_spec = bool(self.models)
+        if has_spec:
+            rho_s = dr.gather(mi.Color3f, self._rho_s, material, seen)
+            exponent = dr.gather(mi.Float, self._exponent, material, seen)
+            blinn = dr.gather(mi.Bool, self._blinn, material, seen)
+        physical = self.units == "physical"
+        kd = diffuse_lobe(self.units)
+        diff_sum, spec_sum = mi.Color3f(0.0), mi.Color3f(0.0)
+        for light in self.lights:
+            l, value, _ = incident(mi, light, p, self.units)
+            cos_l = dr.dot(n, l)
+            lit = seen & (cos_l > 0)  # no light from behind the surface
+            # physical: f·E·(l·n); classic: k_d (l·n) L and k_s (·)ⁿ L
+            diff = dr.select(lit, rho_d * (value * (kd * cos_l)), 0.0)
+            if has_spec:
+                lobe = specular_lobe(n, l, v, exponent, blinn, self.units, self.models)
+                spec = dr.select(lit, rho_s * (value * (lobe * cos_l if physical else lobe)), 0.0)
+            else:
+                spec = zero
+            if per_light:
+                out.diffuse.append(diff)
+                out.specular.append(spec)
+            else:
+                diff_sum += diff
+                spec_sum += spec
+        if not per_light:
+            out.diffuse.append(diff_sum)
+            out.specular.append(spec_sum)
+        return out
+
+
+def interpolate(values, lam):
+    """Σ_i λ_i·values_i for three corner values and perspective-correct barycentrics λ."""
+    return values[0] * lam[0] + values[1] * lam[1] + values[2] * lam[2]

@@ -10,8 +10,7 @@ import tomli_w
 
 from compare.cli import main
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scene"))
-from helpers import base_scene  # noqa: E402
+from tests.scene.helpers import base_scene
 
 ROOT = Path(__file__).resolve().parents[2]
 

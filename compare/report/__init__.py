@@ -1,0 +1,296 @@
+"""The HTML report of a batch: an index of scenes × metrics and one interactive page per scene.
+
+Everything is self-contained and works from ``file://`` without a network:
+the pages inline their CSS and JavaScript (``static/``), charts are inline
+SVG (:mod:`.charts`), thumbnails are sibling PNG files (:mod:`.pictures`), and the float data of the
+viewer is a sibling ``.js`` file per sweep point (loaded by a ``<script>``
+tag: ``fetch()`` of local files fails under ``file://``) holding every layer
+as base64 little-endian Float32 (radiance, depth), Float16 (standard errors,
+normals) or Uint32 (object ids).
+
+Every text that comes from a scene file (description, names, sweep labels)
+is HTML-escaped (Jinja2 autoescape, :func:`html.escape` in the SVG); JSON
+inside ``<script>`` is escaped with :func:`script_json` so that no
+``</script>`` can end it.
+
+Display model (stated on every page, the same in Python and in the viewer):
+radiance × 2^exposure → tone mapper (clip, Reinhard x/(1+x), or ACES:
+Narkowicz's fit on 0.6·x, as :class:`compare.metrics.DisplayModel`) → sRGB
+transfer function (IEC 61966-2-1) → 8 bits. Thumbnails use ACES and an
+automatic exposure that maps the 99th percentile of the global image's
+luminance to 1. Signed layers (gaps) show the Rec. 709 luminance through a
+blue–white–red map symmetric about 0; standard errors and depth through
+magma (:mod:`compare.metrics.colourmaps`).
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+from importlib import resources
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+from ..exr import write_bytes_atomic, write_text_atomic
+from ..pipeline import GAP_COMPONENTS, KEY_METRICS, SceneResult, layer_order
+from .charts import _fmt, _pct, convergence_plot, gap_chart, line_plot
+from .pictures import (_PALETTE, TONE_MAPPERS, _colour_tables, data_script, display_ranges, encode_png,
+                       layer_picture, script_json, viewer_data)
+
+__all__ = ["write_report", "write_scene_page", "write_index", "report_source_digest", "script_json", "encode_png",
+           "gap_chart", "line_plot", "convergence_plot", "layer_picture", "viewer_data", "display_ranges"]
+
+#: Short names of the key metrics in the index table.
+METRIC_TITLES = {
+    "gap.total": "total gap", "gap.shadowing": "shadowing", "gap.light_shape": "light shape",
+    "gap.indirect": "indirect", "ambient_fit": "ambient fit", "relmse": "relMSE", "flip_hdr": "HDR-FLIP",
+    "energy_ratio": "energy ratio",
+}
+METRIC_HELP = {
+    "gap.total": "Σ Y(G − L) / Σ Y(G): share of the reference's energy that local illumination misses",
+    "gap.shadowing": "Σ Y(Lv − L) / Σ Y(G): light the local model adds where lights are occluded",
+    "gap.light_shape": "Σ Y(D − Lv) / Σ Y(G): soft shadows and area-light shape",
+    "gap.indirect": "Σ Y(G − D) / Σ Y(G): interreflection, colour bleeding",
+    "ambient_fit": "luminance of the best constant ambient radiance c, argmin ‖L + c·ρa − G‖ [W·m⁻²·sr⁻¹]",
+    "relmse": "relative MSE of the local image against the global reference (noise-corrected)",
+    "flip_hdr": "HDR-FLIP of the local image against the global reference",
+    "energy_ratio": "Σ Y(local) / Σ Y(global)",
+}
+
+
+# --------------------------------------------------------------------------- pages
+
+
+@functools.lru_cache(maxsize=1)
+def _templates():
+    """The Jinja2 environment (autoescape on), compiled once per process (a memo, never mutated after)."""
+    import jinja2
+
+    env = jinja2.Environment(loader=jinja2.PackageLoader("compare.report", "templates"),
+                             autoescape=True, trim_blocks=True, lstrip_blocks=True,
+                             undefined=jinja2.StrictUndefined)
+    env.filters["fmt"] = _fmt
+    env.filters["pct"] = _pct
+    env.filters["script_json"] = lambda v: __import__("markupsafe").Markup(script_json(v))
+    return env
+
+
+def _static(name: str) -> str:
+    return resources.files("compare.report").joinpath("static", name).read_text(encoding="utf-8")
+
+
+def _inline_static(name: str):
+    from markupsafe import Markup
+
+    text = _static(name)
+    # inline code must not contain an end tag of its element
+    if "</script" in text.lower() or "</style" in text.lower():
+        raise ValueError(f"static/{name} contains an end tag and cannot be inlined")
+    return Markup(text)
+
+
+def report_source_digest() -> str:
+    """Hash of the templates and static files (a changed report regenerates every page)."""
+    h = hashlib.sha256()
+    for module in sorted(Path(__file__).parent.glob("*.py")):
+        h.update(module.read_bytes())
+    base = resources.files("compare.report")
+    for folder in ("templates", "static"):
+        for item in sorted(base.joinpath(folder).iterdir(), key=lambda p: p.name):
+            if item.is_file():
+                h.update(item.name.encode())
+                h.update(item.read_bytes())
+    return h.hexdigest()
+
+
+def _metric_value(m: Mapping[str, Any], name: str) -> Any:
+    e = m.get(name)
+    return e.get("value") if isinstance(e, Mapping) else (e if isinstance(e, (int, float)) else None)
+
+
+def _ordered_metrics(metrics: Mapping[str, Any]) -> list[str]:
+    first = [k for k in KEY_METRICS if k in metrics]
+    gaps = [k for k in metrics if k.startswith(("gap.", "ambient_fit")) and k not in first]
+    return first + gaps + sorted(k for k in metrics if k not in first and k not in gaps)
+
+
+def _scalar_metrics(points: Sequence[Mapping[str, Any]]) -> list[str]:
+    names: list[str] = []
+    for p in points:
+        for k, v in p["metrics"].items():
+            if isinstance(v, Mapping) and isinstance(v.get("value"), (int, float)) and k not in names:
+                names.append(k)
+    return [k for k in _ordered_metrics({k: None for k in names})]
+
+
+def sweep_plots(points: Sequence[Mapping[str, Any]]) -> list[str]:
+    """One SVG per metric: its value (and CI) at each sweep point."""
+    if len(points) < 2:
+        return []
+    sweeps = [p.get("sweep") or {} for p in points]
+    xs = [s.get("value") for s in sweeps]
+    key = sweeps[0].get("key", "")
+    xlabel = key if isinstance(key, str) else ", ".join(map(str, key))
+    labels = [p["label"] for p in points]
+    plots = []
+    for name in _scalar_metrics(points):
+        ys, lo, hi = [], [], []
+        for p in points:
+            e = p["metrics"].get(name) or {}
+            ys.append(e.get("value"))
+            lo.append(e.get("ci_low"))
+            hi.append(e.get("ci_high"))
+        plots.append(line_plot(METRIC_TITLES.get(name, name), xs, labels, ys, lo, hi, xlabel=xlabel))
+    return plots
+
+
+def _thumbs(folder: Path, stem: str, result: SceneResult, display: Mapping[str, Any]) -> dict[str, str]:
+    out = {}
+    for name in layer_order(result.layers):
+        rel = f"thumbs/{stem}/{name}.png"
+        write_bytes_atomic(folder / rel, encode_png(layer_picture(name, result.layers[name], display)), durable=False)
+        out[name] = rel
+    return out
+
+
+def write_scene_page(out: Path, name: str, items: Sequence[tuple[Any, SceneResult]], *,
+                     failures: Sequence[Any] = (), settings: Mapping[str, Any] | None = None) -> Path:
+    """Write ``out/NAME/index.html``, its thumbnails and the viewer's data files.
+
+    Parameters
+    ----------
+    out : Path
+        The batch's output folder.
+    name : str
+        Scene name (the folder).
+    items : sequence of (entry, SceneResult)
+        The finished sweep points, in order (an entry has ``stem``, ``label``,
+        ``source``, ``description``, ``sweep``).
+    failures : sequence of entries with ``reason``
+        Sweep points that failed.
+    """
+    folder = out / name
+    points = []
+    for entry, result in items:
+        display = display_ranges(result.layers)
+        thumbs = _thumbs(folder, entry.stem, result, display)
+        data = viewer_data(result, display)
+        data_rel = f"data/{entry.stem}.js"
+        write_text_atomic(folder / data_rel, data_script(entry.stem, data), durable=False)
+        points.append({
+            "stem": entry.stem, "label": entry.label, "sweep": entry.sweep, "data": data_rel,
+            "metrics": result.metrics, "objects": result.objects, "thumbs": thumbs,
+            "metric_names": _ordered_metrics(result.metrics),
+            "layers": layer_order(result.layers), "display": display,
+            "metadata": result.metadata, "convergence_svg": convergence_plot(result.convergence),
+            "gap_svg": gap_chart(result.metrics, result.objects),
+            "width": data["width"], "height": data["height"],
+        })
+    first = items[0][0] if items else None
+    meta = {
+        "scene": name,
+        "points": [{"stem": p["stem"], "label": p["label"], "data": p["data"], "layers": p["layers"],
+                    "display": p["display"], "width": p["width"], "height": p["height"]} for p in points],
+        "colourmaps": dict(_colour_tables()),
+        "palette": _PALETTE.tolist(),
+        "tone_mappers": list(TONE_MAPPERS),
+    }
+    from markupsafe import Markup
+
+    page = _templates().get_template("scene.html.j2").render(
+        name=name, description=getattr(first, "description", "") if first else "",
+        source=getattr(first, "source", "") if first else "", points=points,
+        plots=[Markup(s) for s in sweep_plots(points)], failures=list(failures), meta=meta,
+        settings=settings or {}, metric_titles=METRIC_TITLES, metric_help=METRIC_HELP, gap_components=("gap.total",) + GAP_COMPONENTS,
+        markup=Markup, css=_inline_static("report.css"), js=_inline_static("viewer.js"),
+        key_metrics=KEY_METRICS,
+    )
+    path = folder / "index.html"
+    write_text_atomic(path, page)
+    return path
+
+
+def write_index(out: Path, rows: Sequence[Mapping[str, Any]], *, settings: Mapping[str, Any] | None = None) -> Path:
+    """Write ``out/index.html``: the sortable table of every scene point (failures with their reason)."""
+    page = _templates().get_template("index.html.j2").render(
+        rows=list(rows), key_metrics=[k for k in KEY_METRICS], metric_titles=METRIC_TITLES,
+        metric_help=METRIC_HELP, settings=settings or {}, value=_metric_value,
+        css=_inline_static("report.css"), js=_inline_static("table.js"))
+    path = out / "index.html"
+    write_text_atomic(path, page)
+    return path
+
+
+def write_report(out: Path, entries: Sequence[Any], outcomes: Mapping[str, Any], *, options: Any,
+                 read: Callable[[Path, Any], SceneResult]) -> Path:
+    """Write every scene page whose inputs changed, and the index.
+
+    Parameters
+    ----------
+    out : Path
+        The batch's output folder.
+    entries : sequence
+        Every entry of the batch (``id``, ``name``, ``stem``, ``label``, ``key``, ...).
+    outcomes : mapping of entry id to outcome
+        With ``status`` (``rendered``, ``cached``, ``failed``) and ``reason``.
+    options : RenderOptions
+    read : callable
+        ``read(out, entry)`` → the entry's :class:`SceneResult` (from its files).
+    """
+    out = Path(out)
+    settings = options.to_dict() if hasattr(options, "to_dict") else dict(options or {})
+    source_digest = report_source_digest()
+    by_scene: dict[str, list[Any]] = {}
+    for e in entries:
+        by_scene.setdefault(e.name, []).append(e)
+    rows = []
+    for name, group in by_scene.items():
+        done = [e for e in group if e.id in outcomes and outcomes[e.id].status in ("rendered", "cached")]
+        failed = [(e, outcomes[e.id].reason) for e in group if e.id in outcomes and outcomes[e.id].status == "failed"]
+        page_key = hashlib.sha256(json.dumps({"src": source_digest, "done": [(e.stem, e.key) for e in done],
+                                              "failed": [(e.stem, r) for e, r in failed],
+                                              "settings": settings}, default=str).encode()).hexdigest()
+        folder = out / name
+        marker = folder / ".page.json"
+        summaries: dict[str, Mapping] = {}
+        for e in done:
+            try:
+                summaries[e.stem] = json.loads((folder / f"{e.stem}.json").read_text(encoding="utf-8"))
+            except (OSError, ValueError):
+                pass
+        if done:
+            current = None
+            try:
+                current = json.loads(marker.read_text(encoding="utf-8")).get("key")
+            except (OSError, ValueError):
+                pass
+            files = [folder / "index.html"] + [folder / "data" / f"{e.stem}.js" for e in done] + \
+                [folder / "thumbs" / e.stem / "global.png" for e in done]
+            if current != page_key or not all(f.is_file() for f in files):
+                items = [(e, read(out, e)) for e in done]
+                write_scene_page(out, name, items, failures=[_Failure(e, r) for e, r in failed], settings=settings)
+                write_text_atomic(marker, json.dumps({"key": page_key}) + "\n")
+        for e in group:
+            o = outcomes.get(e.id)
+            row: dict[str, Any] = {"scene": e.name, "label": e.label, "stem": e.stem, "source": e.source,
+                                   "description": e.description,
+                                   "status": "pending" if o is None else ("failed" if o.status == "failed" else "ok")}
+            if o is not None and o.status == "failed":
+                row["reason"] = o.reason
+            elif o is not None:
+                s = summaries.get(e.stem, {})
+                row.update(metrics=s.get("metrics", {}), page=f"{e.name}/index.html#{e.stem}",
+                           thumb_global=f"{e.name}/thumbs/{e.stem}/global.png",
+                           thumb_local=f"{e.name}/thumbs/{e.stem}/local.png",
+                           render_seconds=s.get("metadata", {}).get("timings", {}).get("total"),
+                           resolution=s.get("metadata", {}).get("render", {}).get("resolution"),
+                           cached=o.status == "cached")
+            rows.append(row)
+    return write_index(out, rows, settings=settings)
+
+
+class _Failure:
+    def __init__(self, entry: Any, reason: str):
+        self.stem, self.label, self.reason = entry.stem, entry.label, reason
+

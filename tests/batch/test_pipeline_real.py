@@ -1,0 +1,56 @@
+"""The real renderers through the pipeline and the batch: every layer, consistent gaps, deterministic reruns."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from batch_helpers import assert_same_results, results, tiny_scene, write_scene  # noqa: E402
+
+from compare.batch import run_batch  # noqa: E402
+from compare.exr import read_exr  # noqa: E402
+
+
+def _scene(tmp_path):
+    d = tiny_scene("real", spp=2, passes=3, bounces=2, local_spp=1)
+    d["camera"]["resolution"] = [24, 16]
+    d["materials"]["red"].update({"k_specular": 0.3, "color_specular": [1.0, 1.0, 1.0], "exponent": 20.0})
+    d["lights"].append({"type": "ambient", "radiance": 0.05})
+    return write_scene(tmp_path / "scenes" / "real.toml", d)
+
+
+def test_real_batch_writes_consistent_layers_and_reruns_identically(tmp_path, mi):
+    path = _scene(tmp_path)
+    out = tmp_path / "out"
+    s = run_batch([path], out=out)
+    assert s.ok and s.rendered == 1, [o.reason for o in s.of("failed")]
+    layers, attrs = read_exr(out / "real" / "real.exr")
+    L, Lv, D, G = (layers[k].astype(np.float64) for k in ("local", "local_shadowed", "direct", "global"))
+    for name in ("local", "local_flat", "local_gouraud", "local_shadowed", "direct", "global", "bounce1", "bounce2"):
+        assert layers[name].shape == (16, 24, 3) and np.isfinite(layers[name]).all() and (layers[name] >= 0).all(), name
+    assert np.all(Lv <= L + 1e-6)  # shadow rays only remove light
+    # the gap images are the differences they are named after (DESIGN.md §4)
+    np.testing.assert_allclose(layers["gap_total"], G - L, atol=1e-6)
+    np.testing.assert_allclose(layers["gap_shadowing"], Lv - L, atol=1e-6)
+    np.testing.assert_allclose(layers["gap_light_shape"], D - Lv, atol=1e-6)
+    np.testing.assert_allclose(layers["gap_indirect"], G - D, atol=1e-6)
+    np.testing.assert_allclose(layers["bounce1"], D, atol=1e-6)  # G_1 is the direct image
+    assert set(np.unique(layers["object_id"])) <= {0, 1, 2}
+    assert attrs["lightgap.variant"] == mi.variant()
+    doc = json.loads((out / "metrics.json").read_text())
+    m = doc["scenes"][0]["metrics"]
+    for k in ("gap.total", "gap.shadowing", "gap.light_shape", "gap.indirect", "ambient_fit"):
+        assert {"value", "ci_low", "ci_high"} <= set(m[k]) and m[k]["ci_low"] <= m[k]["value"] <= m[k]["ci_high"], k
+    assert isinstance(m["gap.bounces"], list)
+    total = m["gap.shadowing"]["value"] + m["gap.light_shape"]["value"] + m["gap.indirect"]["value"]
+    assert abs(total - m["gap.total"]["value"]) < 1e-9
+    assert [o["name"] for o in doc["scenes"][0]["objects"]] == ["ball", "floor"]
+
+    # the same batch in another folder gives bit-identical results (same seeds, box filter)
+    again = tmp_path / "again"
+    assert run_batch([path], out=again).rendered == 1
+    assert_same_results(results(out), results(again))

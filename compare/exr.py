@@ -85,6 +85,10 @@ def atomic_file(path: str | Path, mode: str = "wb", *, durable: bool = True) -> 
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=TMP_SUFFIX, dir=path.parent)
     ok = False
     try:
+        # mkstemp creates the file 0600; give it the permissions an ordinary open() would (0666 less umask)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.fchmod(fd, 0o666 & ~umask)
         with (os.fdopen(fd, "wb") if mode == "wb" else os.fdopen(fd, "w", encoding="utf-8", newline="")) as f:
             yield f
             f.flush()

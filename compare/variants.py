@@ -198,17 +198,23 @@ def _no_llvm_message(found) -> str:
             "'apt-get install libllvm19', or set DRJIT_LIBLLVM_PATH")
 
 
-def activate(requested: str = "auto") -> VariantChoice:
-    """Choose a variant and make it Mitsuba's current one.
+def prepare(choice: VariantChoice) -> VariantChoice:
+    """Make ``choice`` usable without making it current: point Dr.Jit at its libLLVM.
 
-    Dr.Jit reads ``DRJIT_LIBLLVM_PATH`` when the LLVM backend starts, so it is set
-    to the probed library before the first LLVM variant is used.
+    Dr.Jit reads ``DRJIT_LIBLLVM_PATH`` when its LLVM backend starts, so it is set
+    to the probed library before the first LLVM variant is used (a path the
+    user set is left alone).
     """
-    import mitsuba as mi
-
-    choice = choose_variant(requested)
     if choice.libllvm and "DRJIT_LIBLLVM_PATH" not in os.environ:
         os.environ["DRJIT_LIBLLVM_PATH"] = choice.libllvm
+    return choice
+
+
+def activate(requested: str = "auto") -> VariantChoice:
+    """Choose a variant and make it Mitsuba's current one."""
+    import mitsuba as mi
+
+    choice = prepare(choose_variant(requested))
     mi.set_variant(choice.name)
     return choice
 

@@ -374,10 +374,7 @@ def _resolve_variant(variant_choice) -> variants.VariantChoice:
     if isinstance(variant_choice, variants.VariantChoice):
         if variant_choice.name not in mi.variants():
             raise VariantError(f"unknown variant {variant_choice.name!r}; this Mitsuba has: {', '.join(mi.variants())}")
-        if variant_choice.libllvm and "DRJIT_LIBLLVM_PATH" not in os.environ:
-            # Dr.Jit reads it when its LLVM backend starts (see compare.variants.activate)
-            os.environ["DRJIT_LIBLLVM_PATH"] = variant_choice.libllvm
-        return variant_choice
+        return variants.prepare(variant_choice)
     raise TypeError("variant_choice must be None, a variant name or a compare.variants.VariantChoice, "
                     f"got {variant_choice!r} ({type(variant_choice).__name__})")
 

@@ -93,3 +93,12 @@ def test_bridge_sends_identical_triangles(mi):
     params = mi.traverse(ms.shapes()[0])
     got = np.asarray(params["vertex_positions"]).reshape(-1, 3)
     np.testing.assert_array_equal(got, scene.objects[0].world_mesh().positions.astype(np.float32))
+
+
+def test_dark_lights_are_left_out_of_the_mitsuba_scene(mi):
+    """A light of zero power emits nothing; Mitsuba would still spend emitter samples on it."""
+    d = _quad_scene({"type": "point", "position": [0.0, 0.0, 2.0], "intensity": 1.0})
+    d["lights"].append({"type": "ambient", "radiance": 0.0})
+    ms = bridge.load(scene_from_dict(d), mi)
+    assert len(ms.emitters()) == 1
+    assert not ms.emitters()[0].is_environment()

@@ -65,10 +65,10 @@ QUALITIES = ("preview", "final")
 #: What ``preview`` does to a scene's own settings: caps, never raises them.
 PREVIEW = {
     "max_long_side": 160,  # pixels; the camera's resolution is scaled down to this
-    "spp": 32,             # reference samples per pixel, per pass
+    "spp": 64,             # reference samples per pixel, per pass
     "passes": 4,           # independent passes (>= 3: jackknife intervals)
     "bounces": 3,          # per-bounce images
-    "local_spp": 4,        # sub-pixel samples of the local renderer
+    "local_spp": 16,       # sub-pixel samples of the local renderer (edges of bright emitters need them)
 }
 
 #: Local renders: layer name → (shading, shadows).

@@ -249,7 +249,7 @@ class RenderSettings:
     passes: int = 4
     max_depth: int = -1
     bounces: int = 4
-    local_spp: int = 4
+    local_spp: int = 16
     seed: int = 0
 
 

@@ -12,7 +12,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from batch_helpers import FAKE, scene_dir, tiny_scene, write_scene  # noqa: E402
 
 from compare.batch import parse_sweep, plan, run_batch  # noqa: E402
-from compare.pipeline import RenderOptions, prepare_scene  # noqa: E402
+from compare.pipeline import PREVIEW, RenderOptions, prepare_scene  # noqa: E402
 from compare.scene import load_scene  # noqa: E402
 
 
@@ -93,8 +93,8 @@ def test_preview_caps_the_scene_but_not_a_swept_key(tmp_path):
     d["camera"]["resolution"] = [640, 480]
     scene = load_scene(write_scene(tmp_path / "big.toml", d))
     p = prepare_scene(scene, RenderOptions())
-    assert (p.camera.width, p.camera.height) == (160, 120)
-    assert (p.render.spp, p.render.passes, p.render.bounces) == (32, 4, 3)
+    assert (p.camera.width, p.camera.height) == (PREVIEW["max_long_side"], PREVIEW["max_long_side"] * 3 // 4)
+    assert (p.render.spp, p.render.passes, p.render.bounces) == (PREVIEW["spp"], PREVIEW["passes"], PREVIEW["bounces"])
     assert p.digest != scene.digest
     kept = prepare_scene(scene, RenderOptions(), fixed_keys=("render.spp",))
     assert kept.render.spp == 256 and kept.render.passes == 4

@@ -102,3 +102,22 @@ def test_dark_lights_are_left_out_of_the_mitsuba_scene(mi):
     ms = bridge.load(scene_from_dict(d), mi)
     assert len(ms.emitters()) == 1
     assert not ms.emitters()[0].is_environment()
+
+
+def test_analytic_shapes_only_on_request(mi):
+    """analytic=True swaps the tessellation for Mitsuba's own shapes; a flat quad renders the same."""
+    d = _quad_scene({"type": "point", "position": [0.0, 0.0, 2.0], "intensity": 10.0})
+    scene = scene_from_dict(d)
+    meshes = bridge.load(scene, mi, integrator={"type": "direct"}, spp=16)
+    analytic = bridge.load(scene, mi, integrator={"type": "direct"}, spp=16, analytic=True)
+    assert meshes.shapes()[0].is_mesh() and not analytic.shapes()[0].is_mesh()
+    a = np.asarray(mi.render(meshes, spp=16, seed=3))
+    b = np.asarray(mi.render(analytic, spp=16, seed=3))
+    np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-6)
+
+
+def test_analytic_sphere_refuses_non_uniform_scale(mi):
+    d = _quad_scene({"type": "point", "position": [0.0, 0.0, 2.0], "intensity": 1.0})
+    d["objects"][0] = {"name": "egg", "shape": "sphere", "material": "grey", "transform": {"scale": [1.0, 0.3, 1.0]}}
+    with pytest.raises(ValueError, match="non-uniform scale"):
+        bridge.to_mitsuba_dict(scene_from_dict(d), mi, analytic=True)

@@ -110,7 +110,7 @@ def test_analytic_shapes_only_on_request(mi):
     scene = scene_from_dict(d)
     meshes = bridge.load(scene, mi, integrator={"type": "direct"}, spp=16)
     analytic = bridge.load(scene, mi, integrator={"type": "direct"}, spp=16, analytic=True)
-    assert meshes.shapes()[0].is_mesh() and not analytic.shapes()[0].is_mesh()
+    assert str(meshes.shapes()[0]).startswith("Mesh[") and str(analytic.shapes()[0]).startswith("Rectangle[")
     a = np.asarray(mi.render(meshes, spp=16, seed=3))
     b = np.asarray(mi.render(analytic, spp=16, seed=3))
     np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-6)

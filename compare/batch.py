@@ -18,11 +18,12 @@ Only one run may write a folder at a time (a lock file, ``DIR/.lightgap.lock``).
 Caching
     Each result is stored with a key: a hash of the scene at that point
     (``scene.digest``: its TOML content and its mesh files), the render
-    options, the sweep label, the Mitsuba variant, the backend and the
-    package version. A result whose ``.json`` holds the same key (and whose
-    ``.exr`` exists) is not rendered again. Code changes that keep the
-    package version do not invalidate the cache: bump ``compare.__version__``
-    (or :data:`CACHE_FORMAT`), or delete the folder.
+    options, the sweep label, the Mitsuba variant, the backend, the package
+    version and the code that renders and measures (:func:`code_fingerprint`:
+    the package's sources other than the batch runner, the command line and
+    the report, plus the Mitsuba and Dr.Jit versions). A result whose
+    ``.json`` holds the same key (and whose ``.exr`` exists) is not rendered
+    again; a change to a renderer or a metric renders everything again.
 
 Interruption
     Every file is written to a temporary name in its directory, fsynced and
@@ -54,6 +55,7 @@ import contextlib
 import csv
 import dataclasses
 import fcntl
+import functools
 import hashlib
 import io
 import itertools
@@ -281,9 +283,32 @@ def point_scene(source: str, assignments: Sequence[tuple[str, Any]], label: str 
     return scene
 
 
+@functools.lru_cache(maxsize=1)
+def code_fingerprint() -> str:
+    """Hash of the code a result depends on: the package sources that render and measure, and Mitsuba's version.
+
+    The batch runner, the command line and the report only move results around,
+    so changing them keeps the cache.
+    """
+    from importlib import metadata
+
+    package = Path(__file__).resolve().parent
+    skip = {package / "batch.py", package / "cli.py", package / "__main__.py"}
+    h = hashlib.sha256()
+    for path in sorted(package.rglob("*.py")):
+        if path in skip or (package / "report") in path.parents:
+            continue
+        h.update(str(path.relative_to(package)).encode())
+        h.update(path.read_bytes())
+    for dist in ("mitsuba", "drjit"):
+        with contextlib.suppress(metadata.PackageNotFoundError):
+            h.update(f"{dist}={metadata.version(dist)}".encode())
+    return h.hexdigest()
+
+
 def cache_key(scene, options: RenderOptions, label: str, variant: str, backend: str) -> str:
     """Hash of everything a result depends on (see the module notes)."""
-    payload = {"format": CACHE_FORMAT, "lightgap": __version__, "scene": scene.digest,
+    payload = {"format": CACHE_FORMAT, "lightgap": __version__, "code": code_fingerprint(), "scene": scene.digest,
                "options": options.to_dict(), "label": label, "variant": variant, "backend": backend}
     return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()
 

@@ -84,6 +84,17 @@ def test_cache_key_covers_scene_options_label_variant_and_backend(tmp_path):
     assert base not in others and len(others) == 5
 
 
+def test_changed_renderer_code_changes_the_cache_key(tmp_path, monkeypatch):
+    """A result is only as good as the code that made it: a code change renders it again."""
+    from compare import batch
+    from compare.scene import load_scene
+
+    scene = load_scene(write_scene(tmp_path / "a.toml", tiny_scene("a")))
+    base = cache_key(scene, RenderOptions(), "", "llvm_ad_rgb", "mitsuba")
+    monkeypatch.setattr(batch, "code_fingerprint", lambda: "another version of the renderers")
+    assert cache_key(scene, RenderOptions(), "", "llvm_ad_rgb", "mitsuba") != base
+
+
 def test_corrupt_result_is_rendered_again(tmp_path):
     scenes = scene_dir(tmp_path, ("a",))
     out = tmp_path / "out"

@@ -511,7 +511,9 @@ def render_scene(scene: Scene, options: RenderOptions | None = None, *, backend:
     timings["metrics"] = time.perf_counter() - t
     timings["total"] = time.perf_counter() - t0
 
-    convergence = ref.convergence or _convergence_from_passes(ref)
+    # the plot: per-pixel noise after 2, 3, … passes (averaged over every pixel, so the estimate itself is
+    # steady even with few passes); the renderer's own stopping history goes with the metadata
+    convergence = _convergence_from_passes(ref)
     r = effective.render
     metadata = {
         "scene_hash": effective.digest,
@@ -529,6 +531,7 @@ def render_scene(scene: Scene, options: RenderOptions | None = None, *, backend:
         "spp": str(ref.spp or r.spp),
         "timings": timings,
         "sweep": dict(sweep) if sweep else None,
+        "reference_history": ref.convergence,
     }
     return SceneResult(scene=effective.name, label=label, layers=layers, metrics=metrics, objects=objects,
                        convergence=convergence, metadata=to_json(metadata))
@@ -580,12 +583,17 @@ def _assemble_layers(scene: Scene, local: Mapping[str, LocalRender], ref: Refere
 
 
 def _convergence_from_passes(ref: ReferenceRender) -> list[dict]:
-    """Relative standard error of the image mean after 2, 3, … passes (when the backend gives no history)."""
-    from .reference.render import image_mean_rse
+    """Per-pixel relative standard error after 2, 3, … passes: √(mean over pixels of stderr²) / image mean.
+
+    Averaged over every pixel, this estimate is steady even from two passes and
+    falls as 1/√spp for an unbiased renderer; the image-mean error, with only
+    P − 1 degrees of freedom, jumps about and would make a poor plot.
+    """
+    from .reference.render import pixel_rms_rse
 
     gp = ref.global_passes
-    return [to_json({"passes": p, "spp": p * (ref.spp or 1), "error": image_mean_rse(gp[:p]),
-                     "measure": "image_mean_rse"}) for p in range(2, gp.shape[0] + 1)]
+    return [to_json({"passes": p, "spp": p * (ref.spp or 1), "error": pixel_rms_rse(gp[:p]),
+                     "measure": "pixel-rms relative standard error"}) for p in range(2, gp.shape[0] + 1)]
 
 
 def _measure(scene: Scene, layers: Mapping[str, np.ndarray], local: Mapping[str, LocalRender],

@@ -19,6 +19,7 @@ The frames of one scene, sharing the visibility pass::
 module              stage
 ==================  ==========================================================
 ``options``         the option tables (shadings, units) and their validation
+``arrays``          the array operations the stages run on: Dr.Jit or NumPy
 ``cameras``         sensor rays, sub-pixel samples, the camera frame
 ``vertices``        object → world → camera space, the normal matrix
 ``raycast``         coverage and depth test, shadow rays (Mitsuba's BVH)
@@ -28,8 +29,11 @@ module              stage
 ``render``          frames: interpolation, pixel filter, outputs
 ==================  ==========================================================
 
-A JIT Mitsuba variant (LLVM or CUDA) is required: everything runs as Dr.Jit
-kernels.
+Every Mitsuba variant works, with the same results (to float32 rounding): in a
+JIT variant (LLVM, CUDA) a frame is one Dr.Jit kernel; in a scalar variant
+Mitsuba casts the same rays one at a time and the same stage functions run on
+NumPy arrays (:mod:`~compare.local.arrays`), a few seconds for a preview-sized
+scene.
 """
 
 from .options import SHADINGS, UNITS, LocalRenderError

@@ -20,10 +20,13 @@ camera-space direction is (DESIGN.md §2)
 
 and the ray starts on the near plane like Mitsuba's: o = eye + d·near/d_z,
 with maximum distance (far − near)/d_z. The renderer takes its rays from
-Mitsuba's sensor itself (:func:`sensor_rays`), with the reference's own
+Mitsuba's sensor itself (:func:`sensor_rays`; one by one in a scalar variant,
+:class:`compare.local.raycast.ScalarRaycaster`), with the reference's own
 float32 arithmetic: a ray that hits a triangle edge exactly then takes the
-same side in both renderers. :func:`directions_from_film` is the same formula in
-float64, for tests.
+same side in both renderers. (Mitsuba's scalar and LLVM sensors round the
+last bit of a direction differently: each variant's local renderer agrees
+with that variant's reference.) :func:`directions_from_film` is the same
+formula in float64, for tests.
 """
 
 from __future__ import annotations
@@ -86,24 +89,22 @@ def matching_sampler(spp: int, seed: int = 0) -> dict:
     return {"type": "stratified", "sample_count": int(check_spp(spp)), "jitter": False, "seed": int(seed)}
 
 
-def sample_positions(mi, camera: Camera, spp: int, index=None):
-    """Normalised film position of samples, as Mitsuba's sampling integrator computes it.
+def film_samples(xp, camera: Camera, spp: int, index=None):
+    """Normalised film position (x, y) of samples, as Mitsuba's sampling integrator computes it.
 
     Samples are numbered pixel by pixel (row-major, top row first), the
     ``spp`` samples of a pixel contiguous: sample ``i`` belongs to pixel
-    ``i // spp``. Returns a Dr.Jit ``Point2f`` in [0, 1]² for the samples
-    ``index`` (a ``UInt32`` array; all H·W·spp samples by default).
-    The arithmetic is Mitsuba's, in float32: the stratum centre
-    (c + ½)·(1/k), plus the pixel index, times 1/W (1/H), as its sampling
-    integrator computes it with :func:`matching_sampler` (the rays through
-    pixel centres are bit-identical to Mitsuba's own).
+    ``i // spp``. Returns two float32 arrays of ``xp`` (:mod:`~compare.local.arrays`)
+    in [0, 1] for the samples ``index`` (unsigned integers; all H·W·spp
+    samples by default). The arithmetic is Mitsuba's, in float32: the
+    stratum centre (c + ½)·(1/k), plus the pixel index, times 1/W (1/H), as
+    its sampling integrator computes it with :func:`matching_sampler` (the
+    rays through pixel centres are bit-identical to Mitsuba's own).
     """
-    import drjit as dr
-
     spp = check_spp(spp)
     k = math.isqrt(spp)
     w, h = camera.width, camera.height
-    idx = dr.arange(mi.UInt32, w * h * spp) if index is None else index
+    idx = xp.arange(w * h * spp) if index is None else index
     pixel = idx // spp
     sub = idx - pixel * spp
     row = pixel // w
@@ -111,19 +112,34 @@ def sample_positions(mi, camera: Camera, spp: int, index=None):
     sy = sub // k
     sx = sub - sy * k
     inv_k = float(np.float32(1.0 / k))
-    x = mi.Float(col) + (mi.Float(sx) + 0.5) * inv_k  # film position, pixels
-    y = mi.Float(row) + (mi.Float(sy) + 0.5) * inv_k
-    return mi.Point2f(x * float(np.float32(1.0 / w)), y * float(np.float32(1.0 / h)))
+    x = xp.to_float(col) + (xp.to_float(sx) + 0.5) * inv_k  # film position, pixels
+    y = xp.to_float(row) + (xp.to_float(sy) + 0.5) * inv_k
+    return x * float(np.float32(1.0 / w)), y * float(np.float32(1.0 / h))
+
+
+def sample_positions(mi, camera: Camera, spp: int, index=None):
+    """:func:`film_samples` as a Dr.Jit ``Point2f`` of a JIT variant (``index`` a ``UInt32`` array)."""
+    from .arrays import Jit
+
+    return mi.Point2f(*film_samples(Jit(mi), camera, spp, index))
+
+
+def camera_directions(xp, camera: Camera, d):
+    """World-space directions ``d`` (vectors of ``xp``) in camera space: (d·left, d·up, d·forward)."""
+    m = camera.world_from_camera
+    left, up, fwd = (xp.vector(m[:3, c]) for c in range(3))
+    return xp.vector3(xp.dot(d, left), xp.dot(d, up), xp.dot(d, fwd))
 
 
 def sensor_rays(mi, sensor, camera: Camera, spp: int, index=None):
-    """The world-space rays of Mitsuba's ``sensor`` through samples, and their camera-space directions.
+    """The world-space rays of Mitsuba's ``sensor`` through samples, and their camera-space directions (JIT variants).
 
-    ``index`` selects the samples as in :func:`sample_positions` (all by default).
+    ``index`` selects the samples as in :func:`film_samples` (all by default).
 
     ``sensor`` is the scene's ``perspective`` sensor
     (:func:`compare.bridge.sensor_dict`): its rays start on the near plane and
-    end on the far plane, so that clipping agrees too.
+    end on the far plane, so that clipping agrees too. A scalar variant casts
+    the same rays one by one (:class:`compare.local.raycast.ScalarRaycaster`).
 
     Returns
     -------
@@ -132,9 +148,7 @@ def sensor_rays(mi, sensor, camera: Camera, spp: int, index=None):
     d_cam : mitsuba.Vector3f
         Unit direction of each ray, camera space.
     """
-    import drjit as dr
+    from .arrays import Jit
 
     ray, _ = sensor.sample_ray(0.0, 0.0, sample_positions(mi, camera, spp, index), mi.Point2f(0.5, 0.5))
-    m = camera.world_from_camera
-    left, up, fwd = (mi.ScalarVector3f(*m[:3, c]) for c in range(3))
-    return ray, mi.Vector3f(dr.dot(ray.d, left), dr.dot(ray.d, up), dr.dot(ray.d, fwd))
+    return ray, camera_directions(Jit(mi), camera, ray.d)

@@ -140,56 +140,53 @@ def local_lights(scene: Scene) -> tuple[LocalLight, ...]:
     return tuple(out)
 
 
-def incident(mi, light: LocalLight, p, units: str):
-    """Direction toward ``light`` and its value at camera-space points ``p`` (Dr.Jit).
+def incident(xp, light: LocalLight, p, units: str):
+    """Direction toward ``light`` and its value at camera-space points ``p``.
 
     Parameters
     ----------
-    mi : module
-        ``mitsuba`` with a JIT variant set.
+    xp : namespace
+        The array operations (:mod:`compare.local.arrays`): Dr.Jit or NumPy.
     light : LocalLight
-    p : mitsuba.Vector3f
+    p : vectors of ``xp``
         Shaded points, camera space [m].
     units : str
         ``"physical"`` or ``"classic"`` (see the module notes).
 
     Returns
     -------
-    l : mitsuba.Vector3f
+    l : vectors of ``xp``
         Unit direction from ``p`` toward the light, camera space.
-    value : mitsuba.Color3f
+    value : colours of ``xp``
         Irradiance on a surface facing the light [W/m²] (physical), or the
         lecture's L_light (classic).
-    dist : mitsuba.Float
+    dist : scalars of ``xp``
         Distance to the light's position [m] (infinite for a directional light).
     """
-    import drjit as dr
-
     physical = units == "physical"
-    color = mi.ScalarColor3f(*light.value)
+    color = xp.colour(light.value)
     if light.kind == "directional":
-        d = mi.ScalarVector3f(*light.direction)
-        return mi.Vector3f(-d), mi.Color3f(color), mi.Float(math.inf)
-    to_light = mi.ScalarVector3f(*light.position) - p
-    r2 = dr.squared_norm(to_light)
-    dist = dr.sqrt(r2)
+        return -xp.vector(light.direction), color, math.inf
+    to_light = xp.vector(light.position) - p
+    r2 = xp.squared_norm(to_light)
+    dist = xp.sqrt(r2)
     l = to_light / dist
-    value = mi.Color3f(color)
+    value = color
     if light.kind == "spot":
-        axis = mi.ScalarVector3f(*light.direction)
-        cos_theta = -dr.dot(axis, l)  # angle between the axis and the direction light → p
-        ramp = (light.cutoff - dr.acos(cos_theta)) * (1.0 / (light.cutoff - light.beam) if light.cutoff > light.beam else 0.0)
-        profile = dr.select(cos_theta >= math.cos(light.beam), 1.0, ramp)
-        value = value * dr.select(cos_theta > math.cos(light.cutoff), profile, 0.0)
+        axis = xp.vector(light.direction)
+        cos_theta = -xp.dot(axis, l)  # angle between the axis and the direction light → p
+        ramp = (light.cutoff - xp.acos(cos_theta)) * (1.0 / (light.cutoff - light.beam) if light.cutoff > light.beam else 0.0)
+        profile = xp.select(cos_theta >= math.cos(light.beam), 1.0, ramp)
+        value = value * xp.select(cos_theta > math.cos(light.cutoff), profile, 0.0)
     elif light.kind == "area":
         closed = (light.area - light.vector_area) / 4.0
         if light.direction is not None:
-            n_e = mi.ScalarVector3f(*light.direction)
-            projected = light.vector_area * dr.maximum(-dr.dot(n_e, l), 0.0) + closed  # P(ω), ω = −l
+            n_e = xp.vector(light.direction)
+            projected = light.vector_area * xp.maximum(-xp.dot(n_e, l), 0.0) + closed  # P(ω), ω = −l
         else:
-            projected = mi.Float(closed)
+            projected = closed
         value = value * projected
     if physical:
         value = value / r2  # inverse-square law
     ok = r2 > 0
-    return l, dr.select(ok, value, 0.0), dist
+    return l, xp.select(ok, value, 0.0), dist

@@ -13,6 +13,17 @@ renderer's own.
 All objects are merged into one Mitsuba mesh, face order kept, so that the
 primitive index of a hit is the global face index of
 :class:`~compare.local.vertices.VertexBuffer`.
+
+Two ray casters share that scene and one interface for shadow rays
+(``occluded``, ``first_face``):
+
+==========================  ================================================
+:class:`Raycaster`          JIT variants: Dr.Jit arrays of rays, traced into
+                            the frame's kernel
+:class:`ScalarRaycaster`    scalar variants: NumPy arrays in and out, one
+                            Mitsuba call per ray (a scalar variant takes one
+                            ray at a time: ~0.5 µs a call from Python)
+==========================  ================================================
 """
 
 from __future__ import annotations
@@ -21,14 +32,37 @@ import numpy as np
 
 from .. import bridge
 from ..scene import Scene
-from .cameras import sensor_rays
+from .cameras import camera_directions, film_samples, sensor_rays
 
 #: Face index of a sample that sees no surface.
 NO_FACE = 0xFFFFFFFF
 
 
+def _visibility_scene(scene: Scene, mi):
+    """Mitsuba's scene of one mesh (every object's world-space triangles), the sensor, the face offsets."""
+    positions, faces, offsets = [], [], [0]
+    base = 0
+    for obj in scene.objects:
+        world = obj.world_mesh()  # float64 world space, as compare.bridge computes it
+        positions.append(world.positions)
+        faces.append(world.faces + base)
+        base += world.vertex_count
+        offsets.append(offsets[-1] + world.face_count)
+    p = np.concatenate(positions).astype(np.float32)  # float32, as Mitsuba stores them
+    f = np.concatenate(faces).astype(np.uint32)
+    mesh = mi.Mesh("lightgap-local-visibility", p.shape[0], f.shape[0])
+    params = mi.traverse(mesh)
+    # the buffer type differs between variants (a JIT array in LLVM/CUDA, a dynamic array in scalar)
+    params["vertex_positions"] = type(params["vertex_positions"])(np.ascontiguousarray(p.reshape(-1)))
+    params["faces"] = type(params["faces"])(np.ascontiguousarray(f.reshape(-1)))
+    params.update()
+    mi_scene = mi.load_dict({"type": "scene", "geometry": mesh}, optimize=False)
+    sensor = mi.load_dict(bridge.sensor_dict(scene, mi))
+    return mi_scene, sensor, np.asarray(offsets, dtype=np.int64)
+
+
 class Raycaster:
-    """Mitsuba's BVH over the scene's world-space triangles.
+    """Mitsuba's BVH over the scene's world-space triangles, for a JIT variant (Dr.Jit arrays of rays).
 
     Parameters
     ----------
@@ -47,28 +81,9 @@ class Raycaster:
     """
 
     def __init__(self, scene: Scene, mi):
-        import drjit as dr
-
         self.mi = mi
-        positions, faces, offsets = [], [], [0]
-        base = 0
-        for obj in scene.objects:
-            world = obj.world_mesh()  # float64 world space, as compare.bridge computes it
-            positions.append(world.positions)
-            faces.append(world.faces + base)
-            base += world.vertex_count
-            offsets.append(offsets[-1] + world.face_count)
-        p = np.concatenate(positions).astype(np.float32)  # float32, as Mitsuba stores them
-        f = np.concatenate(faces).astype(np.uint32)
-        mesh = mi.Mesh("lightgap-local-visibility", p.shape[0], f.shape[0])
-        params = mi.traverse(mesh)
-        params["vertex_positions"] = dr.ravel(mi.Point3f(np.ascontiguousarray(p.T)))
-        params["faces"] = mi.UInt32(np.ascontiguousarray(f.reshape(-1)))
-        params.update()
-        self.mi_scene = mi.load_dict({"type": "scene", "geometry": mesh}, optimize=False)
-        self.sensor = mi.load_dict(bridge.sensor_dict(scene, mi))
+        self.mi_scene, self.sensor, self.face_offsets = _visibility_scene(scene, mi)
         self.camera = scene.camera
-        self.face_offsets = np.asarray(offsets, dtype=np.int64)
 
     def rays(self, spp: int, index=None):
         """World-space sensor rays of samples and their camera-space directions (unevaluated).
@@ -85,10 +100,92 @@ class Raycaster:
         pi = self.mi_scene.ray_intersect_preliminary(ray, coherent=True, active=active)
         return dr.select(pi.is_valid() & active, pi.prim_index, NO_FACE)
 
+    def _segment(self, origin, direction, maxt):
+        mi = self.mi
+        return mi.Ray3f(mi.Ray3f(origin, mi.Vector3f(direction)), mi.Float(maxt))  # any variant's wavelengths
+
     def first_face(self, origin, direction, maxt, active):
         """Global face index of the first hit on a world-space segment ``origin + t·direction``, 0 < t < maxt."""
-        return self.first_face_of(self.mi.Ray3f(origin, direction, maxt, 0.0, []), active)
+        return self.first_face_of(self._segment(origin, direction, maxt), active)
 
     def occluded(self, origin, direction, maxt, active):
         """Whether anything lies on the world-space segment ``origin + t·direction``, 0 < t < maxt."""
-        return self.mi_scene.ray_test(self.mi.Ray3f(origin, direction, maxt, 0.0, []), active)
+        return self.mi_scene.ray_test(self._segment(origin, direction, maxt), active)
+
+
+class ScalarRaycaster:
+    """The same BVH and sensor in a scalar variant: NumPy arrays in, one Mitsuba call per ray.
+
+    Vectors are (3, N) float32 arrays (a constant one (3, 1)), as
+    :class:`compare.local.arrays.NumPy` lays them out; only the lanes where
+    ``active`` is True cast a ray.
+
+    Parameters
+    ----------
+    scene : Scene
+    mi : module
+        ``mitsuba`` with a scalar variant set (its types are looked up once, here).
+    """
+
+    def __init__(self, scene: Scene, mi):
+        self.mi_scene, self.sensor, self.face_offsets = _visibility_scene(scene, mi)
+        self.camera = scene.camera
+        self._Ray3f, self._Point3f, self._Vector3f, self._Point2f = mi.Ray3f, mi.Point3f, mi.Vector3f, mi.Point2f
+        # the variant's default wavelengths (none in RGB variants), for the rays built here
+        self._wavelengths = mi.Ray3f(mi.Point3f(0.0, 0.0, 0.0), mi.Vector3f(0.0, 0.0, 1.0)).wavelengths
+
+    def primary(self, spp: int):
+        """Cast the sensor ray of every sample: the face each sees and the rays' camera-space directions.
+
+        The rays are Mitsuba's own (its sensor's ``sample_ray`` at
+        :func:`~compare.local.cameras.film_samples`), as in a JIT variant.
+
+        Returns
+        -------
+        face : ndarray, (H·W·spp,) uint32
+            Global face index of the first hit, :data:`NO_FACE` if none.
+        d_cam : ndarray, (3, H·W·spp) float32
+            Unit direction of each ray, camera space.
+        """
+        from .arrays import NumPy
+
+        xp = NumPy()
+        x, y = film_samples(xp, self.camera, spp)
+        sample_ray, intersect = self.sensor.sample_ray, self.mi_scene.ray_intersect_preliminary
+        point2, aperture = self._Point2f, self._Point2f(0.5, 0.5)
+        face, d = [], []
+        for xi, yi in zip(x.tolist(), y.tolist()):
+            ray, _ = sample_ray(0.0, 0.0, point2(xi, yi), aperture)
+            pi = intersect(ray, True)  # coherent
+            face.append(pi.prim_index if pi.is_valid() else NO_FACE)
+            d.extend(ray.d)
+        d = np.asarray(d, dtype=np.float32).reshape(-1, 3)  # world space
+        return np.asarray(face, dtype=np.uint32), camera_directions(xp, self.camera, np.ascontiguousarray(d.T))
+
+    def _segments(self, origin, direction, maxt, active):
+        idx = np.flatnonzero(active)
+        n = idx.shape[0]
+        o = np.broadcast_to(origin, (3, np.shape(active)[0]))[:, idx]
+        d = np.broadcast_to(direction, (3, np.shape(active)[0]))[:, idx]
+        t = np.broadcast_to(np.asarray(maxt, dtype=np.float32), np.shape(active))[idx]
+        ray, p3, v3, wl = self._Ray3f, self._Point3f, self._Vector3f, self._wavelengths
+        rays = (ray(p3(ox, oy, oz), v3(dx, dy, dz), ti, 0.0, wl)
+                for ox, oy, oz, dx, dy, dz, ti in zip(*o.tolist(), *d.tolist(), t.tolist()))
+        return idx, n, rays
+
+    def first_face(self, origin, direction, maxt, active):
+        """Global face index of the first hit on each segment ``origin + t·direction``, 0 < t < maxt (uint32)."""
+        idx, n, rays = self._segments(origin, direction, maxt, active)
+        intersect = self.mi_scene.ray_intersect_preliminary
+        out = np.full(np.shape(active)[0], NO_FACE, dtype=np.uint32)
+        hits = np.fromiter(((pi.prim_index if pi.is_valid() else NO_FACE) for pi in map(intersect, rays)),
+                           dtype=np.uint32, count=n)
+        out[idx] = hits
+        return out
+
+    def occluded(self, origin, direction, maxt, active):
+        """Whether anything lies on each segment ``origin + t·direction``, 0 < t < maxt (bool, False where inactive)."""
+        idx, n, rays = self._segments(origin, direction, maxt, active)
+        out = np.zeros(np.shape(active)[0], dtype=bool)
+        out[idx] = np.fromiter(map(self.mi_scene.ray_test, rays), dtype=bool, count=n)
+        return out

@@ -28,20 +28,16 @@ import math
 INV_PI = 1.0 / math.pi
 
 
-def phong_factor(n, l, v, exponent):
-    """max(0, r·v)ⁿ with r = 2(l·n)n − l, the mirror direction of l about n (Dr.Jit)."""
-    import drjit as dr
-
-    r = 2.0 * dr.dot(l, n) * n - l
-    return dr.power(dr.maximum(dr.dot(r, v), 0.0), exponent)
+def phong_factor(xp, n, l, v, exponent):
+    """max(0, r·v)ⁿ with r = 2(l·n)n − l, the mirror direction of l about n (arrays of ``xp``)."""
+    r = 2.0 * xp.dot(l, n) * n - l
+    return xp.power(xp.maximum(xp.dot(r, v), 0.0), exponent)
 
 
-def blinn_phong_factor(n, l, v, exponent):
-    """max(0, n·h)ⁿ with h = (l + v)/‖l + v‖, the half vector (Dr.Jit)."""
-    import drjit as dr
-
-    h = dr.normalize(l + v)
-    return dr.power(dr.maximum(dr.dot(n, h), 0.0), exponent)
+def blinn_phong_factor(xp, n, l, v, exponent):
+    """max(0, n·h)ⁿ with h = (l + v)/‖l + v‖, the half vector (arrays of ``xp``)."""
+    h = xp.normalize(l + v)
+    return xp.power(xp.maximum(xp.dot(n, h), 0.0), exponent)
 
 
 def phong_normalisation(exponent):
@@ -54,16 +50,18 @@ def blinn_phong_normalisation(exponent):
     return (exponent + 8.0) * (0.125 * INV_PI)
 
 
-def specular_lobe(n, l, v, exponent, blinn, units: str, models: frozenset):
-    """The specular lobe without ρ_s, per sample (Dr.Jit).
+def specular_lobe(xp, n, l, v, exponent, blinn, units: str, models: frozenset):
+    """The specular lobe without ρ_s, per sample.
 
     Parameters
     ----------
-    n, l, v : mitsuba.Vector3f
+    xp : namespace
+        The array operations (:mod:`compare.local.arrays`).
+    n, l, v : vectors of ``xp``
         Unit normal, direction to the light and to the eye (same space).
-    exponent : mitsuba.Float
+    exponent : scalars of ``xp``
         Exponent n > 0.
-    blinn : mitsuba.Bool
+    blinn : booleans of ``xp``
         Per sample: Blinn-Phong (True) or Phong (False).
     units : str
         ``"physical"``: the energy-normalised lobe [sr⁻¹]; ``"classic"``:
@@ -71,19 +69,17 @@ def specular_lobe(n, l, v, exponent, blinn, units: str, models: frozenset):
     models : frozenset of str
         The models present in the scene; only those are evaluated.
     """
-    import drjit as dr
-
     physical = units == "physical"
     out = []
     if "phong" in models:
-        f = phong_factor(n, l, v, exponent)
+        f = phong_factor(xp, n, l, v, exponent)
         out.append(f * phong_normalisation(exponent) if physical else f)
     if "blinn-phong" in models:
-        f = blinn_phong_factor(n, l, v, exponent)
+        f = blinn_phong_factor(xp, n, l, v, exponent)
         out.append(f * blinn_phong_normalisation(exponent) if physical else f)
     if len(out) == 1:
         return out[0]
-    return dr.select(blinn, out[1], out[0])
+    return xp.select(blinn, out[1], out[0])
 
 
 def diffuse_lobe(units: str) -> float:

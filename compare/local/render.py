@@ -24,18 +24,26 @@ screen-space barycentrics divided by w and renormalised give in hardware.
 The stages that do not depend on the shading options (visibility, the
 geometric buffers, the shadow rays) run once per :class:`LocalRenderer` and
 are shared by all its frames.
+
+Stages 3–5 are written once, against an array namespace ``xp``
+(:mod:`~compare.local.arrays`): Dr.Jit arrays traced into one kernel per
+frame in a JIT variant, NumPy arrays in a scalar one, where stage 2 casts
+Mitsuba's rays one by one (:class:`~compare.local.raycast.ScalarRaycaster`).
 """
 
 from __future__ import annotations
 
+import contextlib
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..scene import Scene
+from . import arrays
 from .lights import LocalLight, ambient_radiance, local_lights
 from .options import SHADINGS, LocalRenderError, check_shading, check_spp, check_units
-from .raycast import NO_FACE, Raycaster
+from .raycast import NO_FACE, Raycaster, ScalarRaycaster
 from .shading import MaterialTable, Shaded, Shader, interpolate
 from .vertices import VertexBuffer
 
@@ -118,16 +126,23 @@ class LocalImage:
         return {n: getattr(self, n) for n in names}
 
 
-def jit_mitsuba(mi=None):
-    """The ``mitsuba`` module with a JIT (LLVM or CUDA) variant set.
+#: Prefixes of the Mitsuba variants the local renderer runs on → the arrays it computes with there.
+BACKENDS = {"llvm_": "Dr.Jit, one kernel per frame", "cuda_": "Dr.Jit, one kernel per frame",
+            "scalar_": "NumPy; Mitsuba casts the rays one by one"}
+
+
+def mitsuba_variant(mi=None):
+    """The ``mitsuba`` module with a variant set that the local renderer runs on.
 
     With ``mi`` None, Mitsuba's current variant is used, or chosen by
-    :func:`compare.variants.activate` if none is set yet.
+    :func:`compare.variants.activate` if none is set yet. JIT variants
+    (``llvm_*``, ``cuda_*``) run on Dr.Jit arrays, scalar ones on NumPy
+    arrays (:mod:`compare.local.arrays`).
 
     Raises
     ------
     LocalRenderError
-        The variant is a scalar one: the local renderer runs vectorised only.
+        The variant belongs to none of :data:`BACKENDS`.
     """
     if mi is None:
         import mitsuba as mi
@@ -137,10 +152,10 @@ def jit_mitsuba(mi=None):
 
             variants.activate("auto")
     variant = mi.variant()
-    if variant is None or not variant.startswith(("llvm_", "cuda_")):
+    if variant is None or not variant.startswith(tuple(BACKENDS)):
         raise LocalRenderError(
-            f"the local renderer needs an LLVM or CUDA Mitsuba variant, the current one is {variant!r}; "
-            "install libLLVM >= 17 (e.g. Debian's libllvm19) or use a GPU")
+            f"the local renderer runs on Mitsuba variants {', '.join(p + '*' for p in BACKENDS)}; "
+            f"the current one is {variant!r}")
     return mi
 
 
@@ -203,19 +218,33 @@ class LocalRenderer:
         Sub-pixel samples per pixel, a perfect square; defaults to
         ``scene.render.local_spp``.
     mi : module, optional
-        ``mitsuba`` with a JIT variant set (see :func:`jit_mitsuba`).
+        ``mitsuba`` with a variant set (see :func:`mitsuba_variant`).
     vertices : VertexBuffer, optional
         The vertex stage's output; by default
         ``VertexBuffer.from_scene(scene)``.
 
     Notes
     -----
-    The Dr.Jit arrays it holds belong to the Mitsuba variant active when it
-    was made; do not switch variants while using it.
+    The renderer belongs to the Mitsuba variant active when it was made
+    (:attr:`variant`) and runs every later call inside
+    ``mi.variant_context(variant)``, whatever variant is current then.
+
+    ==============  ==========================================================
+    variant         how a frame runs
+    ==============  ==========================================================
+    LLVM, CUDA      one Dr.Jit kernel per frame: each lane a pixel, looping
+                    over its samples (primary rays, interpolation, shading,
+                    shadow rays, the box filter)
+    scalar          Mitsuba's scalar sensor and BVH cast the same rays one by
+                    one from Python (the first frame's primary rays, then the
+                    shadow rays a frame needs); everything else is the same
+                    code on NumPy arrays, all samples at once
+    ==============  ==========================================================
     """
 
     def __init__(self, scene: Scene, *, spp: int | None = None, mi=None, vertices: VertexBuffer | None = None):
-        self.mi = mi = jit_mitsuba(mi)
+        self.mi = mi = mitsuba_variant(mi)
+        self.variant: str = mi.variant()
         self.scene = scene
         self.camera = scene.camera
         self.spp = check_spp(scene.render.local_spp if spp is None else spp)
@@ -223,34 +252,44 @@ class LocalRenderer:
         self.materials = MaterialTable.from_scene(scene)
         self.lights: tuple[LocalLight, ...] = local_lights(scene)
         self.ambient = ambient_radiance(scene)
-        self.raycaster = Raycaster(scene, mi)
-        if not np.array_equal(self.raycaster.face_offsets, vb.face_offsets):
-            raise LocalRenderError("the vertex buffer's faces do not match the scene's objects")
-
-        def vec3(a):
-            return mi.Vector3f(np.ascontiguousarray(np.asarray(a).T, dtype=np.float32))
-
-        self._positions = vec3(vb.positions)
-        self._normals = vec3(vb.normals)
-        self._faces = mi.Vector3u(np.ascontiguousarray(vb.faces.T, dtype=np.uint32))
-        self._face_normals = vec3(vb.face_normals)
-        self._centroids = vec3(vb.face_centroids)
-        om = self.materials.object_material
-        self._face_material = mi.UInt32(om[vb.face_object].astype(np.uint32))
-        self._vertex_material = mi.UInt32(om[vb.vertex_object].astype(np.uint32))
-        self._face_object = mi.UInt32(vb.face_object.astype(np.uint32))
+        with mi.variant_context(self.variant):
+            #: the array operations of this variant (:mod:`compare.local.arrays`)
+            self.xp = xp = arrays.for_variant(mi)
+            self.raycaster = Raycaster(scene, mi) if xp.jit else ScalarRaycaster(scene, mi)
+            self._ray_epsilon, self._shadow_epsilon = float(mi.math.RayEpsilon), float(mi.math.ShadowEpsilon)
+            if not np.array_equal(self.raycaster.face_offsets, vb.face_offsets):
+                raise LocalRenderError("the vertex buffer's faces do not match the scene's objects")
+            self._positions = xp.vectors(vb.positions)
+            self._normals = xp.vectors(vb.normals)
+            self._faces = xp.uvectors(vb.faces)
+            self._face_normals = xp.vectors(vb.face_normals)
+            self._centroids = xp.vectors(vb.face_centroids)
+            om = self.materials.object_material
+            self._face_material = xp.uints(om[vb.face_object])
+            self._vertex_material = xp.uints(om[vb.vertex_object])
+            self._face_object = xp.uints(vb.face_object)
+            self._sky = xp.colour(self.ambient)  # the ambient light seen directly, where no surface is
         # shared between frames, filled by the first one that needs them
-        self._seen = None
+        self._seen = None  # face each sample sees
+        self._d_cam = None  # scalar variants: camera-space ray direction of each sample
+        self._frag = None  # scalar variants: the interpolation stage's output
         self._buffers: dict[str, np.ndarray] | None = None
+        # per light: JIT, a UInt32 per sample (1: visible); scalar, (visible, tested) bool arrays
         self._visibility: dict[int, object] = {}
         self._shaders: dict[str, Shader] = {}
         self._stage_colours: dict[tuple[str, str, bool], Shaded] = {}
+
+    @contextlib.contextmanager
+    def _running(self):
+        """This renderer's variant, and NumPy's warnings off (Dr.Jit's arithmetic gives none either)."""
+        with self.mi.variant_context(self.variant), np.errstate(all="ignore"):
+            yield
 
     # ------------------------------------------------------------------ stages
 
     def _shader(self, units: str) -> Shader:
         if units not in self._shaders:
-            self._shaders[units] = Shader(self.mi, self.materials, self.lights, self.ambient, units)
+            self._shaders[units] = Shader(self.xp, self.materials, self.lights, self.ambient, units)
         return self._shaders[units]
 
     def _fragments(self, face, d_cam=None, lam=None):
@@ -258,50 +297,46 @@ class LocalRenderer:
 
         Parameters
         ----------
-        face : mitsuba.UInt32
+        face : unsigned integers of ``xp``
             Global face index of each fragment (:data:`NO_FACE`: none).
-        d_cam : mitsuba.Vector3f, optional
+        d_cam : vectors of ``xp``, optional
             Camera-space direction of each fragment's ray; its barycentrics
             come from the edge functions (module notes).
-        lam : list of 3 mitsuba.Float, optional
+        lam : list of 3 scalars of ``xp``, optional
             Barycentrics given directly instead of ``d_cam``.
         """
-        import drjit as dr
-
-        mi = self.mi
+        xp = self.xp
         valid = face != NO_FACE
-        fi = dr.select(valid, face, 0)
-        vidx = dr.gather(mi.Vector3u, self._faces, fi, valid)
-        corners = [vidx.x, vidx.y, vidx.z]
-        p = [dr.gather(mi.Vector3f, self._positions, c, valid) for c in corners]  # camera space
+        fi = xp.select(valid, face, 0)
+        vidx = xp.gather(self._faces, fi, valid)
+        corners = [vidx[0], vidx[1], vidx[2]]
+        p = [xp.gather(self._positions, c, valid) for c in corners]  # camera space
         if lam is None:
-            e = [dr.dot(d_cam, dr.cross(p[1], p[2])), dr.dot(d_cam, dr.cross(p[2], p[0])),
-                 dr.dot(d_cam, dr.cross(p[0], p[1]))]  # homogeneous edge functions
+            e = [xp.dot(d_cam, xp.cross(p[1], p[2])), xp.dot(d_cam, xp.cross(p[2], p[0])),
+                 xp.dot(d_cam, xp.cross(p[0], p[1]))]  # homogeneous edge functions
             total = e[0] + e[1] + e[2]
             # perspective-correct barycentrics; Mitsuba found the hit inside the triangle, so only
             # rounding can make one negative (or the sum vanish, for a ray in the triangle's plane)
-            e = [dr.mulsign(dr.maximum(dr.mulsign(x, total), 0.0), total) for x in e]
-            inv = dr.rcp(e[0] + e[1] + e[2])
-            ok = dr.isfinite(inv)
-            lam = [dr.select(ok, x * inv, 1.0 / 3.0) for x in e]
-        n = dr.normalize(interpolate([dr.gather(mi.Vector3f, self._normals, c, valid) for c in corners], lam))
+            e = [xp.mulsign(xp.maximum(xp.mulsign(x, total), 0.0), total) for x in e]
+            inv = xp.rcp(e[0] + e[1] + e[2])
+            ok = xp.isfinite(inv)
+            lam = [xp.select(ok, x * inv, 1.0 / 3.0) for x in e]
+        n = xp.normalize(interpolate([xp.gather(self._normals, c, valid) for c in corners], lam))
         return {
             "valid": valid, "face": fi, "corners": corners, "lam": lam,
             "p": interpolate(p, lam),  # camera space [m]
             "n": n,  # interpolated shading normal, camera space
-            "material": dr.gather(mi.UInt32, self._face_material, fi, valid),
+            "material": xp.gather(self._face_material, fi, valid),
         }
 
     def _shade_fragments(self, frag, shading: str, units: str, per_light: bool) -> dict:
-        """The radiance terms of fragments for one shading frequency (Dr.Jit).
+        """The radiance terms of fragments for one shading frequency.
 
-        Returns a dict with ``ambient``, ``emission``, ``rho_a`` (Color3f) and
-        ``diffuse``, ``specular`` (lists of Color3f: one per light if
+        Returns a dict with ``ambient``, ``emission``, ``rho_a`` (colours) and
+        ``diffuse``, ``specular`` (lists of colours: one per light if
         ``per_light``, else one summed over the lights, empty without lights).
         """
-        import drjit as dr
-
-        mi = self.mi
+        xp = self.xp
         valid = frag["valid"]
         if shading == "phong":  # the reflection model per fragment
             shaded = self._shader(units).shade(frag["p"], frag["n"], frag["material"], valid, per_light=per_light)
@@ -313,63 +348,89 @@ class LocalRenderer:
             corners, lam = frag["corners"], frag["lam"]
 
             def at(x):
-                return interpolate([dr.gather(mi.Color3f, x, c, valid) for c in corners], lam)
+                return interpolate([xp.gather(x, c, valid) for c in corners], lam)
         else:  # one colour per triangle
             shaded = self._colours_at("flat", units, per_light)
 
             def at(x):
-                return dr.gather(mi.Color3f, x, frag["face"], valid)
+                return xp.gather(x, frag["face"], valid)
 
         return {"ambient": at(shaded.ambient), "emission": at(shaded.emission), "rho_a": at(shaded.ambient_reflectance),
                 "diffuse": [at(x) for x in shaded.diffuse], "specular": [at(x) for x in shaded.specular]}
 
     def _colours_at(self, kind: str, units: str, per_light: bool) -> Shaded:
         """Flat (per face) or Gouraud (per vertex) colours, evaluated once per option set."""
-        import drjit as dr
-
         key = (kind, units, per_light)
         if key not in self._stage_colours:
-            mi = self.mi
+            xp = self.xp
             shader = self._shader(units)
             if kind == "flat":
                 p, n, mat = self._centroids, self._face_normals, self._face_material
             else:
                 p, n, mat = self._positions, self._normals, self._vertex_material
-            shaded = shader.shade(p, n, mat, dr.full(mi.Bool, True, dr.width(mat)), per_light=per_light)
-            dr.eval(shaded)
+            shaded = shader.shade(p, n, mat, xp.trues(xp.width(mat)), per_light=per_light)
+            xp.eval(shaded)
             self._stage_colours[key] = shaded
         return self._stage_colours[key]
 
-    def _light_visible(self, light: LocalLight, frag):
-        """Shadow ray of every sample toward ``light`` (world space): True where nothing blocks it."""
-        import drjit as dr
-
-        mi = self.mi
+    def _light_visible(self, light: LocalLight, frag, active):
+        """Shadow ray of the ``active`` samples toward ``light`` (world space): True where nothing blocks it."""
+        xp = self.xp
         m = self.camera.world_from_camera
-        left, up, fwd = (mi.ScalarVector3f(*m[:3, c]) for c in range(3))
-        eye = mi.ScalarPoint3f(*m[:3, 3])
-        p, valid = frag["p"], frag["valid"]
-        p_w = eye + left * p.x + up * p.y + fwd * p.z  # world space
-        ng = dr.gather(mi.Vector3f, self._face_normals, frag["face"], valid)
-        ng_w = left * ng.x + up * ng.y + fwd * ng.z  # geometric normal, world space
+        left, up, fwd = (xp.vector(m[:3, c]) for c in range(3))
+        eye = xp.point(m[:3, 3])
+        p = frag["p"]
+        p_w = eye + left * p[0] + up * p[1] + fwd * p[2]  # world space
+        ng = xp.gather(self._face_normals, frag["face"], active)
+        ng_w = left * ng[0] + up * ng[1] + fwd * ng[2]  # geometric normal, world space
         # Mitsuba's Interaction::offset_p: leave the surface along the geometric normal
-        mag = (1.0 + dr.maximum(dr.maximum(dr.abs(p_w.x), dr.abs(p_w.y)), dr.abs(p_w.z))) * mi.math.RayEpsilon
+        mag = (1.0 + xp.maximum(xp.maximum(xp.abs(p_w[0]), xp.abs(p_w[1])), xp.abs(p_w[2]))) * self._ray_epsilon
         if light.kind == "directional":
-            d = -mi.ScalarVector3f(*light.world_direction)
-            o = p_w + ng_w * dr.mulsign(mag, dr.dot(ng_w, d))
-            return valid & ~self.raycaster.occluded(o, mi.Vector3f(d), mi.Float(np.inf), valid)
-        target = mi.ScalarPoint3f(*light.world_position)
-        o = p_w + ng_w * dr.mulsign(mag, dr.dot(ng_w, target - p_w))
+            d = -xp.vector(light.world_direction)
+            o = p_w + ng_w * xp.mulsign(mag, xp.dot(ng_w, d))
+            return active & ~self.raycaster.occluded(o, d, math.inf, active)
+        target = xp.point(light.world_position)
+        o = p_w + ng_w * xp.mulsign(mag, xp.dot(ng_w, target - p_w))
         to = target - o
-        dist = dr.norm(to)
+        dist = xp.norm(to)
         d = to / dist
-        maxt = dist * (1.0 - mi.math.ShadowEpsilon)
+        maxt = dist * (1.0 - self._shadow_epsilon)
         if light.kind != "area":
-            return valid & ~self.raycaster.occluded(o, d, maxt, valid)
+            return active & ~self.raycaster.occluded(o, d, maxt, active)
         # area light as a point at its centre: reaching the emitter itself counts as reaching the light
-        hit = self.raycaster.first_face(o, d, maxt, valid)
+        hit = self.raycaster.first_face(o, d, maxt, active)
         lo, hi = (int(x) for x in self.raycaster.face_offsets[light.object_index:light.object_index + 2])
-        return valid & ((hit == NO_FACE) | ((hit >= lo) & (hit < hi)))
+        return active & ((hit == NO_FACE) | ((hit >= lo) & (hit < hi)))
+
+    def _sample_terms(self, frag, shading: str, units: str, shadows: bool, visible, geometry: bool) -> dict:
+        """Everything samples contribute to their pixels, before the box filter.
+
+        ``visible(light, frag, diffuse, specular)`` gives the shadow test of
+        ``light`` at the samples (with ``shadows``); ``geometry`` adds the
+        buffers (alpha, depth, normal).
+        """
+        xp = self.xp
+        valid = frag["valid"]
+        terms = self._shade_fragments(frag, shading, units, per_light=shadows)
+        diffuse = specular = xp.zero_colour()
+        if shadows:
+            for light, dl, sl in zip(self.lights, terms["diffuse"], terms["specular"]):
+                vis = visible(light, frag, dl, sl)
+                diffuse = diffuse + xp.select(vis, dl, 0.0)
+                specular = specular + xp.select(vis, sl, 0.0)
+        elif self.lights:
+            diffuse, specular = terms["diffuse"][0], terms["specular"][0]
+
+        def keep(x):
+            return xp.select(valid, x, 0.0)
+
+        out = {"ambient": keep(terms["ambient"]), "diffuse": keep(diffuse), "specular": keep(specular),
+               "emission": xp.select(valid, terms["emission"], self._sky), "rho_a": keep(terms["rho_a"])}
+        if geometry:
+            out["alpha"] = xp.select(valid, 1.0, 0.0)
+            out["depth"] = keep(xp.norm(frag["p"]))
+            out["normal"] = xp.select(valid, frag["n"], 0.0)
+        return out
 
     # ------------------------------------------------------------------ frames
 
@@ -394,68 +455,63 @@ class LocalRenderer:
 
         Notes
         -----
-        The first frame casts the primary rays, one lane per sample, and
-        keeps the face each sample sees (and, with ``shadows``, each light's
-        shadow test) for later frames. The frame itself is one kernel: each
-        lane is a pixel and loops over its ``spp`` samples, accumulating the
-        box filter in registers.
+        The first frame casts the primary rays, one per sample, and keeps
+        the face each sample sees (and, with ``shadows``, each light's
+        shadow test) for later frames. In a JIT variant the frame itself is
+        one kernel: each lane is a pixel and loops over its ``spp`` samples,
+        accumulating the box filter in registers. In a scalar variant it
+        runs on all samples at once with NumPy, and casts a shadow ray only
+        where the light would contribute and no earlier frame tested it.
         """
-        import drjit as dr
-
-        mi = self.mi
         shading = check_shading(shading)
         units = check_units(units)
         shadows = bool(shadows)
-        cam, spp = self.camera, self.spp
-        n_pix = cam.width * cam.height
         first = self._buffers is None
-        if self._seen is None:
-            self._cast_primary_rays()
+        names = ["ambient", "diffuse", "specular", "emission", "rho_a"] + (["alpha", "depth", "normal"] if first else [])
+        with self._running():
+            if self._seen is None:
+                self._cast_primary_rays()
+            self._shader(units)  # its arrays and the colours below exist before the frame's kernel records
+            if shading != "phong":
+                self._colours_at(shading, units, shadows)
+            frame = self._frame_jit if self.xp.jit else self._frame_numpy
+            images = frame(shading, units, shadows, names)  # every term, and their sum "total"
+            if first:
+                self._buffers = {"object_id": _frozen(self._pixel_ids()),
+                                 **{k: images[k] for k in ("depth", "normal", "alpha")}}
+        return LocalImage(**{k: images[k] for k in ("total", "ambient", "diffuse", "specular", "emission", "rho_a")},
+                          **self._buffers, shading=shading, units=units, shadows=shadows, spp=self.spp)
+
+    def _frame_jit(self, shading: str, units: str, shadows: bool, names: list) -> dict[str, np.ndarray]:
+        """One frame as one Dr.Jit kernel: a lane per pixel, looping over its samples."""
+        import drjit as dr
+
+        mi, cam, spp = self.mi, self.camera, self.spp
+        n_pix = cam.width * cam.height
         new_vis = {}
         if shadows:
             for light in self.lights:
                 if light.index not in self._visibility:
                     new_vis[light.index] = dr.zeros(mi.UInt32, n_pix * spp)
-        self._shader(units)  # its arrays and the colours below exist before the frame's kernel records
-        if shading != "phong":
-            self._colours_at(shading, units, shadows)
-        names = ["ambient", "diffuse", "specular", "emission", "rho_a"] + (["alpha", "depth", "normal"] if first else [])
         colour_names = {"ambient", "diffuse", "specular", "emission", "rho_a"}
         acc0 = [dr.zeros(mi.Color3f if n in colour_names else mi.Vector3f if n == "normal" else mi.Float, n_pix)
                 for n in names]
         pixel = dr.arange(mi.UInt32, n_pix)
-        sky = mi.ScalarColor3f(*self.ambient)  # the ambient light seen directly, where no surface is
 
         def sample(j):
             """Everything sample j of every pixel contributes."""
             index = pixel * spp + j
-            ray, d_cam = self.raycaster.rays(spp, index)
-            face = dr.gather(mi.UInt32, self._seen, index)
-            frag = self._fragments(face, d_cam)
-            valid = frag["valid"]
-            terms = self._shade_fragments(frag, shading, units, per_light=shadows)
-            diffuse, specular = mi.Color3f(0.0), mi.Color3f(0.0)
-            if shadows:
-                for light, dl, sl in zip(self.lights, terms["diffuse"], terms["specular"]):
-                    if light.index in new_vis:
-                        vis = self._light_visible(light, frag)
-                        dr.scatter(new_vis[light.index], dr.select(vis, mi.UInt32(1), mi.UInt32(0)), index)
-                    else:
-                        vis = dr.gather(mi.UInt32, self._visibility[light.index], index) != 0
-                    diffuse += dr.select(vis, dl, 0.0)
-                    specular += dr.select(vis, sl, 0.0)
-            elif self.lights:
-                diffuse, specular = terms["diffuse"][0], terms["specular"][0]
+            _, d_cam = self.raycaster.rays(spp, index)
+            frag = self._fragments(dr.gather(mi.UInt32, self._seen, index), d_cam)
 
-            def keep(x):
-                return dr.select(valid, x, 0.0)
+            def visible(light, frag, dl, sl):
+                if light.index in new_vis:
+                    vis = self._light_visible(light, frag, frag["valid"])
+                    dr.scatter(new_vis[light.index], dr.select(vis, mi.UInt32(1), mi.UInt32(0)), index)
+                    return vis
+                return dr.gather(mi.UInt32, self._visibility[light.index], index) != 0
 
-            out = {"ambient": keep(terms["ambient"]), "diffuse": keep(diffuse), "specular": keep(specular),
-                   "emission": dr.select(valid, terms["emission"], sky), "rho_a": keep(terms["rho_a"])}
-            if first:
-                out["alpha"] = dr.select(valid, 1.0, 0.0)
-                out["depth"] = keep(dr.norm(frag["p"]))
-                out["normal"] = dr.select(valid, frag["n"], 0.0)
+            out = self._sample_terms(frag, shading, units, shadows, visible, geometry="alpha" in names)
             return [out[n] for n in names]
 
         def body(j, *acc):
@@ -464,47 +520,76 @@ class LocalRenderer:
         _, *acc = dr.while_loop((dr.zeros(mi.UInt32, n_pix), *acc0), lambda j, *acc: j < spp, body,
                                 label="lightgap-local-frame")
         # the box filter: the mean over the pixel's samples
-        acc = [a * (1.0 / spp) for a in acc]
-        dr.eval(acc, *new_vis.values())  # one kernel: interpolation, shading, shadow rays, filter
+        out = {n: a * (1.0 / spp) for n, a in zip(names, acc)}
+        out["total"] = out["ambient"] + out["diffuse"] + out["specular"] + out["emission"]
+        # colours and normals interleaved (H, W, 3) by Dr.Jit itself: the images are views of its memory
+        out = {n: dr.ravel(a) if dr.size_v(a) == 3 else a for n, a in out.items()}
+        dr.eval(*out.values(), *new_vis.values())  # one kernel: interpolation, shading, shadow rays, filter
         self._visibility.update(new_vis)
         h, w = cam.height, cam.width
+        return {n: _frozen(a.numpy().reshape((h, w) if n in ("alpha", "depth") else (h, w, 3))) for n, a in out.items()}
+
+    def _frame_numpy(self, shading: str, units: str, shadows: bool, names: list) -> dict[str, np.ndarray]:
+        """One frame on NumPy arrays, all samples at once (scalar variants)."""
+        cam, spp = self.camera, self.spp
+        n_pix, n = cam.width * cam.height, cam.width * cam.height * spp
+        if self._frag is None:
+            self._frag = self._fragments(self._seen, self._d_cam)
+
+        def visible(light, frag, dl, sl):
+            if light.index not in self._visibility:
+                self._visibility[light.index] = (np.zeros(n, dtype=bool), np.zeros(n, dtype=bool))
+            vis, tested = self._visibility[light.index]
+            # a shadow ray only where the light contributes (elsewhere its test changes nothing)
+            needed = frag["valid"] & ~tested & (np.any(dl != 0, axis=0) | np.any(sl != 0, axis=0))
+            if needed.any():
+                vis[needed] = self._light_visible(light, frag, needed)[needed]
+                tested |= needed
+            return vis
+
+        out = self._sample_terms(self._frag, shading, units, shadows, visible, geometry="alpha" in names)
         images = {}
-        for n, a in zip(names, acc):
-            if isinstance(a, mi.Float):
-                images[n] = _frozen(a.numpy().reshape(h, w))
-            else:
-                out = np.empty((h * w, 3), dtype=np.float32)
-                for k in range(3):
-                    out[:, k] = a[k].numpy()
-                images[n] = _frozen(out.reshape(h, w, 3))
-        if first:
-            self._buffers = {"object_id": _frozen(self._pixel_ids()),
-                             **{k: images[k] for k in ("depth", "normal", "alpha")}}
-        total = images["ambient"] + images["diffuse"] + images["specular"] + images["emission"]
-        return LocalImage(total=_frozen(total), **{k: images[k] for k in ("ambient", "diffuse", "specular", "emission", "rho_a")},
-                          **self._buffers, shading=shading, units=units, shadows=shadows, spp=spp)
+        for name in names:
+            x = np.asarray(out[name], dtype=np.float32)
+            x = np.broadcast_to(x, x.shape[:-1] + (n,)).reshape(x.shape[:-1] + (n_pix, spp))
+            acc = x[..., 0]
+            for j in range(1, spp):  # the box filter, summed in the JIT kernel's order
+                acc = acc + x[..., j]
+            acc = acc * (1.0 / spp)
+            images[name] = _frozen(acc.T.reshape((cam.height, cam.width) + acc.shape[:-1]))
+        images["total"] = _frozen(images["ambient"] + images["diffuse"] + images["specular"] + images["emission"])
+        return images
 
     def _pixel_ids(self) -> np.ndarray:
         """Object id of every pixel (H, W) int32, from the faces its samples see."""
-        import drjit as dr
+        spp = self.spp
+        if self.xp.jit:
+            import drjit as dr
 
-        mi, spp = self.mi, self.spp
-        seen = self._seen != NO_FACE
-        ids = dr.select(seen, dr.gather(mi.UInt32, self._face_object, self._seen, seen) + 1, 0)
-        if spp <= _UNROLLED_MAJORITY:
-            out = _majority_unrolled(mi, ids, spp).numpy()
+            mi = self.mi
+            seen = self._seen != NO_FACE
+            ids = dr.select(seen, dr.gather(mi.UInt32, self._face_object, self._seen, seen) + 1, 0)
+            if spp <= _UNROLLED_MAJORITY:
+                out = _majority_unrolled(mi, ids, spp).numpy()
+            else:
+                out = _majority(ids.numpy().reshape(-1, spp))
         else:
-            out = _majority(ids.numpy().reshape(-1, spp))
+            seen = self._seen != NO_FACE
+            ids = np.where(seen, self.vertices.face_object[np.where(seen, self._seen, 0)] + 1, 0)
+            out = _majority(ids.reshape(-1, spp))
         return out.astype(np.int32).reshape(self.camera.height, self.camera.width)
 
     def _cast_primary_rays(self) -> None:
-        """Coverage and depth test: the face every sub-pixel sample sees (one kernel, all samples)."""
-        import drjit as dr
+        """Coverage and depth test: the face every sub-pixel sample sees (JIT: one kernel, all samples)."""
+        if self.xp.jit:
+            import drjit as dr
 
-        ray, _ = self.raycaster.rays(self.spp)
-        face = self.raycaster.first_face_of(ray)
-        dr.eval(face)
-        self._seen = face
+            ray, _ = self.raycaster.rays(self.spp)
+            face = self.raycaster.first_face_of(ray)
+            dr.eval(face)
+            self._seen = face
+        else:
+            self._seen, self._d_cam = self.raycaster.primary(self.spp)
 
     def reset(self) -> None:
         """Forget what frames share (visibility, shadow tests, per-vertex and per-face colours).
@@ -514,6 +599,8 @@ class LocalRenderer:
         a benchmark of whole frames needs.
         """
         self._seen = None
+        self._d_cam = None
+        self._frag = None
         self._buffers = None
         self._visibility.clear()
         self._stage_colours.clear()
@@ -526,12 +613,11 @@ class LocalRenderer:
         Faces index :attr:`vertices` (``vertices.face_object`` gives the
         object). Casts the primary rays if no frame has been rendered yet.
         """
-        import drjit as dr
-
         cam, spp = self.camera, self.spp
-        if self._seen is None:
-            self._cast_primary_rays()
-        f = self._seen.numpy().astype(np.int64)
+        with self._running():
+            if self._seen is None:
+                self._cast_primary_rays()
+            f = np.asarray(self._seen.numpy() if self.xp.jit else self._seen).astype(np.int64)
         f[f == NO_FACE] = -1
         return f.reshape(cam.height, cam.width, spp)
 
@@ -553,9 +639,7 @@ class LocalRenderer:
             ``ambient``, ``diffuse``, ``specular``, ``emission``, ``rho_a``:
             (N, 3) float32 arrays (radiance terms summed over the lights).
         """
-        import drjit as dr
-
-        mi = self.mi
+        xp = self.xp
         shading, units = check_shading(shading), check_units(units)
         faces = np.asarray(faces, dtype=np.int64).reshape(-1)
         lam_np = np.asarray(barycentrics, dtype=np.float32).reshape(-1, 3)
@@ -563,17 +647,18 @@ class LocalRenderer:
             raise LocalRenderError(f"{faces.shape[0]} faces but {lam_np.shape[0]} barycentric triples")
         if faces.size and (faces.min() < 0 or faces.max() >= self.vertices.face_count):
             raise LocalRenderError(f"face indices must lie in [0, {self.vertices.face_count - 1}]")
-        frag = self._fragments(mi.UInt32(faces.astype(np.uint32)), lam=[mi.Float(np.ascontiguousarray(lam_np[:, k])) for k in range(3)])
-        self._shader(units)
-        if shading != "phong":
-            self._colours_at(shading, units, False)
-        terms = self._shade_fragments(frag, shading, units, per_light=False)
-        zero = mi.Color3f(0.0)
-        out = {"ambient": terms["ambient"], "diffuse": terms["diffuse"][0] if terms["diffuse"] else zero,
-               "specular": terms["specular"][0] if terms["specular"] else zero, "emission": terms["emission"], "rho_a": terms["rho_a"]}
-        out = {k: v + dr.zeros(mi.Color3f, faces.shape[0]) for k, v in out.items()}
-        dr.eval(out)
-        return {k: np.stack([v.x.numpy(), v.y.numpy(), v.z.numpy()], -1).astype(np.float32) for k, v in out.items()}
+        with self._running():
+            frag = self._fragments(xp.uints(faces), lam=[xp.floats(lam_np[:, k]) for k in range(3)])
+            self._shader(units)
+            if shading != "phong":
+                self._colours_at(shading, units, False)
+            terms = self._shade_fragments(frag, shading, units, per_light=False)
+            zero = xp.zero_colour()
+            out = {"ambient": terms["ambient"], "diffuse": terms["diffuse"][0] if terms["diffuse"] else zero,
+                   "specular": terms["specular"][0] if terms["specular"] else zero, "emission": terms["emission"],
+                   "rho_a": terms["rho_a"]}
+            xp.eval(out)
+            return {k: xp.to_numpy(v, faces.shape[0]).astype(np.float32, copy=False) for k, v in out.items()}
 
 
 def render_local(scene: Scene, *, shading: str = "phong", units: str = "physical", shadows: bool = False,
@@ -592,7 +677,7 @@ def render_local(scene: Scene, *, shading: str = "phong", units: str = "physical
         Sub-pixel samples per pixel (a perfect square); defaults to
         ``scene.render.local_spp``.
     mi : module, optional
-        ``mitsuba`` with a JIT variant set.
+        ``mitsuba`` with a variant set (JIT or scalar; see :func:`mitsuba_variant`).
 
     Returns
     -------

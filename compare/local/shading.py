@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..scene import Scene
+from . import arrays
 from .lights import LocalLight, incident
 from .reflection import diffuse_lobe, specular_lobe
 
@@ -92,7 +93,7 @@ class MaterialTable:
 
 @dataclass(eq=False)
 class Shaded:
-    """Radiance terms at shaded points (Dr.Jit ``Color3f`` arrays).
+    """Radiance terms at shaded points (colours of the shader's array namespace).
 
     ``diffuse`` and ``specular`` hold one entry per light of ``lights`` (in
     that order) when the shader was asked for them per light, else a single
@@ -107,12 +108,14 @@ class Shaded:
 
 
 class Shader:
-    """The reflection model of one scene, ready to run on Dr.Jit arrays.
+    """The reflection model of one scene, ready to run on arrays.
 
     Parameters
     ----------
-    mi : module
-        ``mitsuba`` with a JIT variant set.
+    xp : namespace or module
+        The array operations (:mod:`compare.local.arrays`): Dr.Jit arrays of
+        a JIT variant or NumPy arrays; or ``mitsuba`` itself, for the
+        namespace of its current variant.
     materials : MaterialTable
     lights : tuple of LocalLight
         The scene's non-ambient lights, camera space.
@@ -122,21 +125,23 @@ class Shader:
         ``"physical"`` or ``"classic"``.
     """
 
-    def __init__(self, mi, materials: MaterialTable, lights: tuple[LocalLight, ...], ambient: np.ndarray, units: str):
-        self.mi = mi
+    def __init__(self, xp, materials: MaterialTable, lights: tuple[LocalLight, ...], ambient: np.ndarray, units: str):
+        if not hasattr(xp, "gather"):  # the mitsuba module
+            xp = arrays.for_variant(xp)
+        self.xp = xp
         self.materials = materials
         self.lights = lights
         self.ambient_radiance = np.asarray(ambient, dtype=np.float64)
         self.units = units
         self.models = materials.models
         m = materials
-        self._rho_a = mi.Color3f(np.ascontiguousarray(m.rho_a.T, dtype=np.float32))
-        self._rho_d = mi.Color3f(np.ascontiguousarray(m.rho_d.T, dtype=np.float32))
-        self._rho_s = mi.Color3f(np.ascontiguousarray(m.rho_s.T, dtype=np.float32))
-        self._emission = mi.Color3f(np.ascontiguousarray(m.emission.T, dtype=np.float32))
-        self._exponent = mi.Float(m.exponent.astype(np.float32))
-        self._blinn = mi.Bool(m.blinn)
-        self._two_sided = mi.Bool(m.two_sided)
+        self._rho_a = xp.colours(m.rho_a)
+        self._rho_d = xp.colours(m.rho_d)
+        self._rho_s = xp.colours(m.rho_s)
+        self._emission = xp.colours(m.emission)
+        self._exponent = xp.floats(m.exponent)
+        self._blinn = xp.bools(m.blinn)
+        self._two_sided = xp.bools(m.two_sided)
         self._any_two_sided = bool(m.two_sided.any())
         self._any_emission = bool((m.emission > 0).any())
 
@@ -145,63 +150,60 @@ class Shader:
 
         Parameters
         ----------
-        p : mitsuba.Vector3f
+        p : vectors of ``xp``
             Shaded points, camera space [m] (the eye at the origin).
-        n : mitsuba.Vector3f
+        n : vectors of ``xp``
             Unit normals, camera space, as the mesh orients them.
-        material : mitsuba.UInt32
+        material : unsigned integers of ``xp``
             Row of :class:`MaterialTable` of each point.
-        active : mitsuba.Bool
+        active : booleans of ``xp``
             Points to shade; the others get 0.
         per_light : bool
             Keep the diffuse and specular terms of each light apart (to
             multiply them by a shadow test later).
         """
-        import drjit as dr
-
-        mi = self.mi
-        v = dr.normalize(-p)  # toward the eye, camera space
-        cos_v = dr.dot(n, v)
+        xp = self.xp
+        v = xp.normalize(-p)  # toward the eye, camera space
+        cos_v = xp.dot(n, v)
         front = cos_v > 0
         if self._any_two_sided:
-            two = dr.gather(mi.Bool, self._two_sided, material, active)
-            n = dr.select(two & ~front, -n, n)  # two-sided: the normal flipped toward the viewer
+            two = xp.gather(self._two_sided, material, active)
+            n = xp.select(two & ~front, -n, n)  # two-sided: the normal flipped toward the viewer
             seen = active & (front | two)
         else:
             seen = active & front
-        zero = mi.Color3f(0.0)
-        rho_a = dr.gather(mi.Color3f, self._rho_a, material, seen)
-        out = Shaded(ambient_reflectance=rho_a, ambient=rho_a * mi.ScalarColor3f(*self.ambient_radiance),
-                     emission=dr.gather(mi.Color3f, self._emission, material, active & front)
-                     if self._any_emission else zero)
+        zero = xp.zero_colour()
+        rho_a = xp.gather(self._rho_a, material, seen)
+        out = Shaded(ambient_reflectance=rho_a, ambient=rho_a * xp.colour(self.ambient_radiance),
+                     emission=xp.gather(self._emission, material, active & front) if self._any_emission else zero)
         if not self.lights:
             return out
-        rho_d = dr.gather(mi.Color3f, self._rho_d, material, seen)
+        rho_d = xp.gather(self._rho_d, material, seen)
         has_spec = bool(self.models)
         if has_spec:
-            rho_s = dr.gather(mi.Color3f, self._rho_s, material, seen)
-            exponent = dr.gather(mi.Float, self._exponent, material, seen)
-            blinn = dr.gather(mi.Bool, self._blinn, material, seen)
+            rho_s = xp.gather(self._rho_s, material, seen)
+            exponent = xp.gather(self._exponent, material, seen)
+            blinn = xp.gather(self._blinn, material, seen)
         physical = self.units == "physical"
         kd = diffuse_lobe(self.units)
-        diff_sum, spec_sum = mi.Color3f(0.0), mi.Color3f(0.0)
+        diff_sum, spec_sum = zero, zero
         for light in self.lights:
-            l, value, _ = incident(mi, light, p, self.units)
-            cos_l = dr.dot(n, l)
+            l, value, _ = incident(xp, light, p, self.units)
+            cos_l = xp.dot(n, l)
             lit = seen & (cos_l > 0)  # no light from behind the surface
             # physical: f·E·(l·n); classic: k_d (l·n) L and k_s (·)ⁿ L
-            diff = dr.select(lit, rho_d * (value * (kd * cos_l)), 0.0)
+            diff = xp.select(lit, rho_d * (value * (kd * cos_l)), 0.0)
             if has_spec:
-                lobe = specular_lobe(n, l, v, exponent, blinn, self.units, self.models)
-                spec = dr.select(lit, rho_s * (value * (lobe * cos_l if physical else lobe)), 0.0)
+                lobe = specular_lobe(xp, n, l, v, exponent, blinn, self.units, self.models)
+                spec = xp.select(lit, rho_s * (value * (lobe * cos_l if physical else lobe)), 0.0)
             else:
                 spec = zero
             if per_light:
                 out.diffuse.append(diff)
                 out.specular.append(spec)
             else:
-                diff_sum += diff
-                spec_sum += spec
+                diff_sum = diff_sum + diff
+                spec_sum = spec_sum + spec
         if not per_light:
             out.diffuse.append(diff_sum)
             out.specular.append(spec_sum)

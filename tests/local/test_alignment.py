@@ -38,7 +38,13 @@ def three_objects(resolution=(56, 40), fov_axis="x", near_clip=0.01, spp=4) -> d
 
 
 def mitsuba_object_ids(scene, mi, spp):
-    """Mitsuba's ``shape_index`` AOV mapped to the local convention (0 background, i + 1 object i)."""
+    """Mitsuba's object ids (0 background, i + 1 object i) at one sample per pixel.
+
+    JIT variants: the ``shape_index`` AOV (the shape's registry id). Scalar variants, where that
+    AOV holds no usable id: the reference scene's own sensor ray through each pixel centre (the
+    integrator's ray, see ``test_scalar.test_scalar_rays_are_mitsubas_own``), and the name of the
+    shape it hits.
+    """
     import drjit as dr
 
     from compare import bridge
@@ -47,6 +53,19 @@ def mitsuba_object_ids(scene, mi, spp):
     d = bridge.to_mitsuba_dict(scene, mi, integrator={"type": "aov", "aovs": "si:shape_index"}, spp=spp)
     d["sensor"]["sampler"] = matching_sampler(spp)
     ms = mi.load_dict(d, optimize=False)
+    if mi.variant().startswith("scalar_"):
+        from compare.local.arrays import NumPy
+        from compare.local.cameras import film_samples
+
+        assert spp == 1
+        x, y = film_samples(NumPy(), scene.camera, 1)
+        sensor = ms.sensors()[0]
+        ids = []
+        for xi, yi in zip(x.tolist(), y.tolist()):
+            ray, _ = sensor.sample_ray(0.0, 0.0, mi.Point2f(xi, yi), mi.Point2f(0.5, 0.5))
+            si = ms.ray_intersect(ray)
+            ids.append(scene.object_index(si.shape.id()) + 1 if si.is_valid() else 0)
+        return np.asarray(ids, dtype=np.int32).reshape(scene.camera.height, scene.camera.width)
     index = np.asarray(mi.render(ms, spp=spp))[..., 0]
     ids = np.zeros(index.shape, dtype=np.int32)
     for shape in ms.shapes():  # the AOV holds the shape's registry id, keyed here by the object's name
@@ -115,15 +134,22 @@ def test_rays_follow_the_design_camera_formula(mi):
     for fov_axis, res in (("x", (31, 17)), ("y", (20, 33))):
         scene = load(three_objects(resolution=res, fov_axis=fov_axis, spp=4))
         r = LocalRenderer(scene, mi=mi)
-        _, d_cam = r.raycaster.rays(4)
-        got = np.stack([d_cam.x.numpy(), d_cam.y.numpy(), d_cam.z.numpy()], -1).reshape(res[1], res[0], 4, 3)
+        if r.xp.jit:
+            _, d_cam = r.raycaster.rays(4)
+            got = np.stack([d_cam.x.numpy(), d_cam.y.numpy(), d_cam.z.numpy()], -1)
+        else:  # a scalar variant casts them one by one
+            got = r.raycaster.primary(4)[1].T
+        got = got.reshape(res[1], res[0], 4, 3)
         expected = directions_from_film(scene.camera, film_positions(scene.camera, 4))
         assert np.abs(got - expected).max() < 1e-6
 
 
 def test_primary_rays_are_mitsubas_own(mi):
     """At one sample per pixel the renderer's rays are the reference's bit for bit: cast into the
-    reference's own scene (compare.bridge), they hit at exactly Mitsuba's ``depth`` AOV distances."""
+    reference's own scene (compare.bridge), they hit at exactly Mitsuba's ``depth`` AOV distances.
+    (JIT variants; ``test_scalar.test_scalar_rays_are_mitsubas_own`` checks the scalar ones.)"""
+    if not mi.variant().startswith(("llvm_", "cuda_")):
+        pytest.skip("the rays of a scalar variant are checked by test_scalar")
     import drjit as dr
 
     from compare import bridge

@@ -140,8 +140,6 @@ def _shader_albedo(mi, material: dict, theta_i: float, n_theta: int = 512, n_phi
     v = ω_o), all with normal +z, under a directional light from ω_i of irradiance 1:
     L_o = f·cos θ_i, integrated with Gauss-Legendre in cos θ_o and midpoints in φ.
     """
-    import drjit as dr
-
     scene = load(quad_scene([{"type": "ambient", "radiance": 0.0}], material=material))
     table = MaterialTable.from_scene(scene)
     wi = np.array([math.sin(theta_i), 0.0, math.cos(theta_i)])
@@ -152,11 +150,11 @@ def _shader_albedo(mi, material: dict, theta_i: float, n_theta: int = 512, n_phi
     phi = 2 * math.pi * (np.arange(n_phi) + 0.5) / n_phi
     s = np.sqrt(1.0 - mu**2)
     wo = np.stack(np.broadcast_arrays(s[:, None] * np.cos(phi), s[:, None] * np.sin(phi), mu[:, None]), -1).reshape(-1, 3)
-    p = mi.Vector3f(np.ascontiguousarray(-wo.T, dtype=np.float32))
     count = wo.shape[0]
-    out = shader.shade(p, mi.Vector3f(0.0, 0.0, 1.0) + dr.zeros(mi.Vector3f, count), dr.zeros(mi.UInt32, count),
-                       dr.full(mi.Bool, True, count), per_light=False)
-    lo = np.stack([(out.diffuse[0] + out.specular[0])[k].numpy() for k in range(3)], -1).astype(np.float64)
+    xp = shader.xp  # the arrays of the session's variant (Dr.Jit or NumPy)
+    out = shader.shade(xp.vectors(-wo), xp.vectors(np.tile([0.0, 0.0, 1.0], (count, 1))), xp.uints(np.zeros(count)),
+                       xp.trues(count), per_light=False)
+    lo = xp.to_numpy(out.diffuse[0] + out.specular[0], count).astype(np.float64)
     weights = (w_mu[:, None] * np.full(n_phi, 2 * math.pi / n_phi)).reshape(-1)
     return (lo * (mu.repeat(n_phi))[:, None] * weights[:, None]).sum(0) / max(math.cos(theta_i), 1e-300)
 

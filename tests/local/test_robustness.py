@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from compare.local import SHADINGS, UNITS, LocalImage, LocalRenderError, LocalRenderer, render_local, render_local_set
-from compare.local.render import jit_mitsuba
+from compare.local.render import mitsuba_variant
 
 from .helpers import load, quad_scene, sphere_scene
 
@@ -31,14 +31,14 @@ def test_render_rejects_sample_counts_that_are_not_squares(mi, spp):
         LocalRenderer(small_scene(), mi=mi, spp=spp)
 
 
-def test_scalar_variant_is_refused_with_advice():
+def test_unknown_variant_family_is_refused_naming_the_valid_ones():
     class Fake:
         @staticmethod
         def variant():
-            return "scalar_rgb"
+            return "metal_ad_rgb"
 
-    with pytest.raises(LocalRenderError, match="LLVM or CUDA"):
-        jit_mitsuba(Fake)
+    with pytest.raises(LocalRenderError, match=r"llvm_\*, cuda_\*, scalar_\*.*'metal_ad_rgb'"):
+        mitsuba_variant(Fake)
 
 
 def test_output_is_frozen_float32_linear_images(mi):

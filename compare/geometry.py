@@ -22,7 +22,8 @@ import numpy as np
 from .errors import MeshError
 
 
-def _frozen(a: np.ndarray) -> np.ndarray:
+def frozen_array(a: np.ndarray) -> np.ndarray:
+    """A contiguous, read-only array (a view when ``a`` already is contiguous)."""
     a = np.ascontiguousarray(a)
     a.setflags(write=False)
     return a
@@ -49,10 +50,10 @@ class TriangleMesh:
     normals: np.ndarray | None = None
 
     def __post_init__(self):
-        object.__setattr__(self, "positions", _frozen(np.asarray(self.positions, dtype=np.float64)))
-        object.__setattr__(self, "faces", _frozen(np.asarray(self.faces, dtype=np.int64)))
+        object.__setattr__(self, "positions", frozen_array(np.asarray(self.positions, dtype=np.float64)))
+        object.__setattr__(self, "faces", frozen_array(np.asarray(self.faces, dtype=np.int64)))
         if self.normals is not None:
-            object.__setattr__(self, "normals", _frozen(np.asarray(self.normals, dtype=np.float64)))
+            object.__setattr__(self, "normals", frozen_array(np.asarray(self.normals, dtype=np.float64)))
 
     @property
     def vertex_count(self) -> int:

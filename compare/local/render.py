@@ -39,6 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry import frozen_array
 from ..scene import Scene
 from . import arrays
 from .lights import LocalLight, ambient_radiance, local_lights
@@ -46,12 +47,6 @@ from .options import SHADINGS, LocalRenderError, check_shading, check_spp, check
 from .raycast import NO_FACE, Raycaster, ScalarRaycaster
 from .shading import MaterialTable, Shaded, Shader, interpolate
 from .vertices import VertexBuffer
-
-
-def _frozen(a: np.ndarray) -> np.ndarray:
-    a = np.ascontiguousarray(a)
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True, eq=False)
@@ -477,7 +472,7 @@ class LocalRenderer:
             frame = self._frame_jit if self.xp.jit else self._frame_numpy
             images = frame(shading, units, shadows, names)  # every term, and their sum "total"
             if first:
-                self._buffers = {"object_id": _frozen(self._pixel_ids()),
+                self._buffers = {"object_id": frozen_array(self._pixel_ids()),
                                  **{k: images[k] for k in ("depth", "normal", "alpha")}}
         return LocalImage(**{k: images[k] for k in ("total", "ambient", "diffuse", "specular", "emission", "rho_a")},
                           **self._buffers, shading=shading, units=units, shadows=shadows, spp=self.spp)
@@ -527,7 +522,7 @@ class LocalRenderer:
         dr.eval(*out.values(), *new_vis.values())  # one kernel: interpolation, shading, shadow rays, filter
         self._visibility.update(new_vis)
         h, w = cam.height, cam.width
-        return {n: _frozen(a.numpy().reshape((h, w) if n in ("alpha", "depth") else (h, w, 3))) for n, a in out.items()}
+        return {n: frozen_array(a.numpy().reshape((h, w) if n in ("alpha", "depth") else (h, w, 3))) for n, a in out.items()}
 
     def _frame_numpy(self, shading: str, units: str, shadows: bool, names: list) -> dict[str, np.ndarray]:
         """One frame on NumPy arrays, all samples at once (scalar variants)."""
@@ -556,8 +551,8 @@ class LocalRenderer:
             for j in range(1, spp):  # the box filter, summed in the JIT kernel's order
                 acc = acc + x[..., j]
             acc = acc * (1.0 / spp)
-            images[name] = _frozen(acc.T.reshape((cam.height, cam.width) + acc.shape[:-1]))
-        images["total"] = _frozen(images["ambient"] + images["diffuse"] + images["specular"] + images["emission"])
+            images[name] = frozen_array(acc.T.reshape((cam.height, cam.width) + acc.shape[:-1]))
+        images["total"] = frozen_array(images["ambient"] + images["diffuse"] + images["specular"] + images["emission"])
         return images
 
     def _pixel_ids(self) -> np.ndarray:

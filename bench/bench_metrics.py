@@ -6,7 +6,11 @@ by a point light: a shadow, an inverse-square falloff, indirect light that
 fills the shadow, background pixels), 8 passes of D, G and 3 bounce counts G_k,
 with multiplicative noise.  Every timing is the best of ``--repeat`` runs in
 the same process, and every ratio is against HDR-FLIP on the same pair
-(local vs. the mean of the global passes) in the same run.
+(local vs. the mean of the global passes) in the same run.  "All 13 metrics +
+decomposition" is HDR-FLIP alone + ``compute_all`` of the 12 other metrics +
+``decompose``: the work of ``compute_all`` of all 13 and ``decompose``, with
+FLIP timed once.  The metric threads (``LIGHTGAP_THREADS``, default: the CPUs
+available) are printed; FLIP runs its own OpenMP threads in every case.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from compare import metrics  # noqa: E402
+from compare.metrics import _parallel  # noqa: E402
 
 
 def synthetic_scene(size: int, passes: int, bounces: int = 3, seed: int = 0, emitter: bool = True) -> dict:
@@ -120,8 +125,9 @@ def main(argv=None) -> int:
     steps = {"HDR-FLIP alone": lambda: metrics.flip_hdr(reference, test, display=display)}
     for name in metrics.METRICS:
         steps[f"  {name}"] = lambda name=name: metrics.compute(name, reference, test, **options(name))
-    steps["compute_all (13 metrics, shared conversions)"] = lambda: metrics.compute_all(
-        reference, test, display=display, peak=10.0)
+    others = [n for n in metrics.METRICS if n != "flip_hdr"]
+    steps["compute_all, the 12 others (shared conversions)"] = lambda: metrics.compute_all(
+        reference, test, names=others, display=display, peak=10.0)
     steps["decompose (D, G, 3 bounce counts, 3 objects, ambient fit)"] = lambda: metrics.decompose(**scene)
     steps["compute_all_with_noise (8 linear metrics, jackknife CIs)"] = lambda: metrics.compute_all_with_noise(
         scene["global_passes"], test, peak=10.0)
@@ -139,11 +145,13 @@ def main(argv=None) -> int:
             wall[label], cpu[label] = min(wall[label], w), min(cpu[label], c)
             if label == "HDR-FLIP alone":
                 flip = result
-    main_steps = ("compute_all (13 metrics, shared conversions)",
+    # HDR-FLIP is timed once, alone: compute_all would run the same call again, and on a shared
+    # machine FLIP's own run-to-run spread (its OpenMP threads) would swamp what the others cost.
+    main_steps = ("HDR-FLIP alone", "compute_all, the 12 others (shared conversions)",
                   "decompose (D, G, 3 bounce counts, 3 objects, ambient fit)")
     extra_steps = ("compute_all_with_noise (8 linear metrics, jackknife CIs)",
                    "significance_map (t null, Benjamini-Hochberg)")
-    for label, parts in (("= all metrics + decomposition", main_steps),
+    for label, parts in (("= all 13 metrics + decomposition", main_steps),
                          ("= all of the above", main_steps + extra_steps)):
         wall[label] = sum(wall[p] for p in parts)
         cpu[label] = sum(cpu[p] for p in parts)
@@ -151,7 +159,7 @@ def main(argv=None) -> int:
     base_wall, base_cpu = wall["HDR-FLIP alone"], cpu["HDR-FLIP alone"]
     print(f"compare.metrics benchmark: {args.size}x{args.size}, {args.passes} passes, best of {args.repeat} "
           f"interleaved rounds, emitter {'not ' if args.no_emitter else ''}in view; HDR-FLIP used "
-          f"{flip.parameters['num_exposures']} exposures")
+          f"{flip.parameters['num_exposures']} exposures; {_parallel.thread_count()} metric threads")
     print(f"{'step':62s} {'wall s':>7s} {'x FLIP':>7s} {'CPU s':>7s} {'x FLIP':>7s}")
     for label in wall:
         print(f"{label:62s} {wall[label]:7.3f} {wall[label] / base_wall:7.2f} "

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import asdict, dataclass
-from functools import cached_property
 
 import numpy as np
 
@@ -49,6 +48,13 @@ _BT2020 = colour.RGB_COLOURSPACES["ITU-R BT.2020"]
 #: Linear BT.709 RGB → linear BT.2020 RGB (both D65: no chromatic adaptation).
 _MATRIX_709_TO_2020 = np.asarray(colour.matrix_RGB_to_RGB(_SRGB, _BT2020, None), dtype=np.float64)
 _MATRIX_709_TO_2020.setflags(write=False)
+#: Linear BT.709 RGB → ICtCp's LMS (BT.2100: BT.2020 RGB → LMS after BT.709 → BT.2020), colour-science's matrices.
+_MATRIX_709_TO_ICTCP_LMS = np.asarray(colour.models.rgb.ictcp.MATRIX_ICTCP_RGB_TO_LMS, dtype=np.float64) \
+    @ _MATRIX_709_TO_2020
+_MATRIX_709_TO_ICTCP_LMS.setflags(write=False)
+#: PQ-encoded L'M'S' → ICtCp (ITU-R BT.2100-2), colour-science's matrix.
+_MATRIX_ICTCP_LMS_P_TO_ICTCP = np.asarray(colour.models.rgb.ictcp.MATRIX_ICTCP_LMS_P_TO_ICTCP, dtype=np.float64)
+_MATRIX_ICTCP_LMS_P_TO_ICTCP.setflags(write=False)
 #: Linear sRGB → CIE XYZ (IEC 61966-2-1, D65), colour-science's matrix.
 _MATRIX_SRGB_TO_XYZ = np.asarray(_SRGB.matrix_RGB_to_XYZ, dtype=np.float64)
 _MATRIX_SRGB_TO_XYZ.setflags(write=False)
@@ -161,43 +167,92 @@ class DisplayModel:
 class DisplayImage:
     """One radiance image under one display model, its conversions computed once, on demand.
 
-    Attributes (lazy)
-    -----------------
-    display_linear : (..., 3) float64 in [0, 1]
-    encoded : (..., 3) float64 in [0, 1]
-    xyz : (..., 3) CIE XYZ, Y = 1 at display white
-    lab : (..., 3) CIE L*a*b*, D65 white, L* in [0, 100]
-    ictcp : (..., 3) ITU-R BT.2100 ICtCp (PQ), display white at ``paper_white`` cd/m²
+    Layers (each ``(..., 3)`` float64, computed when first read, or together by
+    :meth:`prepare`)
+    --------------------------------------------------------------------------
+    display_linear : in [0, 1]
+    encoded : in [0, 1] (the display's transfer function)
+    xyz : CIE XYZ, Y = 1 at display white
+    lab : CIE L*a*b*, D65 white, L* in [0, 100]
+    ictcp : ITU-R BT.2100 ICtCp (PQ), display white at ``paper_white`` cd/m²
+
+    The conversions run block by block of pixels on the metric threads
+    (:mod:`compare.metrics._parallel`): every layer asked for in one
+    :meth:`prepare` comes from one sweep over the radiance, each block's
+    intermediate values staying in cache.
     """
+
+    #: Every layer, in dependency order.
+    LAYERS = ("display_linear", "encoded", "xyz", "lab", "ictcp")
 
     def __init__(self, radiance: np.ndarray, model: DisplayModel):
         self.radiance = radiance
         self.model = model
+        self._layers: dict[str, np.ndarray] = {}
 
-    @cached_property
+    def prepare(self, names) -> None:
+        """Compute the layers ``names`` not computed yet, in one blockwise sweep."""
+        from . import _parallel
+
+        missing = [n for n in self.LAYERS if n in set(names) and n not in self._layers]
+        unknown = set(names) - set(self.LAYERS)
+        if unknown:
+            raise ValueError(f"unknown display layer {sorted(unknown)[0]!r}; valid: {', '.join(self.LAYERS)}")
+        if not missing:
+            return
+        radiance = np.asarray(self.radiance, dtype=np.float64)
+        flat = radiance.reshape(-1, 3)
+        out = {n: np.empty(flat.shape, dtype=np.float64) for n in missing}
+
+        def convert(block: slice) -> None:
+            d = self.model.tone_map(flat[block])
+            if "display_linear" in out:
+                out["display_linear"][block] = d
+            if "encoded" in out:
+                out["encoded"][block] = colour.cctf_encoding(d, function=self.model.encoding)
+            if "xyz" in out or "lab" in out:
+                # colour.RGB_to_XYZ(d, sRGB) without chromatic adaptation is this product
+                # with colour-science's sRGB matrix; written out, it is 4× faster.
+                xyz = d @ _MATRIX_SRGB_TO_XYZ.T
+                if "xyz" in out:
+                    out["xyz"][block] = xyz
+                if "lab" in out:
+                    out["lab"][block] = colour.XYZ_to_Lab(xyz, _SRGB.whitepoint)
+            if "ictcp" in out:
+                # colour.RGB_to_ICtCp(BT.2020 RGB in cd/m², method="ITU-R BT.2100-2 PQ") is
+                # matrix → PQ (colour's ST 2084 inverse EOTF, 10000 cd/m² peak) → matrix; its matrix
+                # products run through einsum, here through BLAS (2× faster; equal to rounding).
+                lms = d @ (_MATRIX_709_TO_ICTCP_LMS.T * self.model.paper_white)
+                lms_p = colour.models.eotf_inverse_ST2084(lms, 10000)
+                out["ictcp"][block] = lms_p @ _MATRIX_ICTCP_LMS_P_TO_ICTCP.T
+
+        # colour-science's scale is process-wide: set once here, read by every worker thread.
+        with colour.domain_range_scale("reference"):
+            _parallel.for_blocks(convert, flat.shape[0])
+        for name, layer in out.items():
+            self._layers[name] = layer.reshape(radiance.shape)
+
+    def _layer(self, name: str) -> np.ndarray:
+        if name not in self._layers:
+            self.prepare((name,))
+        return self._layers[name]
+
+    @property
     def display_linear(self) -> np.ndarray:
-        return self.model.tone_map(self.radiance)
+        return self._layer("display_linear")
 
-    @cached_property
+    @property
     def encoded(self) -> np.ndarray:
-        with colour.domain_range_scale("reference"):
-            return np.asarray(colour.cctf_encoding(self.display_linear, function=self.model.encoding),
-                              dtype=np.float64)
+        return self._layer("encoded")
 
-    @cached_property
+    @property
     def xyz(self) -> np.ndarray:
-        # colour.RGB_to_XYZ(display_linear, sRGB) without chromatic adaptation is this
-        # product with colour-science's sRGB matrix; written out, it is 4× faster.
-        return self.display_linear @ _MATRIX_SRGB_TO_XYZ.T
+        return self._layer("xyz")
 
-    @cached_property
+    @property
     def lab(self) -> np.ndarray:
-        with colour.domain_range_scale("reference"):
-            return np.asarray(colour.XYZ_to_Lab(self.xyz, _SRGB.whitepoint), dtype=np.float64)
+        return self._layer("lab")
 
-    @cached_property
+    @property
     def ictcp(self) -> np.ndarray:
-        rgb_2020 = (self.display_linear @ _MATRIX_709_TO_2020.T) * self.model.paper_white
-        with colour.domain_range_scale("reference"):
-            return np.asarray(colour.RGB_to_ICtCp(rgb_2020, method="ITU-R BT.2100-2 PQ"),
-                              dtype=np.float64)
+        return self._layer("ictcp")

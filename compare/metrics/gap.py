@@ -33,14 +33,18 @@ means a component that cancels part of the others).  Both means are
 noise-corrected: the products that contain Ḡ twice (T², indirect·T) have
 E = true + Var(Ḡ), so Var(Ḡ) is subtracted (the bounce passes are taken to be
 independent of the global passes; the weights w are taken at Ḡ, a
-first-order approximation).  Shares are image-level only.
+first-order approximation).  Shares are image-level only; they have
+intervals from the same replicates as the energy fractions: with w held at Ḡ,
+their sums are bilinear in the pass means, so every replicate's sums follow
+exactly from per-pass sums of the one sweep (see :class:`_Shares`).
 
 Passes: pass p of D, of G and of each G_k are independent renders; intervals
 come from the delete-one jackknife over the pass index (all inputs' pass p
 left out together, valid whether or not pass p of two inputs are correlated)
 or from a seeded bootstrap over the pass index.  Energy fractions are ratios of
 sums that are linear in the passes, so every replicate costs only a few
-multiplications of per-pass sums.
+multiplications of per-pass sums.  The pass stacks are read once, block by
+block of pixels on the metric threads (:mod:`compare.metrics._parallel`).
 """
 
 from __future__ import annotations
@@ -51,12 +55,16 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from . import _parallel
 from . import colourmaps as _colourmaps
 from ._checks import ImageValueError, check_channels, check_values
 from ._resampling import Resampling
 from .display import LUMINANCE_WEIGHTS, luminance
 from .images import DEFAULT_EPSILON
 from .results import Estimate, _freeze, _plain
+
+#: Pixels per block of the decomposition's sweep: with 8 passes, 8192 pixels are 1.5 MiB of float64 per stack.
+_BLOCK_PIXELS = 8192
 
 #: Names of the additive components, in report order.
 COMPONENTS = ("gap.total", "gap.shadowing", "gap.light_shape", "gap.indirect")
@@ -84,6 +92,10 @@ class GapComponent:
         own reference energy.
     bounce : int or None
         For ``"gap.bounce"``: the bounce this component adds (k + 1).
+    relmse_share_interval : Estimate or None
+        ``relmse_share`` with its confidence interval over the passes (nan
+        bounds where the replicates cannot give one: no measurable gap, or a
+        jackknife with 2 passes, whose replicates have no variance to correct by).
     """
 
     name: str
@@ -92,6 +104,7 @@ class GapComponent:
     relmse_share: float
     per_object: Mapping[str, Estimate] = field(default_factory=dict)
     bounce: int | None = None
+    relmse_share_interval: Estimate | None = None
 
     def __post_init__(self) -> None:
         self.image.setflags(write=False)
@@ -103,9 +116,14 @@ class GapComponent:
         return _colourmaps.diverging(luminance(self.image), limit=limit)
 
     def to_dict(self) -> dict:
-        """``{"value", "ci_low", "ci_high", "standard_error", "explained_by_noise", "relmse_share"}``."""
+        """``{"value", "ci_low", "ci_high", "standard_error", "explained_by_noise", "relmse_share",
+        "relmse_share_ci_low", "relmse_share_ci_high", "relmse_share_standard_error"}``."""
         out = self.energy_fraction.to_dict()
         out["relmse_share"] = self.relmse_share
+        if self.relmse_share_interval is not None:
+            out["relmse_share_ci_low"] = self.relmse_share_interval.ci_low
+            out["relmse_share_ci_high"] = self.relmse_share_interval.ci_high
+            out["relmse_share_standard_error"] = self.relmse_share_interval.standard_error
         if self.bounce is not None:
             out = {"bounce": self.bounce, **out}
         return out
@@ -296,82 +314,151 @@ def _object_labels(object_id, object_names, pixel_shape) -> tuple[np.ndarray | N
     return ids.reshape(-1).astype(np.int64, copy=False), names
 
 
-class _Sums:
-    """Per-pass sums of RGB over each label (object id) and over the whole image."""
+class _BadPasses(Exception):
+    """Raised inside a block when a pass stack holds NaN/±inf or negative values (the caller reports it)."""
 
-    def __init__(self, labels: np.ndarray | None, n_labels: int, n_pixels: int):
-        self.labels = labels
-        self.n_labels = n_labels
-        self._matrix = None
-        if labels is not None:
-            from scipy import sparse
+    def __init__(self, name: str):
+        super().__init__(name)
+        self.name = name
 
-            self._matrix = sparse.csr_matrix(
-                (np.ones(n_pixels), (labels, np.arange(n_pixels))), shape=(n_labels, n_pixels))
 
-    def rgb(self, image: np.ndarray) -> np.ndarray:
-        """(n_labels + 1, 3) float64 sums of one (N, 3) image; the last row is the whole image."""
-        if self._matrix is None:
-            total = np.sum(image, axis=0, dtype=np.float64)
-            return np.stack([total, total])
-        per_label = np.asarray(self._matrix @ image, dtype=np.float64)
-        return np.concatenate([per_label, per_label.sum(axis=0, keepdims=True)])
-
-    def luminance(self, image: np.ndarray) -> np.ndarray:
-        """(n_labels + 1,) sums of the luminance of one (N, 3) image."""
-        return self.rgb(image) @ LUMINANCE_WEIGHTS
+def _label_sums(values: np.ndarray, labels: np.ndarray | None, n_labels: int) -> np.ndarray:
+    """Sums of ``values`` (..., M, n) over each label of ``labels`` (n,), the whole as a last label: (..., M, n_labels + 1)."""
+    whole = values.sum(axis=-1, keepdims=True)
+    if labels is None:
+        return np.concatenate([whole, whole], axis=-1)
+    lead = values.shape[:-1]
+    rows = int(np.prod(lead, dtype=np.int64))
+    index = (np.arange(rows)[:, None] * n_labels + labels[None, :]).ravel()
+    per = np.bincount(index, weights=values.reshape(rows, -1).ravel(), minlength=rows * n_labels)
+    return np.concatenate([per.reshape(*lead, n_labels), whole], axis=-1)
 
 
 @dataclass
-class _PassSums:
-    """What one sweep over a stack of passes gives: mean, variance of the mean, per-pass sums."""
+class _Reduction:
+    """What one blockwise sweep over the pass stacks gives (see :func:`_reduce`).
 
-    mean: np.ndarray                  # (N, 3) float64
-    variance: np.ndarray | None       # (N, 3) variance of the mean, when asked for
-    luminance: np.ndarray             # (P, n_labels + 1) Σ Y per label and over the image
-    weighted: np.ndarray | None       # (P, 3) Σ ρ·x per channel, when ρ is given
-
-
-def _sweep(name: str, passes: np.ndarray, original: np.ndarray, sums: _Sums, *, variance: bool = False,
-           rho: np.ndarray | None = None) -> _PassSums:
-    """Check and reduce passes (P, N, 3) one pass at a time (each pass stays in cache).
-
-    Every pass is checked for NaN/±inf and negative values (on failure the
-    whole stack ``original``, in its given shape, is checked again so that the
-    error names the count and the index ``(pass, pixel…)`` of the first bad
-    pixel, as :func:`check_values` does), accumulated in
-    float64 for the mean (and the variance, shifted by the first pass to avoid
-    cancellation), and summed per label.
+    Stacks s = 0 (G), 1 (D), 2 … K + 1 (G_1 … G_K); δ_{s,p} = pass p − mean of stack s;
+    w = 1 / (Ḡ² + ε) and T = Ḡ − L per pixel and channel; sums run over every pixel and channel.
     """
-    n = passes.shape[0]
-    acc = np.zeros(passes.shape[1:], dtype=np.float64)
-    acc2 = np.zeros_like(acc) if variance else None
-    shift = np.asarray(passes[0], dtype=np.float64) if variance else None
-    lum = np.empty((n, sums.n_labels + 1))
-    weighted = np.empty((n, 3)) if rho is not None else None
-    for p in range(n):
-        x = passes[p]
-        try:
-            check_values(name, x, convert=False)
-        except ImageValueError:
-            # Report the index in the whole stack: (pass, pixel...).
-            check_values(name, original, convert=False)
-            raise
-        x = np.asarray(x, dtype=np.float64)
-        lum[p] = sums.luminance(x)
-        if weighted is not None:
-            weighted[p] = np.einsum("nc,nc->c", rho, x)
-        if variance:
-            d = x - shift
-            acc += d
-            acc2 += d * d
-        else:
-            acc += x
-    if variance:
-        mean = shift + acc / n
-        var = np.maximum(acc2 - acc * acc / n, 0.0) / (n * (n - 1))
-        return _PassSums(mean, var, lum, weighted)
-    return _PassSums(acc / n, None, lum, weighted)
+
+    means: list                  # per stack, (N, 3) float64
+    variance: np.ndarray         # (N, 3) variance of Ḡ (the mean of the global passes)
+    luminance: list              # per stack, (P, n_labels + 1): Σ Y of each pass per label, last = image
+    images: dict                 # component name → (N, 3) signed image
+    point: dict                  # component name → Σ w c T
+    linear_g: dict               # component name → (P,) Σ w c δ_{G,p}
+    linear_t: np.ndarray         # (S, P) Σ w T δ_{s,p}
+    cross: np.ndarray            # (S, P, P) Σ w δ_{s,p} δ_{G,p'}
+    rho_passes: np.ndarray | None     # (P, 3) Σ ρ x_p of the global passes per channel
+    rho_w_t: np.ndarray | None        # (3,) Σ w ρ T per channel
+    rho_w_rho: np.ndarray | None      # (3,) Σ w ρ² per channel
+    rho_w_dg: np.ndarray | None       # (P, 3) Σ w ρ δ_{G,p} per channel
+
+
+def _reduce(stacks, originals, L, Lv, rho, labels, n_labels, epsilon, full_cross) -> _Reduction:
+    """One sweep over blocks of pixels: checks, means, per-pass sums and the share matrices.
+
+    ``stacks`` are (name, passes (P, N, 3)) with G first, D second, then the
+    bounce counts; ``originals`` the stacks as given (for error messages).
+    Each block converts its pixels of every pass to float64 once; the block's
+    values stay in cache while every sum is taken from them.  Blocks run on the
+    metric threads and write disjoint slices of the full-size outputs.
+    ``full_cross``: the (P, P) matrices Σ w δ_{s,p} δ_{G,p'} (for the bootstrap);
+    otherwise only their diagonals, all the jackknife needs.
+    """
+    n_pix = L.shape[0]
+    P = stacks[0][1].shape[0]
+    uniform = np.full(P, 1.0 / P)
+    K = len(stacks) - 2
+    names = ["gap.total", "gap.shadowing", "gap.light_shape", "gap.indirect"]
+    names += [f"gap.bounce.{k + 2}" for k in range(K - 1)] + (["gap.bounces_beyond"] if K else [])
+    means = [np.empty((n_pix, 3)) for _ in stacks]
+    variance = np.empty((n_pix, 3))
+    images = {n: np.empty((n_pix, 3)) for n in names}
+
+    def block(b: slice) -> dict:
+        nb = b.stop - b.start
+        if labels is not None:
+            onehot = np.zeros((nb, n_labels + 1))
+            onehot[np.arange(nb), labels[b]] = 1.0
+            onehot[:, -1] = 1.0
+        out: dict = {"luminance": [], "linear_t": [], "cross": []}
+        w_dg = wt = None
+        for s, (name, passes) in enumerate(stacks):
+            x = np.asarray(passes[:, b], dtype=np.float64)
+            x2 = x.reshape(P, -1)
+            m = (uniform @ x2).reshape(nb, 3)
+            # NaN/±inf in any pass make the mean non-finite (float32 sums cannot overflow float64).
+            if not np.isfinite(m).all() or x2.min() < 0:
+                raise _BadPasses(name)
+            means[s][b] = m
+            y = x @ LUMINANCE_WEIGHTS  # (P, nb)
+            out["luminance"].append(y @ onehot if labels is not None else
+                                    np.repeat(y.sum(axis=1, keepdims=True), 2, axis=1))
+            if s == 0:
+                dev = x2 - m.reshape(1, -1)  # δ_G, (P, 3 nb)
+                variance[b] = np.einsum("pn,pn->n", dev, dev).reshape(nb, 3) / (P * (P - 1))
+                if rho is not None:
+                    out["rho_passes"] = np.einsum("pnc,nc->pc", x, rho[b])
+                w = 1.0 / (m * m + epsilon)
+                t = m - L[b]
+                wt = (w * t).ravel()
+                w_dg = dev * w.ravel()
+                out["linear_t"].append(dev @ wt)
+                out["cross"].append(dev @ w_dg.T if full_cross else np.einsum("pn,pn->p", dev, w_dg))
+            else:
+                # δ_s = x − m without forming it: Σ a·δ_{s,p} = Σ a·x_p − Σ a·m (float64 sums).
+                out["linear_t"].append(x2 @ wt - float(m.ravel() @ wt))
+                if full_cross:
+                    out["cross"].append(x2 @ w_dg.T - (w_dg @ m.ravel())[None, :])
+                else:
+                    out["cross"].append(np.einsum("pn,pn->p", x2, w_dg) - w_dg @ m.ravel())
+        g, l_b, lv_b = means[0][b], L[b], Lv[b]
+        t = g - l_b
+        comps = {"gap.total": t, "gap.shadowing": lv_b - l_b, "gap.light_shape": means[1][b] - lv_b,
+                 "gap.indirect": g - means[1][b]}
+        for k in range(K - 1):
+            comps[f"gap.bounce.{k + 2}"] = means[3 + k][b] - means[2 + k][b]
+        if K:
+            comps["gap.bounces_beyond"] = g - means[1 + K][b]
+        matrix = np.empty((len(names), wt.size))
+        for i, n in enumerate(names):
+            images[n][b] = comps[n]
+            matrix[i] = comps[n].ravel()
+        out["point"] = matrix @ wt
+        out["linear_g"] = matrix @ w_dg.T
+        out["linear_t"] = np.stack(out["linear_t"])
+        out["cross"] = np.stack(out["cross"])
+        if rho is not None:
+            r = rho[b]
+            wr = ((1.0 / (g * g + epsilon)) * r)
+            out["rho_w_t"] = np.einsum("nc,nc->c", wr, t)
+            out["rho_w_rho"] = np.einsum("nc,nc->c", wr, r)
+            out["rho_w_dg"] = np.einsum("pnc,nc->pc", dev.reshape(P, nb, 3), wr)
+        return out
+
+    try:
+        parts = _parallel.for_blocks(block, n_pix, _BLOCK_PIXELS)
+    except _BadPasses as bad:
+        # Report the count and the index in the whole stack, (pass, pixel…) or (k, pass, pixel…).
+        check_values(bad.name, originals[bad.name], convert=False)
+        raise  # pragma: no cover - check_values raises
+
+    def total(key):
+        return sum(part[key] for part in parts)
+
+    point, linear_g = total("point"), total("linear_g")
+    return _Reduction(
+        means, variance,
+        [sum(part["luminance"][s] for part in parts) for s in range(len(stacks))],
+        images, dict(zip(names, point)), dict(zip(names, linear_g)),
+        total("linear_t"), total("cross"),
+        total("rho_passes") if rho is not None else None,
+        total("rho_w_t") if rho is not None else None,
+        total("rho_w_rho") if rho is not None else None,
+        total("rho_w_dg") if rho is not None else None,
+    )
 
 
 def _ratio(numerator: np.ndarray, denominator: np.ndarray) -> np.ndarray:
@@ -479,19 +566,24 @@ def decompose(*, local, local_shadowed, direct_passes, global_passes, bounce_pas
     L2, Lv2 = L.reshape(n_pix, 3), Lv.reshape(n_pix, 3)
     rho2 = rho.reshape(n_pix, 3) if rho is not None else None
     n_labels = (int(labels.max()) + 1) if labels is not None and labels.size else 1
-    sums = _Sums(labels, n_labels, n_pix)
-
-    # ---- one sweep per stack: checks, means, the reference's variance of the mean, per-pass sums
-    D_sweep = _sweep("direct_passes", D_in.reshape(n_passes, n_pix, 3), D_in, sums)
-    G_sweep = _sweep("global_passes", G_in.reshape(n_passes, n_pix, 3), G_in, sums, variance=True, rho=rho2)
-    B_sweeps = []
+    stacks = [("global_passes", G_in.reshape(n_passes, n_pix, 3)),
+              ("direct_passes", D_in.reshape(n_passes, n_pix, 3))]
+    originals = {"global_passes": G_in, "direct_passes": D_in}
+    K = 0
     if B_in is not None:
-        B3 = B_in.reshape(B_in.shape[0], n_passes, n_pix, 3)
-        B_sweeps = [_sweep("bounce_passes", B3[k], B_in, sums) for k in range(B3.shape[0])]
-    D_mean, G_mean, G_var = D_sweep.mean, G_sweep.mean, G_sweep.variance
-    S_D, S_G = D_sweep.luminance, G_sweep.luminance
-    S_L, S_Lv = sums.luminance(L2), sums.luminance(Lv2)
-    weights = rs.mean_weights(n_passes)  # (R, P)
+        K = B_in.shape[0]
+        B3 = B_in.reshape(K, n_passes, n_pix, 3)
+        stacks += [("bounce_passes", B3[k]) for k in range(K)]
+        originals["bounce_passes"] = B_in
+
+    # ---- one sweep over blocks of pixels: checks, means, per-pass sums, share matrices
+    red = _reduce(stacks, originals, L2, Lv2, rho2, labels, n_labels, epsilon, rs.method != "jackknife")
+    G_mean, G_var, D_mean = red.means[0], red.variance, red.means[1]
+    S_G, S_D = red.luminance[0], red.luminance[1]
+    S_L = _label_sums(L2 @ LUMINANCE_WEIGHTS, labels, n_labels)
+    S_Lv = _label_sums(Lv2 @ LUMINANCE_WEIGHTS, labels, n_labels)
+    counts = rs.counts(n_passes).astype(np.float64)  # (R, P)
+    weights = counts / counts.sum(axis=1, keepdims=True)
 
     def both(per_pass: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Full-sample mean and replicate means of per-pass values (P, ...)."""
@@ -509,78 +601,161 @@ def decompose(*, local, local_shadowed, direct_passes, global_passes, bounce_pas
         est = rs.interval(full, reps)
         return est[-1], {names[i]: est[i] for i in label_ids}
 
-    # ---- relMSE shares (noise-corrected), see the module notes
-    T = G_mean - L2
-    w = 1.0 / (G_mean * G_mean + epsilon)
-    wT = (w * T).ravel()
-    n_values = wT.size
-    bias = float(np.vdot(w.ravel(), G_var.ravel())) / n_values  # mean(w · Var(Ḡ))
-    total_err = float(np.vdot(wT, T.ravel())) / n_values - bias
+    # ---- relMSE shares (noise-corrected) and their replicates, see the module notes
+    shares = _Shares(red, weights, counts, n_values=3 * n_pix, passes=n_passes, K=K)
 
-    def share(image: np.ndarray, contains_reference: bool) -> float:
-        if not total_err > 0.0:
-            return float("nan")
-        num = float(np.vdot(np.ascontiguousarray(image).ravel(), wT)) / n_values
-        if contains_reference:
-            num -= bias
-        return num / total_err
-
-    def component(name, image, num_full, num_reps, contains_reference, bounce=None) -> GapComponent:
+    def component(name, image, num_full, num_reps, key=None, bounce=None) -> GapComponent:
         frac, per_object = estimate(num_full, num_reps)
-        return GapComponent(name, image.reshape(shape), frac, share(image, contains_reference),
-                            per_object, bounce)
+        share_full, share_reps = shares.share(key or name)
+        return GapComponent(name, image.reshape(shape), frac, share_full, per_object, bounce,
+                            shares.interval(rs, share_full, share_reps))
 
-    shadowing_img = Lv2 - L2
-    light_shape_img = D_mean - Lv2
-    indirect_img = G_mean - D_mean
-    total = component("gap.total", T, mG - S_L, rG - S_L, True)
-    shadowing = component("gap.shadowing", shadowing_img, S_Lv - S_L, np.broadcast_to(S_Lv - S_L, rG.shape), False)
-    light_shape = component("gap.light_shape", light_shape_img, mD - S_Lv, rD - S_Lv, False)
-    indirect = component("gap.indirect", indirect_img, mG - mD, rG - rD, True)
+    images = red.images
+    total = component("gap.total", images["gap.total"], mG - S_L, rG - S_L)
+    shadowing = component("gap.shadowing", images["gap.shadowing"], S_Lv - S_L,
+                          np.broadcast_to(S_Lv - S_L, rG.shape))
+    light_shape = component("gap.light_shape", images["gap.light_shape"], mD - S_Lv, rD - S_Lv)
+    indirect = component("gap.indirect", images["gap.indirect"], mG - mD, rG - rD)
 
     # ---- bounces
     bounces: list[GapComponent] = []
     beyond = None
-    if B_sweeps:
-        K = len(B_sweeps)
-        B_mean = [b.mean for b in B_sweeps]
-        S_B = [both(b.luminance) for b in B_sweeps]
+    if K:
+        S_B = [both(red.luminance[2 + k]) for k in range(K)]
         for k in range(K - 1):
-            img = B_mean[k + 1] - B_mean[k]
-            bounces.append(component("gap.bounce", img, S_B[k + 1][0] - S_B[k][0], S_B[k + 1][1] - S_B[k][1],
-                                     False, bounce=k + 2))
-        beyond = component("gap.bounces_beyond", G_mean - B_mean[-1], mG - S_B[-1][0], rG - S_B[-1][1], True)
+            key = f"gap.bounce.{k + 2}"
+            bounces.append(component("gap.bounce", images[key], S_B[k + 1][0] - S_B[k][0],
+                                     S_B[k + 1][1] - S_B[k][1], key=key, bounce=k + 2))
+        beyond = component("gap.bounces_beyond", images["gap.bounces_beyond"], mG - S_B[-1][0], rG - S_B[-1][1])
 
     # ---- ambient fit: c = Σ ρ (G − L) / Σ ρ², per channel
     ambient = None
     if rho2 is not None:
         rho_rho = np.einsum("nc,nc->c", rho2, rho2)
         rho_L = np.einsum("nc,nc->c", rho2, L2)
-        rho_G = G_sweep.weighted
         safe = np.where(rho_rho > 0, rho_rho, 1.0)
-        c_full = np.where(rho_rho > 0, (rho_G.mean(axis=0) - rho_L) / safe, 0.0)
-        c_reps = np.where(rho_rho > 0, (weights @ rho_G - rho_L) / safe, 0.0)
+        c_full = np.where(rho_rho > 0, (red.rho_passes.mean(axis=0) - rho_L) / safe, 0.0)
+        c_reps = np.where(rho_rho > 0, (weights @ red.rho_passes - rho_L) / safe, 0.0)
         c_low, c_high, _ = rs.bounds(c_full, c_reps)
-        rho_sums = sums.rgb(rho2)  # (n_labels + 1, 3)
+        rho_sums = _label_sums(rho2.T, labels, n_labels).T  # (n_labels + 1, 3)
         fitted_full = (rho_sums * c_full) @ LUMINANCE_WEIGHTS  # Y of c·ρ summed per label
         fitted_reps = np.einsum("lc,rc->rl", rho_sums * LUMINANCE_WEIGHTS, c_reps)
-        residual_img = T - c_full * rho2
+        residual_img = images["gap.total"] - c_full * rho2
+        shares.add_ambient(c_full, c_reps)
         residual = component("ambient_fit.residual", residual_img, mG - S_L - fitted_full,
-                             rG - S_L - fitted_reps, True)
-        after = float(np.vdot((w * residual_img).ravel(), residual_img.ravel())) / n_values - bias
+                             rG - S_L - fitted_reps)
+        before, after = shares.total_error, shares.ambient_after
         ambient = AmbientFit(c_full, np.asarray(c_low, dtype=np.float64), np.asarray(c_high, dtype=np.float64),
-                             residual, total_err, after, after / total_err if total_err > 0 else float("nan"))
+                             residual, before, after, after / before if before > 0 else float("nan"))
 
-    counts = np.bincount(labels, minlength=n_labels) if labels is not None else np.array([n_pix])
-    objects = {names[i]: ObjectInfo(i, int(counts[i]), float(_ratio(mG[i], mG[-1]))) for i in label_ids}
+    pixel_counts = np.bincount(labels, minlength=n_labels) if labels is not None else np.array([n_pix])
+    objects = {names[i]: ObjectInfo(i, int(pixel_counts[i]), float(_ratio(mG[i], mG[-1]))) for i in label_ids}
     parameters = {
         **rs.to_dict(), "passes": n_passes, "epsilon": epsilon,
-        "bounce_counts": len(B_sweeps),
+        "bounce_counts": K,
         "luminance_weights": LUMINANCE_WEIGHTS.tolist(),
         "energy_fraction": "sum(Y(component)) / sum(Y(G)), Rec. 709 Y",
         "relmse_share": "mean(w c T) / mean(w T^2), w = 1/(G^2 + epsilon), T = G - L, noise-corrected",
         "object_names": {str(i): names[i] for i in label_ids},
     }
     return GapDecomposition(total, shadowing, light_shape, indirect, tuple(bounces), beyond, ambient,
-                            G_mean.reshape(shape), np.sqrt(G_var).reshape(shape), float(mG[-1]), total_err,
-                            objects, parameters)
+                            G_mean.reshape(shape), np.sqrt(G_var).reshape(shape), float(mG[-1]),
+                            shares.total_error, objects, parameters)
+
+
+class _Shares:
+    """relMSE shares and their replicates from the sums of one :func:`_reduce` sweep.
+
+    A replicate re-weights the passes (weights ω summing to 1, from pass counts
+    n): each stack's mean moves by Δ_s = Σ_p ω_p δ_{s,p}.  With w held at Ḡ, the
+    sums Σ w c T are bilinear in the stack means, so a replicate's sums are
+    exact from per-pass sums:
+
+        Σ w c' T' = Σ w c T + ω·Σ w c δ_G + Σ_s α_cs ω·Σ w T δ_s + Σ_s α_cs ωᵀ (Σ w δ_s δ_Gᵀ) ω,
+
+    c = Σ_s α_cs X̄_s + (deterministic images).  The noise correction of a
+    replicate is Σ w Var' with Var' the variance of its own mean:
+    (Σ_p n_p Σ w δ_{G,p}² − k ωᵀ (Σ w δ_G δ_Gᵀ) ω) / ((k − 1) k), k = Σ n.
+    """
+
+    #: α_cs of each component: stack index → coefficient (0: G, 1: D, 2 + k: G_{k+1}).
+    @staticmethod
+    def _alpha(name: str, K: int) -> dict[int, float]:
+        if name == "gap.total":
+            return {0: 1.0}
+        if name == "gap.shadowing":
+            return {}
+        if name == "gap.light_shape":
+            return {1: 1.0}
+        if name == "gap.indirect":
+            return {0: 1.0, 1: -1.0}
+        if name == "gap.bounces_beyond":
+            return {0: 1.0, 1 + K: -1.0}
+        k = int(name.rsplit(".", 1)[1])  # gap.bounce.k: G_k − G_{k−1}
+        return {1 + k: 1.0, k: -1.0}
+
+    def __init__(self, red: _Reduction, weights: np.ndarray, counts: np.ndarray, *, n_values: int,
+                 passes: int, K: int):
+        self.red, self.weights, self.n, self.K = red, weights, n_values, K
+        k = counts.sum(axis=1)
+        self.jackknife = red.cross.ndim == 2  # only the diagonals Σ w δ_{s,p} δ_{G,p}
+        if self.jackknife and not np.array_equal(counts, 1 - np.eye(passes)):
+            raise ValueError("diagonal cross sums need the delete-one jackknife's replicates")
+        diagonal = red.cross[0] if self.jackknife else np.diag(red.cross[0])
+        quad_g = self._quad(0)
+        self.bias = float(diagonal.sum()) / (passes * (passes - 1))  # Σ w Var(Ḡ)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            self.bias_reps = np.where(k > 1, (counts @ diagonal - k * quad_g) / ((k - 1) * k), np.nan)
+        self._quad_t = self._quadratic("gap.total")
+        self.total_error = (self._quad_t[0] - self.bias) / self.n
+        self._total_reps = (self._quad_t[1] - self.bias_reps) / self.n
+        self.ambient_after = float("nan")
+
+    def _quadratic(self, name: str) -> tuple[float, np.ndarray]:
+        """(Σ w c T, its replicates (R,)) for component ``name``."""
+        red, om = self.red, self.weights
+        reps = red.point[name] + om @ red.linear_g[name]
+        for s, a in self._alpha(name, self.K).items():
+            reps = reps + a * (om @ red.linear_t[s] + self._quad(s))
+        return float(red.point[name]), reps
+
+    def _quad(self, s: int) -> np.ndarray:
+        """ωᵀ (Σ w δ_s δ_Gᵀ) ω for every replicate (R,).
+
+        Leaving pass q out, ω = (1 − e_q)/(P − 1); the rows and columns of the
+        matrix sum to 0 (Σ_p δ_p = 0), so the form is its diagonal term
+        M_qq / (P − 1)²: the jackknife needs only the diagonal.
+        """
+        cross = self.red.cross[s]
+        if self.jackknife:
+            return cross / (cross.shape[0] - 1) ** 2
+        return np.einsum("rp,pq,rq->r", self.weights, cross, self.weights)
+
+    def share(self, name: str) -> tuple[float, np.ndarray]:
+        """(share, replicate shares) of a component: its noise-corrected Σ w c T over the total's."""
+        if name == "ambient_fit.residual":
+            num, reps = self._residual
+        else:
+            num, reps = self._quadratic(name)
+            a_g = self._alpha(name, self.K).get(0, 0.0)
+            num, reps = num - a_g * self.bias, reps - a_g * self.bias_reps
+        if not self.total_error > 0.0:
+            return float("nan"), np.full(reps.shape, np.nan)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return num / self.n / self.total_error, reps / self.n / self._total_reps
+
+    def add_ambient(self, c_full: np.ndarray, c_reps: np.ndarray) -> None:
+        """The residual T − c·ρ: its Σ w R T, and the relMSE left after the fit (point only)."""
+        red, om = self.red, self.weights
+        q_full, q_reps = self._quad_t
+        w_rho_t_reps = red.rho_w_t + om @ red.rho_w_dg  # (R, 3): Σ w ρ T' per channel
+        self._residual = (q_full - float(c_full @ red.rho_w_t) - self.bias,
+                          q_reps - np.einsum("rc,rc->r", c_reps, w_rho_t_reps) - self.bias_reps)
+        after = q_full - 2.0 * float(c_full @ red.rho_w_t) + float((c_full * c_full) @ red.rho_w_rho)
+        self.ambient_after = after / self.n - self.bias / self.n
+
+    @staticmethod
+    def interval(rs: Resampling, value: float, reps: np.ndarray) -> Estimate:
+        if not np.all(np.isfinite(reps)) or not np.isfinite(value):
+            return Estimate(value, float("nan"), float("nan"), float("nan"), rs.confidence, rs.method)
+        return rs.interval(value, reps)

@@ -46,6 +46,7 @@ from functools import cached_property
 
 import numpy as np
 
+from . import _parallel
 from . import display as _display
 from ._checks import ImageValueError, check_pair
 from .display import DisplayImage, DisplayModel, luminance
@@ -96,13 +97,45 @@ class Pair:
     def mse(self) -> float:
         return float(self.squared.mean())
 
-    def display(self, model: DisplayModel) -> tuple[DisplayImage, DisplayImage]:
-        """The pair under ``model`` (conversions cached per model)."""
+    def display(self, model: DisplayModel, layers=()) -> tuple[DisplayImage, DisplayImage]:
+        """The pair under ``model`` (conversions cached per model); ``layers`` are computed now, in one sweep."""
         if not isinstance(model, DisplayModel):
             raise TypeError(f"display must be a DisplayModel, got {type(model).__name__}")
         if model not in self._display:
             self._display[model] = (DisplayImage(self.reference, model), DisplayImage(self.test, model))
+        for image in self._display[model]:
+            image.prepare(layers)
         return self._display[model]
+
+
+#: The display layers (:class:`~compare.metrics.display.DisplayImage`) each display metric reads.
+DISPLAY_LAYERS = {"ssim": ("encoded",), "flip_ldr": ("encoded",), "flip_hdr": (),
+                  "delta_e_2000": ("lab",), "delta_e_itp": ("ictcp",)}
+
+
+_LINEAR_DEFINITIONS = {
+    "mse": "mean((test - reference)^2)",
+    "rmse": "sqrt(mean((test - reference)^2))",
+    "mae": "mean(|test - reference|)",
+    "relmse": "mean((test - reference)^2 / (reference^2 + epsilon))",
+    "mrse": "mean((test - reference)^2 / (reference + epsilon)^2)  (pbrt-v4 MRSE)",
+    "smape": "mean(|test - reference| / (|test| + |reference| + epsilon))",
+    "psnr": "10 log10(peak^2 / mse)",
+    "energy_ratio": "sum(Y(test)) / sum(Y(reference)), Rec. 709 Y",
+}
+
+
+def linear_parameters(name: str, *, epsilon: float | None = None, peak: float | None = None) -> dict:
+    """The ``parameters`` of linear metric ``name`` (its definition and the options it used)."""
+    out: dict = {"domain": "linear"}
+    if name in ("relmse", "mrse", "smape"):
+        out["epsilon"] = DEFAULT_EPSILON if epsilon is None else epsilon
+    if name == "psnr":
+        out["peak"], out["unit"] = peak, "dB"
+    if name == "energy_ratio":
+        out["luminance_weights"] = _display.LUMINANCE_WEIGHTS.tolist()
+    out["definition"] = _LINEAR_DEFINITIONS[name]
+    return out
 
 
 def _check_epsilon(epsilon: float) -> float:
@@ -120,43 +153,34 @@ def _channel_mean(a: np.ndarray) -> np.ndarray:
 
 
 def _mse(pair: Pair) -> MetricResult:
-    return MetricResult("mse", pair.mse, _channel_mean(pair.squared),
-                        {"domain": "linear", "definition": "mean((test - reference)^2)"})
+    return MetricResult("mse", pair.mse, _channel_mean(pair.squared), linear_parameters("mse"))
 
 
 def _rmse(pair: Pair) -> MetricResult:
-    return MetricResult("rmse", np.sqrt(pair.mse), np.sqrt(_channel_mean(pair.squared)),
-                        {"domain": "linear", "definition": "sqrt(mean((test - reference)^2))"})
+    return MetricResult("rmse", np.sqrt(pair.mse), np.sqrt(_channel_mean(pair.squared)), linear_parameters("rmse"))
 
 
 def _mae(pair: Pair) -> MetricResult:
-    return MetricResult("mae", pair.absolute.mean(), _channel_mean(pair.absolute),
-                        {"domain": "linear", "definition": "mean(|test - reference|)"})
+    return MetricResult("mae", pair.absolute.mean(), _channel_mean(pair.absolute), linear_parameters("mae"))
 
 
 def _relmse(pair: Pair, *, epsilon: float = DEFAULT_EPSILON) -> MetricResult:
     epsilon = _check_epsilon(epsilon)
     term = pair.squared / (pair.reference_squared + epsilon)
-    return MetricResult("relmse", term.mean(), _channel_mean(term),
-                        {"domain": "linear", "epsilon": epsilon,
-                         "definition": "mean((test - reference)^2 / (reference^2 + epsilon))"})
+    return MetricResult("relmse", term.mean(), _channel_mean(term), linear_parameters("relmse", epsilon=epsilon))
 
 
 def _mrse(pair: Pair, *, epsilon: float = DEFAULT_EPSILON) -> MetricResult:
     epsilon = _check_epsilon(epsilon)
     denominator = pair.reference + epsilon
     term = pair.squared / (denominator * denominator)
-    return MetricResult("mrse", term.mean(), _channel_mean(term),
-                        {"domain": "linear", "epsilon": epsilon,
-                         "definition": "mean((test - reference)^2 / (reference + epsilon)^2)  (pbrt-v4 MRSE)"})
+    return MetricResult("mrse", term.mean(), _channel_mean(term), linear_parameters("mrse", epsilon=epsilon))
 
 
 def _smape(pair: Pair, *, epsilon: float = DEFAULT_EPSILON) -> MetricResult:
     epsilon = _check_epsilon(epsilon)
     term = pair.absolute / (pair.test + pair.reference + epsilon)
-    return MetricResult("smape", term.mean(), _channel_mean(term),
-                        {"domain": "linear", "epsilon": epsilon,
-                         "definition": "mean(|test - reference| / (|test| + |reference| + epsilon))"})
+    return MetricResult("smape", term.mean(), _channel_mean(term), linear_parameters("smape", epsilon=epsilon))
 
 
 def _check_peak(peak) -> float:
@@ -174,9 +198,7 @@ def _psnr_from_mse(mse: float, peak: float) -> float:
 
 def _psnr(pair: Pair, *, peak: float) -> MetricResult:
     peak = _check_peak(peak)
-    return MetricResult("psnr", _psnr_from_mse(pair.mse, peak), None,
-                        {"domain": "linear", "peak": peak, "unit": "dB",
-                         "definition": "10 log10(peak^2 / mse)"})
+    return MetricResult("psnr", _psnr_from_mse(pair.mse, peak), None, linear_parameters("psnr", peak=peak))
 
 
 def _energy_ratio_value(reference_energy: float, test_energy: float) -> float:
@@ -187,9 +209,7 @@ def _energy_ratio_value(reference_energy: float, test_energy: float) -> float:
 
 def _energy_ratio(pair: Pair) -> MetricResult:
     value = _energy_ratio_value(float(luminance(pair.reference).sum()), float(luminance(pair.test).sum()))
-    return MetricResult("energy_ratio", value, None,
-                        {"domain": "linear", "luminance_weights": _display.LUMINANCE_WEIGHTS.tolist(),
-                         "definition": "sum(Y(test)) / sum(Y(reference)), Rec. 709 Y"})
+    return MetricResult("energy_ratio", value, None, linear_parameters("energy_ratio"))
 
 
 # --------------------------------------------------------------------------- display kernels
@@ -212,17 +232,25 @@ def _ssim(pair: Pair, *, display: DisplayModel = DisplayModel()) -> MetricResult
     if min(ref.shape[1:3]) < win:
         raise ImageValueError(f"SSIM with a Gaussian window of σ = {_SSIM_SIGMA} needs images of at "
                               f"least {win}×{win} pixels, got {ref.shape[1]}×{ref.shape[2]}")
-    values, maps = [], []
-    for r, t in zip(ref, tst):
-        value, s_map = structural_similarity(r, t, data_range=1.0, channel_axis=-1,
-                                             gaussian_weights=True, sigma=_SSIM_SIGMA,
-                                             use_sample_covariance=False, full=True)
-        values.append(value)
-        maps.append(s_map.mean(axis=-1))
-    return MetricResult("ssim", float(np.mean(values)), np.stack(maps).reshape(shape),
+    # scikit-image's multichannel SSIM is the mean over channels of the per-channel SSIM;
+    # here each (image, channel) is one task on the metric threads, in float32 (scikit-image
+    # keeps float32: the value agrees with float64 to ~1e-7, the map to ~1e-4).
+    ref32, tst32 = ref.astype(np.float32), tst.astype(np.float32)
+
+    def one(i: int, c: int):
+        return structural_similarity(np.ascontiguousarray(ref32[i, ..., c]), np.ascontiguousarray(tst32[i, ..., c]),
+                                     data_range=1.0, gaussian_weights=True, sigma=_SSIM_SIGMA,
+                                     use_sample_covariance=False, full=True)
+
+    tasks = [lambda i=i, c=c: one(i, c) for i in range(ref.shape[0]) for c in range(3)]
+    results = _parallel.run(tasks)
+    values = np.array([v for v, _ in results], dtype=np.float64).reshape(ref.shape[0], 3)
+    maps = np.stack([m for _, m in results]).astype(np.float64).reshape(ref.shape[0], 3, *ref.shape[1:3])
+    return MetricResult("ssim", float(values.mean()), maps.mean(axis=1).reshape(shape),
                         {"domain": "display", "display": display.to_dict(), "input": "encoded",
                          "data_range": 1.0, "channel_axis": -1, "gaussian_weights": True,
-                         "sigma": _SSIM_SIGMA, "use_sample_covariance": False, "K1": 0.01, "K2": 0.03})
+                         "sigma": _SSIM_SIGMA, "use_sample_covariance": False, "K1": 0.01, "K2": 0.03,
+                         "dtype": "float32"})
 
 
 def _flip_parameters(ppd, tone_mapper, start_exposure, stop_exposure, num_exposures) -> dict:
@@ -293,12 +321,24 @@ def _flip_hdr(pair: Pair, *, display: DisplayModel = DisplayModel(), ppd: float 
                          "num_exposures": used.get("numExposures")})
 
 
-def _delta_e_2000(pair: Pair, *, display: DisplayModel = DisplayModel()) -> MetricResult:
+def _blockwise_delta_e(reference: np.ndarray, test: np.ndarray, method: str) -> np.ndarray:
+    """``colour.delta_E`` of two (..., 3) layers, block by block of pixels on the metric threads."""
     import colour
 
-    ref_image, test_image = pair.display(display)
+    ref, tst = reference.reshape(-1, 3), test.reshape(-1, 3)
+    out = np.empty(ref.shape[0], dtype=np.float64)
+
+    def block(b: slice) -> None:
+        out[b] = colour.delta_E(ref[b], tst[b], method=method)
+
     with colour.domain_range_scale("reference"):
-        d = np.asarray(colour.delta_E(ref_image.lab, test_image.lab, method="CIE 2000"), dtype=np.float64)
+        _parallel.for_blocks(block, ref.shape[0])
+    return out.reshape(reference.shape[:-1])
+
+
+def _delta_e_2000(pair: Pair, *, display: DisplayModel = DisplayModel()) -> MetricResult:
+    ref_image, test_image = pair.display(display)
+    d = _blockwise_delta_e(ref_image.lab, test_image.lab, "CIE 2000")
     return MetricResult("delta_e_2000", d.mean(), d,
                         {"domain": "display", "display": display.to_dict(),
                          "colour_space": "CIE L*a*b* (D65) from display-linear sRGB via XYZ",
@@ -306,11 +346,8 @@ def _delta_e_2000(pair: Pair, *, display: DisplayModel = DisplayModel()) -> Metr
 
 
 def _delta_e_itp(pair: Pair, *, display: DisplayModel = DisplayModel()) -> MetricResult:
-    import colour
-
     ref_image, test_image = pair.display(display)
-    with colour.domain_range_scale("reference"):
-        d = np.asarray(colour.delta_E(ref_image.ictcp, test_image.ictcp, method="ITP"), dtype=np.float64)
+    d = _blockwise_delta_e(ref_image.ictcp, test_image.ictcp, "ITP")
     return MetricResult("delta_e_itp", d.mean(), d,
                         {"domain": "display", "display": display.to_dict(),
                          "colour_space": "ICtCp (ITU-R BT.2100-2 PQ), display white = paper_white cd/m²",

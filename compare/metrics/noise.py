@@ -39,10 +39,11 @@ from typing import Any, Iterable, Mapping
 
 import numpy as np
 
+from . import _parallel
 from . import images as _images
-from ._checks import check_channels, check_choice, check_passes, check_values
+from ._checks import ImageValueError, check_channels, check_choice, check_passes, check_values
 from ._resampling import Resampling
-from .display import luminance
+from .display import LUMINANCE_WEIGHTS, luminance
 from .registry import METRICS, metric_spec
 from .results import MetricResult, _freeze
 
@@ -85,81 +86,193 @@ def _variance_of_mean(passes: np.ndarray, mean: np.ndarray) -> np.ndarray:
     return acc / (n * (n - 1))
 
 
-def _check_inputs(reference_passes, test) -> tuple[np.ndarray, np.ndarray]:
-    tst = check_channels("test", test)
-    passes = check_passes("reference_passes", reference_passes, image_shape=tst.shape)
-    return passes, check_values("test", tst)
+def _check_inputs(reference_passes, test, test_passes=None) -> tuple[np.ndarray, np.ndarray, bool]:
+    """(reference passes, test image or passes, whether the test is passes), checked; passes keep their dtype."""
+    if (test is None) == (test_passes is None):
+        raise TypeError("give either test (a deterministic image) or test_passes (passes of a noisy one)")
+    if test_passes is None:
+        tst = check_channels("test", test)
+        passes = check_passes("reference_passes", reference_passes, image_shape=tst.shape, convert=False)
+        return passes, check_values("test", tst), False
+    ref = check_passes("reference_passes", reference_passes, convert=False)
+    tst = check_passes("test_passes", test_passes, image_shape=ref.shape[1:], convert=False)
+    if tst.shape[0] != ref.shape[0]:
+        raise ImageValueError(f"test_passes and reference_passes must hold the same number of passes (pass p "
+                              f"of both is left out together), got {tst.shape[0]} and {ref.shape[0]}")
+    return ref, tst, True
 
 
 # --------------------------------------------------------------------------- replicated linear values
 
+#: Pixels per block of the noise-aware sweep.
+_BLOCK_PIXELS = 8192
 
-class _Linear:
-    """Scalar linear metrics of (reference r, variance of r̄, test x), shared intermediates."""
+#: Metrics whose per-value term is a smooth function (d² − v)·h(r) of the difference d and the reference r.
+_SMOOTH = ("mse", "relmse", "mrse")
 
-    def __init__(self, test: np.ndarray, test_energy: float, options: Mapping[str, Any]):
-        self.test = test
-        self.test_energy = test_energy
-        self.epsilon = float(options.get("epsilon", _images.DEFAULT_EPSILON))
 
-    def values(self, names, reference: np.ndarray, variance: np.ndarray | None) -> dict[str, float]:
-        d = self.test - reference
-        sq = d * d
-        if variance is not None:
-            sq = sq - variance
-        out: dict[str, float] = {}
-        if {"mse", "rmse", "psnr"} & set(names):
-            out["mse"] = float(sq.mean())
-        if "relmse" in names:
-            out["relmse"] = float((sq / (reference * reference + self.epsilon)).mean())
-        if "mrse" in names:
-            den = reference + self.epsilon
-            out["mrse"] = float((sq / (den * den)).mean())
-        if "mae" in names:
-            out["mae"] = float(np.abs(d).mean())
-        if "smape" in names:
-            out["smape"] = float((np.abs(d) / (self.test + reference + self.epsilon)).mean())
-        if "energy_ratio" in names:
-            out["energy_ratio"] = _images._energy_ratio_value(float(luminance(reference).sum()), self.test_energy)
+def _weights(name: str, r: np.ndarray, epsilon: float):
+    """h(r), h'(r), h''(r)/2 of a smooth metric (None for a constant h = 1)."""
+    if name == "mse":
+        return None
+    if name == "relmse":
+        h = 1.0 / (r * r + epsilon)
+        return h, -2.0 * r * h * h, (3.0 * r * r - epsilon) * h * h * h
+    s = 1.0 / (r + epsilon)
+    h = s * s
+    return h, -2.0 * h * s, 3.0 * h * h
+
+
+@dataclass
+class _Sweep:
+    """Everything the noise-aware metrics need, from one blockwise sweep over the passes.
+
+    Values i run over pixels and channels; δr_p, δx_p are the passes' deviations
+    from their means, e_p = δx_p − δr_p those of the difference d = x̄ − r̄ (e_p = −δr_p
+    for a deterministic test), v = Σ_p e_p² / (P(P − 1)) the variance of d̄.
+    """
+
+    reference: np.ndarray          # r̄, (..., 3)
+    test: np.ndarray               # x̄ (or x), (..., 3)
+    variance: np.ndarray           # v, (..., 3)
+    maps: dict                     # metric → per-pixel term (corrected where correctable), (...)
+    point: dict                    # key → Σ over values
+    linear: dict                   # key → (P,)
+    quadratic: dict                # key → (P, P), or (P,) diagonals for the jackknife
+    absolute: np.ndarray           # (R, 2) replicate Σ |d'| and Σ |d'|·g (MAE, SMAPE)
+    luminance: np.ndarray          # (P, 2) Σ Y of each pass of (reference, test)
+    values: int
+
+
+def _sweep(ref_passes: np.ndarray, test: np.ndarray, test_passes: bool, weights: np.ndarray,
+           full: bool, epsilon: float, corrected: bool) -> _Sweep:
+    """One pass over blocks of pixels (metric threads); ``weights`` (R, P) the replicates' pass weights."""
+    P = ref_passes.shape[0]
+    shape = ref_passes.shape[1:]
+    n_pix = int(np.prod(shape[:-1], dtype=np.int64))
+    refs = ref_passes.reshape(P, n_pix, 3)
+    tests = test.reshape((P, n_pix, 3) if test_passes else (n_pix, 3))
+    uniform = np.full(P, 1.0 / P)
+    r_mean, x_mean, var = (np.empty((n_pix, 3)) for _ in range(3))
+    maps = {n: np.empty(n_pix) for n in ("mse", "relmse", "mrse", "mae", "smape")}
+
+    def gram(a: np.ndarray, b: np.ndarray, h: np.ndarray | None):
+        """Σ_i h a_p b_p' over values: (P, P), or its diagonal (P,) for the jackknife."""
+        ah = a if h is None else a * h
+        return ah @ b.T if full else np.einsum("pn,pn->p", ah, b)
+
+    def block(b: slice) -> dict:
+        nb = b.stop - b.start
+        r2 = np.asarray(refs[:, b], dtype=np.float64).reshape(P, -1)
+        r = uniform @ r2
+        dr = r2 - r
+        lum = np.empty((P, 2))
+        lum[:, 0] = (r2.reshape(P, nb, 3) @ LUMINANCE_WEIGHTS).sum(axis=1)
+        if test_passes:
+            x2 = np.asarray(tests[:, b], dtype=np.float64).reshape(P, -1)
+            x = uniform @ x2
+            e = (x2 - x) - dr
+            lum[:, 1] = (x2.reshape(P, nb, 3) @ LUMINANCE_WEIGHTS).sum(axis=1)
+        else:
+            x = np.asarray(tests[b], dtype=np.float64).ravel()
+            e = -dr
+            lum[:, 1] = float((x.reshape(nb, 3) @ LUMINANCE_WEIGHTS).sum())  # the same in every pass
+        d = x - r
+        v = np.einsum("pn,pn->n", e, e) / (P * (P - 1))
+        r_mean[b], x_mean[b], var[b] = r.reshape(nb, 3), x.reshape(nb, 3), v.reshape(nb, 3)
+        d2 = d * d
+        sq = d2 - v if corrected else d2
+        out: dict = {"point": {}, "linear": {}, "quadratic": {}, "luminance": lum}
+        for name in _SMOOTH:
+            hw = _weights(name, r, epsilon)
+            if hw is None:
+                h = None
+                out["point"][name] = float(d2.sum())
+                out["point"][name + ".v"] = float(v.sum())
+                out["linear"][name] = e @ (2.0 * d)
+                out["quadratic"][name] = gram(e, e, None)
+                out["quadratic"][name + ".v"] = out["quadratic"][name]
+                maps[name][b] = sq.reshape(nb, 3).mean(axis=1)
+                continue
+            h, h1, h2 = hw
+            out["point"][name] = float(d2 @ h)
+            out["point"][name + ".v"] = float(v @ h)
+            out["linear"][name] = e @ (2.0 * d * h) + dr @ (d2 * h1)
+            q_ee = gram(e, e, h)
+            out["quadratic"][name + ".v"] = q_ee
+            out["quadratic"][name] = q_ee + gram(e, dr, 2.0 * d * h1) + gram(dr, dr, d2 * h2)
+            maps[name][b] = (sq * h).reshape(nb, 3).mean(axis=1)
+        # MAE and SMAPE: |d| is not smooth at 0, so every replicate's Σ|d'| is exact.
+        ad = np.abs(d)
+        g = 1.0 / (x + r + epsilon)
+        out["point"]["mae"], out["point"]["smape"] = float(ad.sum()), float(ad @ g)
+        shifted = np.abs(d + weights @ e)  # (R, values): |d'| of every replicate
+        out["absolute"] = shifted @ np.stack([np.ones_like(g), g], axis=1)
+        # SMAPE's denominator moves with the means too (first order): −|d| g² (δx + δr).
+        moved = (e + 2.0 * dr) if test_passes else dr
+        out["linear"]["smape"] = moved @ (-ad * g * g)
+        maps["mae"][b] = ad.reshape(nb, 3).mean(axis=1)
+        maps["smape"][b] = (ad * g).reshape(nb, 3).mean(axis=1)
         return out
 
+    parts = _parallel.for_blocks(block, n_pix, _BLOCK_PIXELS)
 
-def _replicates(passes: np.ndarray, mean: np.ndarray, resampling: Resampling, corrected: bool):
-    """Yield (replicate mean, replicate variance of the mean or None) for every replicate."""
-    n = passes.shape[0]
-    if resampling.method == "jackknife":
-        if corrected and n < 3:
-            raise ValueError("a jackknife interval of a noise-corrected metric needs at least 3 passes "
-                             f"(the variance of P − 1 passes), got {n}")
-        sum_sq = np.zeros_like(mean) if corrected else None
+    def total(kind):
+        return {k: sum(part[kind][k] for part in parts) for k in parts[0][kind]}
+
+    pixel_shape = shape[:-1]
+    return _Sweep(r_mean.reshape(shape), x_mean.reshape(shape), var.reshape(shape),
+                  {k: m.reshape(pixel_shape) for k, m in maps.items()},
+                  total("point"), total("linear"), total("quadratic"),
+                  sum(part["absolute"] for part in parts), sum(part["luminance"] for part in parts),
+                  3 * n_pix)
+
+
+def _replicate_values(sw: _Sweep, names, counts: np.ndarray, full: bool, corrected: bool) -> tuple[dict, dict]:
+    """(full-sample values, replicate values (R,)) of the linear metrics from one sweep.
+
+    A replicate re-weights the passes by ω = n / k (pass counts n, k = Σ n): d
+    moves by D = Σ_p ω_p e_p, r̄ by Σ_p ω_p δr_p.  The smooth terms are expanded
+    to second order in those shifts (exact for MSE, whose term is quadratic);
+    the noise correction of a replicate uses the variance of its own mean,
+    (Σ_p n_p Σ h e_p² − k ωᵀ(Σ h e eᵀ)ω) / ((k − 1) k).  With the jackknife's
+    ω = (1 − e_q)/(P − 1), every ωᵀMω is M_qq/(P − 1)² (M's rows sum to 0).
+    """
+    P = counts.shape[1]
+    k = counts.sum(axis=1).astype(np.float64)
+    om = counts / k[:, None]
+
+    def form(q):
+        if full:
+            return np.einsum("rp,pq,rq->r", om, q, om)
+        return q / (P - 1) ** 2  # row r of the jackknife leaves pass r out
+
+    def diag(q):
+        return q if not full else np.diag(q)
+
+    n = sw.values
+    full_values: dict[str, float] = {}
+    reps: dict[str, np.ndarray] = {}
+    for name in _SMOOTH:
+        point = sw.point[name] - (sw.point[name + ".v"] if corrected else 0.0)
+        rep = sw.point[name] + om @ sw.linear[name] + form(sw.quadratic[name])
         if corrected:
-            for q in range(n):
-                dev = passes[q] - mean
-                sum_sq += dev * dev
-        for q in range(n):
-            dev = passes[q] - mean
-            ref = mean - dev / (n - 1)
-            var = None
-            if corrected:
-                # Σ over the other passes of (x − their mean)² = Σ dev² − dev_q² · P/(P − 1).
-                var = (sum_sq - dev * dev * (n / (n - 1))) / ((n - 2) * (n - 1))
-            yield ref, var
-        return
-    for counts in resampling.counts(n):
-        w = counts.astype(np.float64)
-        k = w.sum()
-        ref = np.tensordot(w / k, passes, axes=1)
-        var = None
-        if corrected:
-            acc = np.zeros_like(mean)
-            for q in np.flatnonzero(counts):
-                dev = passes[q] - ref
-                acc += w[q] * dev * dev
-            var = acc / ((k - 1) * k)
-        yield ref, var
+            # Σ h v' with v' = (Σ_p n_p (e_p − D)²) / ((k − 1) k) = (Σ_p n_p e_p² − k D²) / ((k − 1) k)
+            q_v = sw.quadratic[name + ".v"]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                rep = rep - (counts @ diag(q_v) - k * form(q_v)) / ((k - 1) * k)
+        full_values[name], reps[name] = point / n, rep / n
+    full_values["mae"], reps["mae"] = sw.point["mae"] / n, sw.absolute[:, 0] / n
+    full_values["smape"] = sw.point["smape"] / n
+    reps["smape"] = (sw.absolute[:, 1] + om @ sw.linear["smape"]) / n
+    ref_energy, test_energy = sw.luminance.mean(axis=0)
+    full_values["energy_ratio"] = _images._energy_ratio_value(float(ref_energy), float(test_energy))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        reps["energy_ratio"] = (om @ sw.luminance[:, 1]) / (om @ sw.luminance[:, 0])
+    return full_values, reps
 
 
-def compute_all_with_noise(reference_passes, test, *, names: Iterable[str] | None = None,
+def compute_all_with_noise(reference_passes, test=None, *, test_passes=None, names: Iterable[str] | None = None,
                            confidence: float = 0.95, resampling: str = "jackknife", resamples: int = 200,
                            rng_seed: int = 0, noise_corrected: bool = True,
                            **options) -> dict[str, MetricResult]:
@@ -172,6 +285,12 @@ def compute_all_with_noise(reference_passes, test, *, names: Iterable[str] | Non
         noise-corrected metrics), linear radiance.
     test : array_like, shape (..., 3)
         Deterministic test image (e.g. the local renderer's), linear radiance.
+    test_passes : array_like, shape (P, ..., 3), optional
+        Instead of ``test``: P passes of a noisy test image (e.g. Mitsuba's
+        direct illumination against its global illumination), the same P as
+        the reference.  Pass p of both is left out together, and the noise
+        correction subtracts the variance of x̄ − r̄ estimated from the paired
+        differences, so the two may be correlated or independent.
     names : iterable of str, optional
         Linear metrics to compute (default: all linear metrics; PSNR only when
         ``peak`` is given).
@@ -184,7 +303,7 @@ def compute_all_with_noise(reference_passes, test, *, names: Iterable[str] | Non
     rng_seed : int
         Seed of the bootstrap.
     noise_corrected : bool
-        Subtract the reference's variance of the mean from squared errors
+        Subtract the variance of the difference from squared errors
         (metrics in :data:`NOISE_CORRECTABLE`).
     **options
         ``epsilon`` (relMSE, MRSE, SMAPE), ``peak`` (PSNR).
@@ -195,6 +314,14 @@ def compute_all_with_noise(reference_passes, test, *, names: Iterable[str] | Non
         Each with ``ci_low``, ``ci_high`` and ``explained_by_noise``;
         ``parameters`` record the correction, the uncorrected value, the
         number of passes and the resampling.
+
+    Notes
+    -----
+    One sweep over blocks of pixels gives every value and every replicate:
+    the squared-error terms (d² − v)·h(r̄) are expanded to second order in the
+    replicates' shifts of the means (exact for MSE), |d| is evaluated exactly
+    per replicate, the energy ratio from per-pass sums.  Denominators are
+    taken at r̄ (first order) as in the module notes.
     """
     rs = Resampling(resampling, confidence, resamples, rng_seed)
     linear = [n for n, s in METRICS.items() if s.domain == "linear"]
@@ -211,68 +338,61 @@ def compute_all_with_noise(reference_passes, test, *, names: Iterable[str] | Non
     if "psnr" in names and "peak" not in options:
         raise TypeError("metric 'psnr' needs option 'peak'")
     peak = _images._check_peak(options["peak"]) if "psnr" in names else None
-    if "epsilon" in options:
-        _images._check_epsilon(options["epsilon"])
+    epsilon = _images._check_epsilon(options.get("epsilon", _images.DEFAULT_EPSILON))
 
-    passes, tst = _check_inputs(reference_passes, test)
-    mean = passes.mean(axis=0)
+    passes, tst, noisy_test = _check_inputs(reference_passes, test, test_passes)
+    n_passes = passes.shape[0]
     corrected = bool(noise_corrected)
-    variance = _variance_of_mean(passes, mean) if corrected else None
-    linear_values = _Linear(tst, float(luminance(tst).sum()), options)
-    value_names = set(names)
-    full = linear_values.values(value_names, mean, variance)
-    reps: dict[str, list[float]] = {k: [] for k in full}
-    for ref, var in _replicates(passes, mean, rs, corrected):
-        for k, v in linear_values.values(value_names, ref, var).items():
-            reps[k].append(v)
+    if rs.method == "jackknife" and corrected and n_passes < 3:
+        raise ValueError("a jackknife interval of a noise-corrected metric needs at least 3 passes "
+                         f"(the variance of P − 1 passes), got {n_passes}")
+    counts = rs.counts(n_passes).astype(np.float64)
+    full = rs.method != "jackknife"
+    sw = _sweep(passes, tst, noisy_test, counts / counts.sum(axis=1, keepdims=True), full, epsilon, corrected)
+    values, reps = _replicate_values(sw, names, counts, full, corrected)
+    uncorrected = {n: sw.point[n] / sw.values for n in _SMOOTH}
 
-    pair = _images.Pair(mean, tst, checked=True)
-    base_parameters = {"passes": passes.shape[0], "noise_corrected": corrected, **rs.to_dict()}
+    base_parameters = {"passes": n_passes, "noise_corrected": corrected, "test": "passes" if noisy_test else
+                       "deterministic", **rs.to_dict()}
     results: dict[str, MetricResult] = {}
-    bounds = {k: rs.bounds(np.asarray(full[k]), np.asarray(reps[k])) for k in full}
+    bounds = {k: rs.bounds(np.asarray(values[k]), np.asarray(reps[k])) for k in values}
     for name in names:
         spec = METRICS[name]
-        own = {k: v for k, v in options.items() if k in spec.options}
-        plain = spec.kernel(pair, **own)
-        params = dict(plain.parameters)
+        params = _images.linear_parameters(name, epsilon=epsilon, peak=peak)
         params.update(base_parameters)
         correctable = corrected and name in NOISE_CORRECTABLE
         params["noise_corrected"] = correctable
-        params["uncorrected_value"] = plain.value
-        value, map_ = plain.value, plain.map
         if name in ("mse", "rmse", "psnr"):
-            mse_value = full["mse"]
+            mse_value = values["mse"]
             low, high, se = bounds["mse"]
             params["mse_standard_error"] = float(se)
+            plain_mse = uncorrected["mse"]
             if name == "mse":
-                value, ci = mse_value, (float(low), float(high))
+                value, ci, plain = mse_value, (float(low), float(high)), plain_mse
+                map_ = sw.maps["mse"]
             elif name == "rmse":
                 value = float(np.sqrt(max(mse_value, 0.0)))
                 ci = (float(np.sqrt(max(low, 0.0))), float(np.sqrt(max(high, 0.0))))
+                plain, map_ = float(np.sqrt(plain_mse)), np.sqrt(np.maximum(sw.maps["mse"], 0.0))
             else:
                 value = _images._psnr_from_mse(mse_value, peak)
                 ci = (_images._psnr_from_mse(float(high), peak), _images._psnr_from_mse(float(low), peak))
+                plain, map_ = _images._psnr_from_mse(plain_mse, peak), None
         else:
             low, high, se = bounds[name]
-            value, ci = full[name], (float(low), float(high))
+            value, ci = values[name], (float(low), float(high))
             params["standard_error"] = float(se)
-        if correctable and name in ("mse", "rmse", "relmse", "mrse"):
-            sq = pair.squared - variance
-            if name == "relmse":
-                sq = sq / (pair.reference_squared + linear_values.epsilon)
-            elif name == "mrse":
-                sq = sq / (pair.reference + linear_values.epsilon) ** 2
-            map_ = sq.mean(axis=-1)
-            if name == "rmse":
-                map_ = np.sqrt(np.maximum(map_, 0.0))
+            plain = uncorrected.get(name, value)
+            map_ = sw.maps.get(name)
+        params["uncorrected_value"] = float(plain)
         verdict = None
         if correctable or name == "energy_ratio":
             verdict = bool(ci[0] <= spec.identical_value <= ci[1])
-        results[name] = MetricResult(name, value, map_, params, ci[0], ci[1], verdict)
+        results[name] = MetricResult(name, float(value), map_, params, ci[0], ci[1], verdict)
     return results
 
 
-def compute_with_noise(name: str, reference_passes, test, *, confidence: float = 0.95,
+def compute_with_noise(name: str, reference_passes, test=None, *, test_passes=None, confidence: float = 0.95,
                        resampling: str = "jackknife", resamples: int = 200, rng_seed: int = 0,
                        noise_corrected: bool = True, **options) -> MetricResult:
     """One linear metric against a noisy reference, with its confidence interval.
@@ -281,9 +401,9 @@ def compute_with_noise(name: str, reference_passes, test, *, confidence: float =
     metric of :data:`~compare.metrics.METRICS`.
     """
     name = metric_spec(name).name
-    return compute_all_with_noise(reference_passes, test, names=[name], confidence=confidence,
-                                  resampling=resampling, resamples=resamples, rng_seed=rng_seed,
-                                  noise_corrected=noise_corrected, **options)[name]
+    return compute_all_with_noise(reference_passes, test, test_passes=test_passes, names=[name],
+                                  confidence=confidence, resampling=resampling, resamples=resamples,
+                                  rng_seed=rng_seed, noise_corrected=noise_corrected, **options)[name]
 
 
 def noise_corrected_mse(reference_passes, test, *, confidence: float = 0.95, resampling: str = "jackknife",
@@ -375,24 +495,30 @@ def _critical_z(alpha: float, degrees_of_freedom: int | None) -> float:
     return float(-special.stdtrit(degrees_of_freedom, alpha / 2.0))
 
 
-def _bh_threshold(p: np.ndarray, alpha: float, m: int) -> float:
-    """Benjamini–Hochberg over m tests, given (at least) every p-value ≤ α.
+def _bh_critical_z(z: np.ndarray, alpha: float, m: int, dof: int | None) -> float | None:
+    """Benjamini–Hochberg over the m tests of statistics ``z``, without a p-value per test.
 
-    Returns the largest p_(k) with p_(k) ≤ k·α/m, or −1 when there is none.
-    Every such p_(k) is ≤ α, and the ranks of the p-values ≤ α among
-    themselves are their ranks among all m, so the others are not needed.
+    BH flags the k* smallest p-values, k* the largest k with p_(k) ≤ k·α/m.
+    Let C_0 = #{p ≤ α} and C_{j+1} = #{p ≤ C_j·α/m}: the C_j decrease, and
+    k* ≤ C_j for every j (p_(k*) ≤ k*·α/m ≤ C_j·α/m puts the k* smallest below
+    C_j·α/m), while at the fixed point C = #{p ≤ C·α/m} the C-th smallest p is
+    ≤ C·α/m, so k* = C.  Each step is one critical value and one count.
+    Returns the smallest flagged |z| (None when nothing is flagged).
     """
-    candidates = np.sort(p[p <= alpha])
-    if candidates.size == 0:
-        return -1.0
-    k = np.arange(1, candidates.size + 1)
-    ok = np.flatnonzero(candidates <= k * (alpha / m))
-    return float(candidates[ok[-1]]) if ok.size else -1.0
+    count = int(np.count_nonzero(z >= _critical_z(alpha, dof)))
+    while count > 0:
+        critical = _critical_z(count * alpha / m, dof)
+        flagged = z >= critical
+        new = int(np.count_nonzero(flagged))
+        if new == count:
+            return float(z[flagged].min())
+        count = new
+    return None
 
 
-def significance_map(reference_passes, test, *, alpha: float = 0.05, correction: str = "fdr_bh",
-                     null_distribution: str = "t") -> SignificanceMap:
-    """Per-pixel test of |test − reference| against the reference's standard error.
+def significance_map(reference_passes, test=None, *, test_passes=None, alpha: float = 0.05,
+                     correction: str = "fdr_bh", null_distribution: str = "t") -> SignificanceMap:
+    """Per-pixel test of |test − reference| against its standard error.
 
     Parameters
     ----------
@@ -400,6 +526,10 @@ def significance_map(reference_passes, test, *, alpha: float = 0.05, correction:
         P ≥ 2 independent passes of the reference, linear radiance.
     test : array_like, shape (..., 3)
         Deterministic test image, linear radiance.
+    test_passes : array_like, shape (P, ..., 3), optional
+        Instead of ``test``: P passes of a noisy test image.  The statistic is
+        then the paired one: the standard error of x̄ − r̄ from the P paired
+        differences x_p − r_p (valid whether the two are correlated or not).
     alpha : float
         Level of the family of tests (false discovery rate for ``"fdr_bh"``,
         family-wise error rate for ``"sidak"``, per test for ``"none"``), in (0, 1).
@@ -416,11 +546,35 @@ def significance_map(reference_passes, test, *, alpha: float = 0.05, correction:
     SignificanceMap
     """
     check_choice("null distribution", null_distribution, NULL_DISTRIBUTIONS)
-    passes, tst = _check_inputs(reference_passes, test)
+    passes, tst, noisy_test = _check_inputs(reference_passes, test, test_passes)
     n = passes.shape[0]
-    mean = passes.mean(axis=0)
-    se = np.sqrt(_variance_of_mean(passes, mean))
-    return _significance(mean, se, tst, n - 1 if null_distribution == "t" else None, n, alpha, correction)
+    mean, test_mean, se = _difference_standard_error(passes, tst, noisy_test)
+    return _significance(mean, se, test_mean, n - 1 if null_distribution == "t" else None, n, alpha, correction)
+
+
+def _difference_standard_error(passes: np.ndarray, test: np.ndarray, noisy_test: bool):
+    """(r̄, x̄, standard error of x̄ − r̄) per pixel and channel, blockwise on the metric threads."""
+    P = passes.shape[0]
+    shape = passes.shape[1:]
+    n_pix = int(np.prod(shape[:-1], dtype=np.int64))
+    refs = passes.reshape(P, n_pix, 3)
+    tests = test.reshape((P, n_pix, 3) if noisy_test else (n_pix, 3))
+    r_mean, x_mean, se = (np.empty((n_pix, 3)) for _ in range(3))
+
+    def block(b: slice) -> None:
+        r = np.asarray(refs[:, b], dtype=np.float64)
+        r_mean[b] = m = r.mean(axis=0)
+        e = r - m
+        if noisy_test:
+            x = np.asarray(tests[:, b], dtype=np.float64)
+            x_mean[b] = mx = x.mean(axis=0)
+            e = (x - mx) - e
+        else:
+            x_mean[b] = tests[b]
+        se[b] = np.sqrt(np.einsum("pnc,pnc->nc", e, e) / (P * (P - 1)))
+
+    _parallel.for_blocks(block, n_pix, _BLOCK_PIXELS)
+    return r_mean.reshape(shape), x_mean.reshape(shape), se.reshape(shape)
 
 
 def significance_from_standard_error(reference, test, *, standard_error, passes: int | None = None,
@@ -470,17 +624,15 @@ def _significance(mean: np.ndarray, se: np.ndarray, tst: np.ndarray, dof: int | 
     with np.errstate(divide="ignore", invalid="ignore"):
         z = np.where(se > 0.0, diff / se, np.where(diff > 0.0, np.inf, 0.0))
     m = z.size
-    # Every correction flags only p ≤ α, i.e. z ≥ z_α: p-values are needed only there.
-    candidate = z >= _critical_z(alpha, dof)
-    p = _two_sided_p(z[candidate], dof)
+    # Every correction flags the tests whose p-value is at or below a threshold, i.e. whose z is at or
+    # above a critical value: no p-value per test is needed.
     if correction == "fdr_bh":
-        threshold = _bh_threshold(p, alpha, m)
-    elif correction == "sidak":
-        threshold = float(-np.expm1(np.log1p(-alpha) / m))
+        critical = _bh_critical_z(z, alpha, m, dof)
+        threshold = -1.0 if critical is None else float(_two_sided_p(np.asarray(critical), dof))
     else:
-        threshold = alpha
-    flagged = np.zeros(z.shape, dtype=bool)
-    flagged[candidate] = p <= threshold
+        threshold = float(-np.expm1(np.log1p(-alpha) / m)) if correction == "sidak" else alpha
+        critical = _critical_z(threshold, dof)
+    flagged = z >= critical if critical is not None else np.zeros(z.shape, dtype=bool)
     significant = flagged.any(axis=-1)
     count = int(np.count_nonzero(significant))
     pixels = max(significant.size, 1)

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Callable, Iterable, Mapping
 
+from . import _parallel
 from . import images as _images
 from .results import MetricResult
 
@@ -189,9 +190,34 @@ def compute_all(reference, test, *, names: Iterable[str] | None = None, **option
         raise TypeError(f"no selected metric takes option {unknown[0]!r}; options of the selected "
                         f"metrics: {', '.join(sorted(accepted)) or 'none'}")
     pair = _images.Pair(reference, test)
-    results = {}
+    # Every display layer the selected metrics read, per display model, from one sweep over each image.
+    layers: dict = {}
     for spec in specs:
-        own = {k: v for k, v in options.items() if k in spec.options}
-        _check_options(spec, own)
-        results[spec.name] = spec.kernel(pair, **own)
-    return results
+        if spec.domain == "display":
+            model = options.get("display", _images.DisplayModel())
+            layers.setdefault(model, set()).update(_images.DISPLAY_LAYERS[spec.name])
+    for model, names in layers.items():
+        if isinstance(model, _images.DisplayModel):
+            pair.display(model, sorted(names))
+    own = {}
+    for spec in specs:
+        own[spec.name] = {k: v for k, v in options.items() if k in spec.options}
+        _check_options(spec, own[spec.name])
+    # FLIP runs alone, on its own OpenMP threads; the others run side by side on the metric
+    # threads (each one serially inside its task): the linear metrics as one task (they share
+    # the pair's difference images), SSIM, ΔE 2000 and ΔE ITP as one task each.
+    flips = [s for s in specs if s.name.startswith("flip_")]
+    linear = [s for s in specs if s.domain == "linear"]
+    others = [s for s in specs if s not in flips and s not in linear]
+
+    def run_linear() -> dict:
+        return {s.name: s.kernel(pair, **own[s.name]) for s in linear}
+
+    tasks = ([run_linear] if linear else []) + [
+        (lambda s=s: {s.name: s.kernel(pair, **own[s.name])}) for s in others]
+    done: dict[str, MetricResult] = {}
+    for part in _parallel.run(tasks):
+        done.update(part)
+    for spec in flips:
+        done[spec.name] = spec.kernel(pair, **own[spec.name])
+    return {spec.name: done[spec.name] for spec in specs}

@@ -107,7 +107,11 @@ def test_ambient_fit_recovers_a_constant_ambient(sims):
     d = metrics.decompose(**scene, ambient_reflectance=rho, confidence=0.99)
     fit = d.ambient_fit
     assert np.all(fit.radiance_ci_low <= c) and np.all(c <= fit.radiance_ci_high), fit
-    assert fit.residual.energy_fraction.explained_by_noise
+    # With ρ constant per channel on its support, the least-squares fit makes Σ ρ·R = 0, hence
+    # Σ Y(R) = 0: the residual's energy fraction vanishes to rounding in every replicate.
+    assert abs(fit.residual.energy_fraction.value) < 1e-9
+    # What is left is noise: its noise-corrected share of the relMSE is 0 within its interval.
+    assert fit.residual.relmse_share_interval.contains(0.0), fit.residual.relmse_share_interval
     assert fit.error_remaining < 0.05
     assert fit.relmse_after < fit.relmse_before
     # …whereas for the shadowed scene no constant ambient can put the shadow back.
@@ -205,3 +209,64 @@ def test_component_diverging_map_is_symmetric_and_recorded(sims):
     assert np.all(inside[:, 2] > inside[:, 0])
     assert np.all(picture.image[~shadow] == 255)
     assert math.isfinite(d.relmse)
+
+
+def _brute_force_shares(scene, rho, counts, epsilon=metrics.images.DEFAULT_EPSILON):
+    """Every replicate's relMSE shares recomputed from its own re-weighted passes (w held at the full Ḡ)."""
+    G, D, B = scene["global_passes"], scene["direct_passes"], scene["bounce_passes"]
+    L, Lv = scene["local"], scene["local_shadowed"]
+    w = 1.0 / (G.mean(axis=0) ** 2 + epsilon)
+    out = []
+    for n in counts:
+        k = n.sum()
+        om = n / k
+
+        def mean(x):
+            return np.tensordot(om, x, axes=1)
+
+        g, d, b = mean(G), mean(D), [mean(x) for x in B]
+        var = np.tensordot(n, (G - g) ** 2, axes=1) / ((k - 1) * k)
+        bias = np.sum(w * var)
+        t = g - L
+        c = np.sum(rho * (g - L), axis=(0, 1)) / np.sum(rho * rho, axis=(0, 1))
+        den = np.sum(w * t * t) - bias
+        comps = {"gap.total": (t, 1), "gap.shadowing": (Lv - L, 0), "gap.light_shape": (d - Lv, 0),
+                 "gap.indirect": (g - d, 1), "gap.bounce": (b[1] - b[0], 0), "gap.bounces_beyond": (g - b[-1], 1),
+                 "ambient_fit.residual": (t - c * rho, 1)}
+        out.append({name: (np.sum(w * img * t) - a * bias) / den for name, (img, a) in comps.items()})
+    return out
+
+
+@pytest.mark.parametrize("resampling", ["jackknife", "bootstrap"])
+def test_share_intervals_equal_brute_force_replicates(sims, resampling):
+    """The shares' replicates, from per-pass sums of one sweep, are those of re-weighting the passes
+    and recomputing every image: the standard errors agree to rounding."""
+    scene = sims.sphere_above_plane(size=20, passes=5)
+    scene.pop("shadow")
+    rng = np.random.default_rng(7)
+    G = scene["global_passes"]
+    scene["bounce_passes"] = np.stack([np.abs(G * f + 0.01 * rng.standard_normal(G.shape)) for f in (0.9, 0.97)])
+    rho = np.where((scene["object_id"] > 0)[..., None], np.array([0.5, 0.4, 0.3]), 0.1)
+    d = metrics.decompose(**scene, ambient_reflectance=rho, resampling=resampling, resamples=50, rng_seed=3)
+    from compare.metrics._resampling import Resampling
+
+    counts = Resampling(resampling, 0.95, 50, 3).counts(5)
+    reps = _brute_force_shares(scene, rho, counts)
+    for c in d.components():
+        name = c.name
+        values = np.array([r[name] for r in reps])
+        if resampling == "jackknife":
+            expected = np.sqrt((len(values) - 1) / len(values) * np.sum((values - values.mean()) ** 2))
+        else:
+            expected = np.std(values, ddof=1)
+        assert c.relmse_share_interval.standard_error == pytest.approx(expected, rel=1e-8, abs=1e-12), name
+        assert c.relmse_share_interval.value == c.relmse_share
+
+
+def test_share_interval_is_nan_when_the_jackknife_has_two_passes(sims):
+    scene = sims.sphere_above_plane(size=16, passes=2)
+    scene.pop("shadow")
+    d = metrics.decompose(**scene)
+    assert math.isfinite(d.total.relmse_share)
+    assert math.isnan(d.indirect.relmse_share_interval.ci_low)
+    assert math.isfinite(d.indirect.energy_fraction.ci_low)

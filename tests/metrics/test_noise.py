@@ -162,3 +162,107 @@ def test_significance_from_standard_error_matches_the_passes_version(sims):
     assert z_test.parameters["null_distribution"] == "normal" and z_test.count >= from_error.count
     with pytest.raises(ValueError, match="standard_error"):
         metrics.significance_from_standard_error(mean, test, standard_error=se[:3])
+
+
+def _exact_jackknife(passes, test, name, epsilon=1e-2):
+    """Leave-one-out values of a noise-corrected metric, every image recomputed (the definition)."""
+    P = passes.shape[0]
+    out = []
+    for q in range(P):
+        rest = np.delete(passes, q, axis=0)
+        r = rest.mean(axis=0)
+        v = rest.var(axis=0, ddof=1) / (P - 1)
+        d = test - r
+        term = {"mse": d * d - v, "relmse": (d * d - v) / (r * r + epsilon),
+                "mrse": (d * d - v) / (r + epsilon) ** 2, "mae": np.abs(d),
+                "smape": np.abs(d) / (test + r + epsilon)}
+        out.append(term[name].mean() if name in term else
+                   (test @ metrics.LUMINANCE_WEIGHTS).sum() / (r @ metrics.LUMINANCE_WEIGHTS).sum())
+    out = np.array(out)
+    return np.sqrt((P - 1) / P * np.sum((out - out.mean()) ** 2))
+
+
+@pytest.mark.parametrize("name, rel", [("mse", 1e-9), ("mae", 1e-9), ("energy_ratio", 1e-9),
+                                       ("relmse", 0.02), ("mrse", 0.02), ("smape", 0.02)])
+def test_jackknife_from_one_sweep_matches_recomputing_every_replicate(sims, name, rel):
+    """The replicates come from per-pass sums of one sweep: exact for MSE (quadratic), |d| and the energy ratio;
+    the denominators of relMSE, MRSE and SMAPE are expanded in the shift of the mean (second order)."""
+    truth, passes = _noisy_reference(sims, size=24, sigma=0.1, seed=21)
+    test = truth * 0.9 + 0.02
+    result = metrics.compute_with_noise(name, passes, test)
+    key = "mse_standard_error" if name == "mse" else "standard_error"
+    assert result.parameters[key] == pytest.approx(_exact_jackknife(passes, test, name), rel=rel)
+
+
+def test_a_test_given_as_noiseless_passes_is_the_deterministic_test(sims):
+    truth, passes = _noisy_reference(sims, size=16, seed=22)
+    test = truth * 1.1
+    same = np.broadcast_to(test, passes.shape)
+    a = metrics.compute_all_with_noise(passes, test, peak=2.0)
+    b = metrics.compute_all_with_noise(passes, test_passes=same, peak=2.0)
+    for name in a:
+        assert b[name].value == pytest.approx(a[name].value, rel=1e-12, abs=1e-15), name
+        assert b[name].ci_low == pytest.approx(a[name].ci_low, rel=1e-9, abs=1e-15), name
+    assert b["mse"].parameters["test"] == "passes" and a["mse"].parameters["test"] == "deterministic"
+    sa, sb = metrics.significance_map(passes, test), metrics.significance_map(passes, test_passes=same)
+    np.testing.assert_array_equal(sa.significant, sb.significant)
+
+
+def test_noisy_test_corrected_mse_covers_the_true_mse(sims):
+    """Both images noisy (e.g. direct against global illumination): subtracting the variance of x̄ − r̄ from
+    the paired passes makes the MSE unbiased; its 95 % interval holds the truth ≈ 95 % of the time."""
+    truth = sims.smooth_image(16, seed=23)
+    other = truth * 0.85
+    true_mse = float(np.mean((other - truth) ** 2))
+    rng = np.random.default_rng(5)
+    hits, biased = 0, 0
+    trials = 100
+    for _ in range(trials):
+        ref = np.abs(truth[None] * (1.0 + 0.3 * rng.standard_normal((8,) + truth.shape)))
+        tst = np.abs(other[None] * (1.0 + 0.3 * rng.standard_normal((8,) + truth.shape)))
+        r = metrics.compute_with_noise("mse", ref, test_passes=tst)
+        hits += r.ci_low <= true_mse <= r.ci_high
+        biased += r.parameters["uncorrected_value"] > true_mse
+    assert 0.85 * trials <= hits, hits
+    assert biased > 0.95 * trials  # without the correction both noises add to the error
+    same = metrics.significance_map(ref, test_passes=np.abs(truth[None] * (1.0 + 0.3 * rng.standard_normal(ref.shape))))
+    assert same.fraction < 0.01
+
+
+def test_noisy_test_needs_the_same_number_of_passes(sims):
+    truth, passes = _noisy_reference(sims, size=8)
+    with pytest.raises(ValueError, match="same number of passes"):
+        metrics.compute_all_with_noise(passes, test_passes=passes[:5])
+    with pytest.raises(TypeError, match="either test"):
+        metrics.compute_all_with_noise(passes, truth, test_passes=passes)
+
+
+def _benjamini_hochberg(p, alpha):
+    """Textbook step-up procedure: flag the k smallest p-values, k the largest with p_(k) ≤ k·α/m."""
+    order = np.argsort(p, kind="stable")
+    m = p.size
+    ok = np.flatnonzero(p[order] <= alpha * np.arange(1, m + 1) / m)
+    flagged = np.zeros(m, dtype=bool)
+    if ok.size:
+        flagged[order[: ok[-1] + 1]] = True
+    return flagged
+
+
+@pytest.mark.parametrize("seed, effect", [(0, 0.0), (1, 2.0), (2, 3.5), (3, 6.0)])
+def test_benjamini_hochberg_without_p_values_equals_the_textbook_procedure(sims, seed, effect):
+    from scipy import stats
+
+    rng = np.random.default_rng(seed)
+    shape = (40, 40, 3)
+    se = np.full(shape, 0.1)
+    mean = np.ones(shape)
+    test = mean + se * rng.standard_normal(shape)
+    test[:10] += effect * se[:10] * rng.random(shape)[:10]  # a region with effects of every size
+    result = metrics.significance_from_standard_error(mean, test, standard_error=se, passes=5)
+    p = 2.0 * stats.t.sf(np.abs(test - mean) / se, 4)
+    expected = _benjamini_hochberg(p.ravel(), 0.05).reshape(shape).any(axis=-1)
+    np.testing.assert_array_equal(result.significant, expected)
+    if expected.any():
+        assert result.threshold == pytest.approx(p.ravel()[_benjamini_hochberg(p.ravel(), 0.05)].max(), rel=1e-9)
+    else:
+        assert result.threshold == -1.0

@@ -1,0 +1,147 @@
+"""Worker threads for the metrics.
+
+NumPy's ufuncs and reductions, SciPy's filters and scikit-image's SSIM release
+the GIL while they loop over arrays, so the metrics split their work over
+threads: per-pixel conversions and colour differences by blocks of pixels
+(each block's temporaries then stay in cache, which is faster even on one
+thread), SSIM by channel, the jackknife by block.  FLIP is not run here: it
+uses its own OpenMP threads.
+
+The number of threads is the number of CPUs this process may run on, or
+``LIGHTGAP_THREADS`` when set (the batch sets it for its worker processes so
+that ``--jobs`` processes share the machine instead of oversubscribing it).
+With one thread everything runs in the calling thread, in the same order.
+A task that itself asks for parallel work runs that work serially, so nested
+calls never wait on the pool they occupy.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
+from typing import Callable, Sequence, TypeVar
+
+T = TypeVar("T")
+
+#: Environment variable that sets the number of metric threads.
+THREADS_VARIABLE = "LIGHTGAP_THREADS"
+
+#: Pixels per block of a blockwise computation: 65536 pixels × 3 channels × 8 bytes = 1.5 MiB per float64
+#: layer (measured on 512² images: 16384 and 262144 are both slower for the colour conversions).
+BLOCK_PIXELS = 65536
+
+_lock = threading.Lock()
+_executor: ThreadPoolExecutor | None = None
+_executor_threads = 0
+_inside = threading.local()
+
+
+def thread_count() -> int:
+    """Threads the metrics use: ``LIGHTGAP_THREADS`` if set, else the CPUs available to this process.
+
+    Raises
+    ------
+    ValueError
+        ``LIGHTGAP_THREADS`` is set to something other than a positive integer.
+    """
+    value = os.environ.get(THREADS_VARIABLE, "").strip()
+    if value:
+        try:
+            count = int(value)
+        except ValueError:
+            count = 0
+        if count < 1:
+            raise ValueError(f"{THREADS_VARIABLE} must be a positive integer, got {value!r}")
+        return count
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _pool(threads: int) -> ThreadPoolExecutor:
+    global _executor, _executor_threads
+    with _lock:
+        if _executor is None or _executor_threads != threads:
+            if _executor is not None:
+                _executor.shutdown(wait=False)
+            _executor = ThreadPoolExecutor(max_workers=threads, thread_name_prefix="lightgap-metrics",
+                                           initializer=_mark_worker)
+            _executor_threads = threads
+        return _executor
+
+
+def _mark_worker() -> None:
+    _inside.worker = True
+
+
+def _serial() -> bool:
+    return getattr(_inside, "worker", False) or thread_count() == 1
+
+
+_blas_controller = None
+
+
+def _one_blas_thread():
+    """A context in which BLAS (OpenBLAS, MKL…) runs single-threaded (threadpoolctl).
+
+    Our threads already use the cores; a multi-threaded BLAS called from each of
+    them oversubscribes the machine, and OpenBLAS's spinning threads then slow
+    everything down, FLIP's OpenMP threads included (measured: the blockwise
+    decomposition 1.5× slower on 2 cores).
+    """
+    global _blas_controller
+    from threadpoolctl import ThreadpoolController
+
+    with _lock:
+        if _blas_controller is None:
+            _blas_controller = ThreadpoolController()
+        controller = _blas_controller
+    return controller.limit(limits=1, user_api="blas")
+
+
+def run(tasks: Sequence[Callable[[], T]]) -> list[T]:
+    """Run independent callables, on the worker threads when there are several; results in order.
+
+    The first exception raised by a task is raised here (after every task has
+    finished, so that none still writes into shared outputs).
+    """
+    tasks = list(tasks)
+    if getattr(_inside, "worker", False):
+        return [task() for task in tasks]
+    if len(tasks) <= 1 or thread_count() == 1:
+        with _one_blas_thread():
+            return [task() for task in tasks]
+    with _one_blas_thread():
+        futures = [_pool(thread_count()).submit(task) for task in tasks]
+        errors = [f.exception() for f in futures]
+    for error in errors:
+        if error is not None:
+            raise error
+    return [f.result() for f in futures]
+
+
+def blocks(count: int, size: int | None = None) -> list[slice]:
+    """Consecutive slices of at most ``size`` items (default :data:`BLOCK_PIXELS`) covering ``range(count)``."""
+    size = size or BLOCK_PIXELS
+    return [slice(start, min(start + size, count)) for start in range(0, count, size)]
+
+
+def for_blocks(function: Callable[[slice], T], count: int, size: int | None = None) -> list[T]:
+    """``function(block)`` for every block of ``range(count)`` (see :func:`blocks`), threads sharing the blocks.
+
+    ``function`` typically reads its inputs and writes its outputs at the
+    block's slice of preallocated arrays, so blocks never overlap.
+    """
+    parts = blocks(count, size)
+    if len(parts) <= 1 or _serial():
+        return run([lambda: [function(b) for b in parts]])[0]
+    threads = min(thread_count(), len(parts))
+    # Each thread takes every threads-th block: blocks of one thread are evenly spread over the image.
+    groups = [parts[i::threads] for i in range(threads)]
+    results = run([lambda group=group: [function(b) for b in group] for group in groups])
+    ordered: list = [None] * len(parts)
+    for i, group in enumerate(results):
+        ordered[i::threads] = group
+    return ordered

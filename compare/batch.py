@@ -524,9 +524,11 @@ class _Worker:
 _POOL_WORKER: _Worker | None = None
 
 
-def _pool_init(backend_spec, options, out) -> None:
+def _pool_init(backend_spec, options, out, threads) -> None:
     global _POOL_WORKER  # noqa: PLW0603 - one worker object per pool process
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and terminates the pool
+    # --jobs processes share the CPUs: each measures with its share of them (compare.metrics._parallel).
+    os.environ.setdefault("LIGHTGAP_THREADS", str(threads))
     _POOL_WORKER = _Worker(backend_spec, options, Path(out))
     _POOL_WORKER.activate()
 
@@ -732,7 +734,11 @@ def _run_pool(todo, jobs, backend, options, out, outcomes, bar, entries, summary
 
     ctx = mp.get_context("spawn")
     by_id = {e.id: e for e in todo}
-    pool = ctx.Pool(processes=min(jobs, len(todo)), initializer=_pool_init, initargs=(backend, options, str(out)))
+    from .metrics._parallel import thread_count
+
+    processes = min(jobs, len(todo))
+    threads = max(1, thread_count() // processes)
+    pool = ctx.Pool(processes=processes, initializer=_pool_init, initargs=(backend, options, str(out), threads))
     try:
         for e in todo[: min(jobs, len(todo))]:
             bar.starting(e)

@@ -37,6 +37,14 @@ gap_shadowing          Lv − L
 gap_light_shape        D − Lv
 gap_indirect           G − D
 stderr_*               per-pixel standard error of the mean of the passes
+map_<metric>           per-pixel map of a display metric of local against
+                       global (ssim, flip_hdr, flip_ldr, delta_e_2000,
+                       delta_e_itp), one channel; shown over the fixed ranges
+                       of :data:`METRIC_MAP_RANGES`
+significance_gap_total where G − L differs from 0 beyond the reference's noise
+                       (Benjamini–Hochberg over every pixel and channel,
+                       α = 0.05): +1 where local is too dark, −1 too bright,
+                       0 elsewhere
 depth                  distance from the eye, scene units (0 = background;
                        Mitsuba, primary ray through the pixel centre)
 object_id              0 = background, i + 1 = ``scene.objects[i]`` (local
@@ -89,6 +97,13 @@ GAP_NAMES = ("gap.total",) + GAP_COMPONENTS + ("gap.bounces", "ambient_fit")
 LINEAR_METRICS = ("mse", "relmse", "smape", "energy_ratio")
 #: Display metrics of the Phong local image against the global reference.
 DISPLAY_METRICS = ("ssim", "flip_hdr", "flip_ldr", "delta_e_2000", "delta_e_itp")
+
+#: Shown range of each metric map (value at the dark end, value at the bright end of the colour map).
+METRIC_MAP_RANGES = {"ssim": (1.0, 0.0), "flip_hdr": (0.0, 1.0), "flip_ldr": (0.0, 1.0),
+                     "delta_e_2000": (0.0, 10.0), "delta_e_itp": (0.0, 20.0)}
+
+#: Significance level (Benjamini–Hochberg false discovery rate) of the significance map.
+SIGNIFICANCE_ALPHA = 0.05
 
 #: Metrics shown in the report's index table, in order.
 KEY_METRICS = GAP_NAMES[:4] + ("ambient_fit", "relmse", "flip_hdr", "energy_ratio")
@@ -207,6 +222,10 @@ def layer_kind(name: str) -> str:
         return "signed"
     if name.startswith("stderr_"):
         return "error"
+    if name.startswith("map_"):
+        return "metric"
+    if name.startswith("significance_"):
+        return "significance"
     if name in ("depth", "object_id", "normal"):
         return {"depth": "depth", "object_id": "id", "normal": "normal"}[name]
     return "radiance"
@@ -216,10 +235,11 @@ def layer_order(names) -> list[str]:
     """Layers in report order: local ones, reference ones, gaps, errors, AOVs, others."""
     fixed = list(LOCAL_MODES) + ["direct", "global"]
     bounces = sorted((n for n in names if n.startswith("bounce") and n[6:].isdigit()), key=lambda n: int(n[6:]))
-    gaps = ["gap_total", "gap_shadowing", "gap_light_shape", "gap_indirect"]
+    gaps = ["gap_total", "gap_shadowing", "gap_light_shape", "gap_indirect", "significance_gap_total"]
+    maps = [f"map_{m}" for m in METRIC_MAP_RANGES]
     errs = sorted(n for n in names if n.startswith("stderr_"))
     aovs = ["depth", "object_id", "normal"]
-    order = [n for n in fixed + bounces + gaps + errs + aovs if n in names]
+    order = [n for n in fixed + bounces + gaps + maps + errs + aovs if n in names]
     return order + sorted(n for n in names if n not in order)
 
 
@@ -505,7 +525,8 @@ def render_scene(scene: Scene, options: RenderOptions | None = None, *, backend:
     layers = _assemble_layers(effective, local, ref)
     t = time.perf_counter()
     try:
-        metrics, objects = _measure(effective, layers, local, ref)
+        metrics, objects, maps = _measure(effective, layers, local, ref)
+        layers.update(maps)
     except Exception as e:  # noqa: BLE001
         raise PipelineError(f"metrics failed: {type(e).__name__}: {e}") from e
     timings["metrics"] = time.perf_counter() - t
@@ -597,33 +618,47 @@ def _convergence_from_passes(ref: ReferenceRender) -> list[dict]:
 
 
 def _measure(scene: Scene, layers: Mapping[str, np.ndarray], local: Mapping[str, LocalRender],
-             ref: ReferenceRender) -> tuple[dict, list[dict]]:
-    """Gap decomposition and image metrics (via :mod:`compare.metrics` where it has them)."""
+             ref: ReferenceRender) -> tuple[dict, list[dict], dict[str, np.ndarray]]:
+    """Gap decomposition, image metrics, significance; the per-pixel maps as extra layers."""
     metrics: dict[str, Any] = {}
+    maps: dict[str, np.ndarray] = {}
     from . import metrics as m
 
     object_id = layers.get("object_id")
     rho_a = local["local"].ambient_reflectance if "local" in local else None
     gap, per_object = _decompose(scene, layers, ref, object_id, rho_a)
     metrics.update(gap)
-    noise, compute_all = m.compute_all_with_noise, m.compute_all
-    gp = ref.global_passes
+    gp, dp = ref.global_passes, ref.direct_passes
     pairs = {"": ("local", gp), "local_gouraud": ("local_gouraud", gp), "local_flat": ("local_flat", gp),
-             "local_shadowed|direct": ("local_shadowed", ref.direct_passes)}
+             "local_shadowed|direct": ("local_shadowed", dp)}
     for suffix, (test_name, passes) in pairs.items():
         if test_name not in layers:
             continue
         test = layers[test_name]
         if passes.shape[0] >= 3:
-            results = noise(passes, test, names=LINEAR_METRICS)
+            results = m.compute_all_with_noise(passes, test, names=LINEAR_METRICS)
         else:
-            results = compute_all(_mean(passes), test, names=LINEAR_METRICS)
+            results = m.compute_all(_mean(passes), test, names=LINEAR_METRICS)
         for name, res in results.items():
             metrics[name if not suffix else f"{name}[{suffix}]"] = _metric_dict(res)
-    for name, res in compute_all(layers["global"], layers["local"], names=DISPLAY_METRICS,
-                                 display=m.DisplayModel()).items():
+    # Mitsuba's direct illumination against its global illumination, both noisy (paired passes): what
+    # a perfect local model with exact shadows and light shapes would still miss.
+    if gp.shape[0] >= 3 and dp.shape == gp.shape:
+        for name, res in m.compute_all_with_noise(gp, test_passes=dp, names=LINEAR_METRICS).items():
+            metrics[f"{name}[direct|global]"] = _metric_dict(res)
+    for name, res in m.compute_all(layers["global"], layers["local"], names=DISPLAY_METRICS,
+                                   display=m.DisplayModel()).items():
         metrics[name] = _metric_dict(res)
-    return metrics, per_object
+        if res.map is not None:
+            maps[f"map_{name}"] = np.asarray(res.map, dtype=np.float32)
+    sig = m.significance_map(gp, layers["local"], alpha=SIGNIFICANCE_ALPHA)
+    brighter = (layers["global"].astype(np.float64) - layers["local"]) @ m.LUMINANCE_WEIGHTS  # Y(G − L)
+    maps["significance_gap_total"] = np.where(sig.significant, np.sign(brighter), 0.0).astype(np.float32)
+    metrics["significance.gap_total"] = to_json({
+        "value": sig.fraction, "count": sig.count, "explained_by_noise": sig.explained_by_noise,
+        "unit": "fraction of pixels where G − L differs from 0 beyond the reference's noise",
+        "parameters": {**dict(sig.parameters), "threshold_p": sig.threshold}})
+    return metrics, per_object, maps
 
 
 def _metric_dict(res: Any) -> dict:

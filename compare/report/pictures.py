@@ -148,11 +148,23 @@ def layer_picture(name: str, a: np.ndarray, display: Mapping[str, Any]) -> np.nd
         img = false_colour(np.clip(np.nan_to_num(a), lo, hi), vmin=lo, vmax=hi if hi > lo else lo + 1).image.copy()
         img[~(a > 0)] = 0
         return img
+    if kind == "metric":
+        lo, hi = metric_range(name)
+        return false_colour(np.clip((np.nan_to_num(a) - lo) / (hi - lo), 0.0, 1.0), vmin=0.0, vmax=1.0).image
+    if kind == "significance":
+        return diverging(np.clip(np.nan_to_num(a), -1.0, 1.0), limit=1.0).image
     y = luminance(np.nan_to_num(a)) if a.ndim == 3 else np.nan_to_num(a)
     if kind == "signed":
         return diverging(np.clip(y, -display["signed_limit"], display["signed_limit"]),
                          limit=display["signed_limit"]).image
     return false_colour(np.clip(y, 0, display["error_max"]), vmin=0.0, vmax=display["error_max"]).image
+
+
+def metric_range(name: str) -> tuple[float, float]:
+    """(value shown dark, value shown bright) of a ``map_<metric>`` layer (:data:`~compare.pipeline.METRIC_MAP_RANGES`)."""
+    from ..pipeline import METRIC_MAP_RANGES
+
+    return METRIC_MAP_RANGES.get(name[len("map_"):], (0.0, 1.0))
 
 
 def viewer_data(result: SceneResult, display: Mapping[str, Any]) -> dict:
@@ -164,12 +176,15 @@ def viewer_data(result: SceneResult, display: Mapping[str, Any]) -> dict:
         kind = layer_kind(name)
         if kind == "id":
             data, dtype = a.astype(np.uint32), "u32"
-        elif kind in ("error", "normal"):
+        elif kind in ("error", "normal", "metric", "significance"):
             data, dtype = np.nan_to_num(a).astype(np.float16), "f16"
         else:
             data, dtype = a.astype(np.float32), "f32"
-        layers.append({"name": name, "kind": kind, "channels": 1 if a.ndim == 2 else int(a.shape[2]),
-                       "dtype": dtype, "data": _b64(data), "stderr": stderr_layer_of(name, result.layers)})
+        entry = {"name": name, "kind": kind, "channels": 1 if a.ndim == 2 else int(a.shape[2]),
+                 "dtype": dtype, "data": _b64(data), "stderr": stderr_layer_of(name, result.layers)}
+        if kind == "metric":
+            entry["shown_range"] = list(metric_range(name))
+        layers.append(entry)
     h, w = np.asarray(result.layers[names[0]]).shape[:2]
     return {"width": int(w), "height": int(h), "display": dict(display), "layers": layers}
 

@@ -166,3 +166,32 @@ def test_pixel_inspector_shows_the_exr_values(page, report_dir):
         assert np.allclose(se, layers["stderr_global"][y, x], rtol=1e-3, atol=1e-7)  # stored as float16
         assert rows["gap_total"]["stderr"] == rows["global"]["stderr"]
     _assert_clean(page, report_dir)
+
+
+def test_metric_maps_and_the_significance_map_show_their_values_on_their_own_scales(page, report_dir):
+    """map_* layers: magma over the metric's fixed range, not exposed; significance: blue/white/red at −1/0/+1."""
+    from compare.pipeline import METRIC_MAP_RANGES
+    from compare.report.pictures import _colour_tables
+
+    _open(page, report_dir / "plain" / "index.html")
+    layers, _ = read_exr(report_dir / "plain" / "plain.exr")
+    tables = {k: np.asarray(v) for k, v in _colour_tables().items()}
+    _set(page, "#mode", "single")
+    for metric, (lo, hi) in METRIC_MAP_RANGES.items():
+        name = f"map_{metric}"
+        assert layers[name].ndim == 2, name
+        _set(page, "#layer-a", name)
+        shown = _pixels(page)[..., :3].astype(int)
+        t = (layers[name].astype(np.float16).astype(np.float64) - lo) / (hi - lo)
+        expected = tables["magma"][np.rint(np.clip(t, 0, 1) * 255).astype(int)]
+        assert np.mean(np.all(shown == expected, axis=-1)) > 0.99, name
+        _set(page, "#exposure", "3")
+        assert np.array_equal(shown, _pixels(page)[..., :3].astype(int)), name  # metric maps are not exposed
+        _set(page, "#exposure", "0")
+    sig = layers["significance_gap_total"]
+    assert set(np.unique(sig)) <= {-1.0, 0.0, 1.0}
+    _set(page, "#layer-a", "significance_gap_total")
+    shown = _pixels(page)[..., :3].astype(int)
+    assert np.array_equal(shown, tables["rdbu"][np.rint((0.5 + 0.5 * sig) * 255).astype(int)])
+    assert "Benjamini" in page.locator("#colourbar").text_content()
+    _assert_clean(page, report_dir)

@@ -87,6 +87,11 @@
       c = z > 0 ? lut(MAGMA, (z - r[0]) / ((r[1] - r[0]) || 1)) : [0, 0, 0];
     } else if (k === "signed") {
       c = lut(RDBU, 0.5 + 0.5 * value(layer, i) * gain() / d.signed_limit);
+    } else if (k === "metric") {  // a metric's own scale: no exposure
+      var sr = layer.shown_range;
+      c = lut(MAGMA, (v[i] - sr[0]) / (sr[1] - sr[0]));
+    } else if (k === "significance") {
+      c = lut(RDBU, 0.5 + 0.5 * v[i]);
     } else {
       c = lut(MAGMA, value(layer, i) * gain() / d.error_max);
     }
@@ -147,6 +152,8 @@
     else if (state.mode === "diff") { var l = diffLimit(A, B) || 1; table = RDBU; lo = -l / g; hi = l / g; what = "luminance of " + A.name + " − " + B.name; }
     else if (A.kind === "signed") { table = RDBU; lo = -d.signed_limit / g; hi = d.signed_limit / g; what = "luminance of " + A.name; }
     else if (A.kind === "error") { table = MAGMA; lo = 0; hi = d.error_max / g; what = "luminance of " + A.name; }
+    else if (A.kind === "metric") { table = MAGMA; lo = A.shown_range[0]; hi = A.shown_range[1]; what = A.name.slice(4) + " per pixel (not exposed)"; }
+    else if (A.kind === "significance") { table = RDBU; lo = -1; hi = 1; what = "−1: local significantly too bright, +1: too dark (Benjamini–Hochberg)"; }
     else if (A.kind === "depth") { table = MAGMA; lo = (d.depth_range || [0, 1])[0]; hi = (d.depth_range || [0, 1])[1]; what = "depth"; }
     if (!table) return;
     var c = document.createElement("canvas");
@@ -279,7 +286,7 @@
     loadScript(point, function (data) {
       state.point = point; state.data = data; state.layers = {}; state.diffLimits = {};
       data.layers.forEach(function (l) {
-        state.layers[l.name] = {name: l.name, kind: l.kind, channels: l.channels, values: decode(l)};
+        state.layers[l.name] = {name: l.name, kind: l.kind, channels: l.channels, values: decode(l), shown_range: l.shown_range};
       });
       var names = data.layers.map(function (l) { return l.name; });
       if (!state.layers[state.a]) state.a = names.indexOf("local") >= 0 ? "local" : names[0];

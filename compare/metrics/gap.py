@@ -334,6 +334,11 @@ def _label_sums(values: np.ndarray, labels: np.ndarray | None, n_labels: int) ->
     return np.concatenate([per.reshape(*lead, n_labels), whole], axis=-1)
 
 
+def _per_channel_dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Σ_n x[p, n, c] · y[n, c] as (P, 3): einsum("pnc,nc->pc") through BLAS (2× faster)."""
+    return (x.transpose(2, 0, 1) @ y.T[:, :, None])[:, :, 0].T
+
+
 @dataclass
 class _Reduction:
     """What one blockwise sweep over the pass stacks gives (see :func:`_reduce`).
@@ -361,15 +366,20 @@ def _reduce(stacks, originals, L, Lv, rho, labels, n_labels, epsilon, full_cross
 
     ``stacks`` are (name, passes (P, N, 3)) with G first, D second, then the
     bounce counts; ``originals`` the stacks as given (for error messages).
-    Each block converts its pixels of every pass to float64 once; the block's
-    values stay in cache while every sum is taken from them.  Blocks run on the
+    Each block reads its pixels of every pass once; the block's values stay in
+    cache while every sum is taken from them.  Blocks run on the
     metric threads and write disjoint slices of the full-size outputs.
     ``full_cross``: the (P, P) matrices Σ w δ_{s,p} δ_{G,p'} (for the bootstrap);
     otherwise only their diagonals, all the jackknife needs.
     """
     n_pix = L.shape[0]
     P = stacks[0][1].shape[0]
-    uniform = np.full(P, 1.0 / P)
+    # float32 passes (what the renderers give) are reduced in float32 within a block, every sum over
+    # a block's pixels then added up in float64: rounding stays ~1e-6 relative, far below the noise.
+    dtype = np.float32 if all(p.dtype in (np.float16, np.float32) for _, p in stacks) else np.float64
+    uniform = np.full(P, 1.0 / P, dtype=dtype)
+    lum_w = LUMINANCE_WEIGHTS.astype(dtype)
+    eps = dtype(epsilon)
     K = len(stacks) - 2
     names = ["gap.total", "gap.shadowing", "gap.light_shape", "gap.indirect"]
     names += [f"gap.bounce.{k + 2}" for k in range(K - 1)] + (["gap.bounces_beyond"] if K else [])
@@ -380,49 +390,50 @@ def _reduce(stacks, originals, L, Lv, rho, labels, n_labels, epsilon, full_cross
     def block(b: slice) -> dict:
         nb = b.stop - b.start
         if labels is not None:
-            onehot = np.zeros((nb, n_labels + 1))
+            onehot = np.zeros((nb, n_labels + 1), dtype=dtype)
             onehot[np.arange(nb), labels[b]] = 1.0
             onehot[:, -1] = 1.0
         out: dict = {"luminance": [], "linear_t": [], "cross": []}
-        w_dg = wt = None
+        w_dg = wt = dev_g = g = None
         for s, (name, passes) in enumerate(stacks):
-            x = np.asarray(passes[:, b], dtype=np.float64)
+            x = np.asarray(passes[:, b], dtype=dtype)
             x2 = x.reshape(P, -1)
-            m = (uniform @ x2).reshape(nb, 3)
-            # NaN/±inf in any pass make the mean non-finite (float32 sums cannot overflow float64).
+            m = uniform @ x2
+            # NaN/±inf in any pass make the mean non-finite.
             if not np.isfinite(m).all() or x2.min() < 0:
                 raise _BadPasses(name)
-            means[s][b] = m
-            y = x @ LUMINANCE_WEIGHTS  # (P, nb)
-            out["luminance"].append(y @ onehot if labels is not None else
-                                    np.repeat(y.sum(axis=1, keepdims=True), 2, axis=1))
+            means[s][b] = m.reshape(nb, 3)
+            m64 = means[s][b]
+            dev = x2 - m  # δ_s, (P, 3 nb)
+            # Per-pass sums as Σ a·m (in float64, the same for every pass) + Σ a·δ_p: the part that differs
+            # between passes, which the intervals are made of, is summed apart from the large common part.
+            y, y_mean = dev.reshape(P, nb, 3) @ lum_w, m64 @ LUMINANCE_WEIGHTS
+            if labels is not None:
+                per_pass = np.asarray(y @ onehot, dtype=np.float64) + y_mean @ onehot
+            else:
+                per_pass = np.repeat(np.asarray(y.sum(axis=1, keepdims=True), dtype=np.float64)
+                                     + y_mean.sum(), 2, axis=1)
+            out["luminance"].append(per_pass)
             if s == 0:
-                dev = x2 - m.reshape(1, -1)  # δ_G, (P, 3 nb)
+                g, dev_g = m.reshape(nb, 3), dev
                 variance[b] = np.einsum("pn,pn->n", dev, dev).reshape(nb, 3) / (P * (P - 1))
                 if rho is not None:
-                    out["rho_passes"] = np.einsum("pnc,nc->pc", x, rho[b])
-                w = 1.0 / (m * m + epsilon)
-                t = m - L[b]
-                wt = (w * t).ravel()
+                    out["rho_passes"] = (np.asarray(_per_channel_dot(dev.reshape(P, nb, 3), rho[b].astype(dtype)),
+                                                    dtype=np.float64) + np.einsum("nc,nc->c", m64, rho[b]))
+                w = 1 / (g * g + eps)
+                wt = (w * (g - L[b].astype(dtype))).ravel()
                 w_dg = dev * w.ravel()
-                out["linear_t"].append(dev @ wt)
-                out["cross"].append(dev @ w_dg.T if full_cross else np.einsum("pn,pn->p", dev, w_dg))
-            else:
-                # δ_s = x − m without forming it: Σ a·δ_{s,p} = Σ a·x_p − Σ a·m (float64 sums).
-                out["linear_t"].append(x2 @ wt - float(m.ravel() @ wt))
-                if full_cross:
-                    out["cross"].append(x2 @ w_dg.T - (w_dg @ m.ravel())[None, :])
-                else:
-                    out["cross"].append(np.einsum("pn,pn->p", x2, w_dg) - w_dg @ m.ravel())
-        g, l_b, lv_b = means[0][b], L[b], Lv[b]
-        t = g - l_b
-        comps = {"gap.total": t, "gap.shadowing": lv_b - l_b, "gap.light_shape": means[1][b] - lv_b,
-                 "gap.indirect": g - means[1][b]}
+            out["linear_t"].append(dev @ wt)
+            out["cross"].append(dev @ w_dg.T if full_cross else np.einsum("pn,pn->p", dev, w_dg))
+        l_b, lv_b = L[b], Lv[b]
+        g64 = means[0][b]
+        comps = {"gap.total": g64 - l_b, "gap.shadowing": lv_b - l_b, "gap.light_shape": means[1][b] - lv_b,
+                 "gap.indirect": g64 - means[1][b]}
         for k in range(K - 1):
             comps[f"gap.bounce.{k + 2}"] = means[3 + k][b] - means[2 + k][b]
         if K:
-            comps["gap.bounces_beyond"] = g - means[1 + K][b]
-        matrix = np.empty((len(names), wt.size))
+            comps["gap.bounces_beyond"] = g64 - means[1 + K][b]
+        matrix = np.empty((len(names), wt.size), dtype=dtype)
         for i, n in enumerate(names):
             images[n][b] = comps[n]
             matrix[i] = comps[n].ravel()
@@ -431,12 +442,15 @@ def _reduce(stacks, originals, L, Lv, rho, labels, n_labels, epsilon, full_cross
         out["linear_t"] = np.stack(out["linear_t"])
         out["cross"] = np.stack(out["cross"])
         if rho is not None:
-            r = rho[b]
-            wr = ((1.0 / (g * g + epsilon)) * r)
+            r = rho[b].astype(dtype)
+            t = comps["gap.total"].astype(dtype)
+            wr = (1 / (g * g + eps)) * r
             out["rho_w_t"] = np.einsum("nc,nc->c", wr, t)
             out["rho_w_rho"] = np.einsum("nc,nc->c", wr, r)
-            out["rho_w_dg"] = np.einsum("pnc,nc->pc", dev.reshape(P, nb, 3), wr)
-        return out
+            out["rho_w_dg"] = _per_channel_dot(dev_g.reshape(P, nb, 3), wr)
+        # Sums over the block's pixels are added up over blocks in float64.
+        return {k: ([np.asarray(a, dtype=np.float64) for a in v] if isinstance(v, list)
+                    else np.asarray(v, dtype=np.float64)) for k, v in out.items()}
 
     try:
         parts = _parallel.for_blocks(block, n_pix, _BLOCK_PIXELS)

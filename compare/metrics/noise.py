@@ -93,7 +93,7 @@ def _check_inputs(reference_passes, test, test_passes=None) -> tuple[np.ndarray,
     if test_passes is None:
         tst = check_channels("test", test)
         passes = check_passes("reference_passes", reference_passes, image_shape=tst.shape, convert=False)
-        return passes, check_values("test", tst), False
+        return passes, check_values("test", tst, convert=False), False
     ref = check_passes("reference_passes", reference_passes, convert=False)
     tst = check_passes("test_passes", test_passes, image_shape=ref.shape[1:], convert=False)
     if tst.shape[0] != ref.shape[0]:
@@ -152,7 +152,13 @@ def _sweep(ref_passes: np.ndarray, test: np.ndarray, test_passes: bool, weights:
     n_pix = int(np.prod(shape[:-1], dtype=np.int64))
     refs = ref_passes.reshape(P, n_pix, 3)
     tests = test.reshape((P, n_pix, 3) if test_passes else (n_pix, 3))
-    uniform = np.full(P, 1.0 / P)
+    # float32 inputs (what the renderers give) are computed in float32 within a block, and every sum
+    # over a block's pixels is added up in float64 (rounding ~1e-6 relative, far below the noise).
+    small = (np.float16, np.float32)
+    dtype = np.float32 if ref_passes.dtype in small and test.dtype in small else np.float64
+    uniform = np.full(P, 1.0 / P, dtype=dtype)
+    lum_w = LUMINANCE_WEIGHTS.astype(dtype)
+    eps = dtype(epsilon)
     r_mean, x_mean, var = (np.empty((n_pix, 3)) for _ in range(3))
     maps = {n: np.empty(n_pix) for n in ("mse", "relmse", "mrse", "mae", "smape")}
 
@@ -163,28 +169,33 @@ def _sweep(ref_passes: np.ndarray, test: np.ndarray, test_passes: bool, weights:
 
     def block(b: slice) -> dict:
         nb = b.stop - b.start
-        r2 = np.asarray(refs[:, b], dtype=np.float64).reshape(P, -1)
+        r2 = np.asarray(refs[:, b], dtype=dtype).reshape(P, -1)
         r = uniform @ r2
         dr = r2 - r
+        # Per-pass sums of Y as Σ Y(mean) (float64, common to every pass) + Σ Y(δ_p): the part that
+        # differs between passes, which the intervals are made of, is summed apart from the common part.
         lum = np.empty((P, 2))
-        lum[:, 0] = (r2.reshape(P, nb, 3) @ LUMINANCE_WEIGHTS).sum(axis=1)
+        lum[:, 0] = float(np.asarray(r, dtype=np.float64).reshape(nb, 3) @ LUMINANCE_WEIGHTS @ np.ones(nb)) \
+            + (dr.reshape(P, nb, 3) @ lum_w).sum(axis=1, dtype=np.float64)
         if test_passes:
-            x2 = np.asarray(tests[:, b], dtype=np.float64).reshape(P, -1)
+            x2 = np.asarray(tests[:, b], dtype=dtype).reshape(P, -1)
             x = uniform @ x2
-            e = (x2 - x) - dr
-            lum[:, 1] = (x2.reshape(P, nb, 3) @ LUMINANCE_WEIGHTS).sum(axis=1)
+            dx = x2 - x
+            e = dx - dr
+            lum[:, 1] = float(np.asarray(x, dtype=np.float64).reshape(nb, 3) @ LUMINANCE_WEIGHTS @ np.ones(nb)) \
+                + (dx.reshape(P, nb, 3) @ lum_w).sum(axis=1, dtype=np.float64)
         else:
-            x = np.asarray(tests[b], dtype=np.float64).ravel()
+            x = np.asarray(tests[b], dtype=dtype).ravel()
             e = -dr
-            lum[:, 1] = float((x.reshape(nb, 3) @ LUMINANCE_WEIGHTS).sum())  # the same in every pass
+            lum[:, 1] = float((x.reshape(nb, 3) @ lum_w).sum(dtype=np.float64))  # the same in every pass
         d = x - r
-        v = np.einsum("pn,pn->n", e, e) / (P * (P - 1))
+        v = np.einsum("pn,pn->n", e, e) / dtype(P * (P - 1))
         r_mean[b], x_mean[b], var[b] = r.reshape(nb, 3), x.reshape(nb, 3), v.reshape(nb, 3)
         d2 = d * d
         sq = d2 - v if corrected else d2
         out: dict = {"point": {}, "linear": {}, "quadratic": {}, "luminance": lum}
         for name in _SMOOTH:
-            hw = _weights(name, r, epsilon)
+            hw = _weights(name, r, eps)
             if hw is None:
                 h = None
                 out["point"][name] = float(d2.sum())
@@ -204,15 +215,19 @@ def _sweep(ref_passes: np.ndarray, test: np.ndarray, test_passes: bool, weights:
             maps[name][b] = (sq * h).reshape(nb, 3).mean(axis=1)
         # MAE and SMAPE: |d| is not smooth at 0, so every replicate's Σ|d'| is exact.
         ad = np.abs(d)
-        g = 1.0 / (x + r + epsilon)
+        g = 1 / (x + r + eps)
         out["point"]["mae"], out["point"]["smape"] = float(ad.sum()), float(ad @ g)
-        shifted = np.abs(d + weights @ e)  # (R, values): |d'| of every replicate
+        shifted = np.abs(d + weights.astype(dtype) @ e)  # (R, values): |d'| of every replicate
         out["absolute"] = shifted @ np.stack([np.ones_like(g), g], axis=1)
         # SMAPE's denominator moves with the means too (first order): −|d| g² (δx + δr).
         moved = (e + 2.0 * dr) if test_passes else dr
         out["linear"]["smape"] = moved @ (-ad * g * g)
         maps["mae"][b] = ad.reshape(nb, 3).mean(axis=1)
         maps["smape"][b] = (ad * g).reshape(nb, 3).mean(axis=1)
+        # Sums over the block's pixels are added up over blocks in float64.
+        for kind in ("linear", "quadratic"):
+            out[kind] = {k: np.asarray(v, dtype=np.float64) for k, v in out[kind].items()}
+        out["absolute"] = np.asarray(out["absolute"], dtype=np.float64)
         return out
 
     parts = _parallel.for_blocks(block, n_pix, _BLOCK_PIXELS)

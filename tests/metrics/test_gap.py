@@ -270,3 +270,29 @@ def test_share_interval_is_nan_when_the_jackknife_has_two_passes(sims):
     assert math.isfinite(d.total.relmse_share)
     assert math.isnan(d.indirect.relmse_share_interval.ci_low)
     assert math.isfinite(d.indirect.energy_fraction.ci_low)
+
+
+def test_float32_passes_are_reduced_to_the_float64_results_within_rounding(sims):
+    """float32 passes (the renderers' output) are reduced in float32 block by block, the sums then in float64:
+    every value and interval agrees with the float64 computation far below the noise."""
+    scene = sims.sphere_above_plane(size=64, passes=6)
+    scene.pop("shadow")
+    rng = np.random.default_rng(11)
+    G = scene["global_passes"]
+    scene["bounce_passes"] = np.stack([np.abs(G * f + 0.01 * rng.standard_normal(G.shape)) for f in (0.9, 0.97)])
+    rho = np.where((scene["object_id"] > 0)[..., None], np.array([0.5, 0.4, 0.3]), 0.1)
+    single = {k: (v.astype(np.float32) if isinstance(v, np.ndarray) and v.dtype == np.float64 else v)
+              for k, v in scene.items()}
+    d64 = metrics.decompose(**{k: (v.astype(np.float32).astype(np.float64)
+                                   if isinstance(v, np.ndarray) and v.dtype == np.float64 else v)
+                               for k, v in scene.items()}, ambient_reflectance=rho)
+    d32 = metrics.decompose(**single, ambient_reflectance=rho)
+    for a, b in zip(d64.components(), d32.components()):
+        assert b.energy_fraction.value == pytest.approx(a.energy_fraction.value, abs=1e-6), a.name
+        assert b.energy_fraction.standard_error == pytest.approx(a.energy_fraction.standard_error, rel=1e-3,
+                                                                 abs=1e-9), a.name
+        assert b.relmse_share == pytest.approx(a.relmse_share, rel=1e-4, abs=1e-6), a.name
+        assert b.relmse_share_interval.standard_error == pytest.approx(a.relmse_share_interval.standard_error,
+                                                                       rel=1e-2, abs=1e-7), a.name
+        np.testing.assert_allclose(b.image, a.image, rtol=1e-5, atol=1e-6)
+    assert d32.relmse == pytest.approx(d64.relmse, rel=1e-4)

@@ -266,3 +266,19 @@ def test_benjamini_hochberg_without_p_values_equals_the_textbook_procedure(sims,
         assert result.threshold == pytest.approx(p.ravel()[_benjamini_hochberg(p.ravel(), 0.05)].max(), rel=1e-9)
     else:
         assert result.threshold == -1.0
+
+
+def test_float32_inputs_give_the_float64_values_within_rounding(sims):
+    truth, passes = _noisy_reference(sims, size=64, seed=31)
+    test = truth * 0.95
+    p32, t32 = passes.astype(np.float32), test.astype(np.float32)
+    a = metrics.compute_all_with_noise(p32.astype(np.float64), t32.astype(np.float64), peak=2.0)
+    b = metrics.compute_all_with_noise(p32, t32, peak=2.0)
+    for name in a:
+        assert b[name].value == pytest.approx(a[name].value, rel=1e-5), name
+        for bound in ("ci_low", "ci_high"):  # the interval's half-widths themselves agree
+            wa, wb = getattr(a[name], bound) - a[name].value, getattr(b[name], bound) - b[name].value
+            if np.isfinite(wa):
+                assert wb == pytest.approx(wa, rel=1e-3), (name, bound)
+    np.testing.assert_array_equal(metrics.significance_map(p32, t32).significant,
+                                  metrics.significance_map(p32.astype(np.float64), t32.astype(np.float64)).significant)

@@ -211,6 +211,17 @@ def test_component_diverging_map_is_symmetric_and_recorded(sims):
     assert math.isfinite(d.relmse)
 
 
+def _scene_with_bounces_and_ambient(sims, *, size, passes, seed):
+    """The sphere above a plane with two bounce counts and an ambient reflectance everywhere."""
+    scene = sims.sphere_above_plane(size=size, passes=passes)
+    scene.pop("shadow")
+    rng = np.random.default_rng(seed)
+    G = scene["global_passes"]
+    scene["bounce_passes"] = np.stack([np.abs(G * f + 0.01 * rng.standard_normal(G.shape)) for f in (0.9, 0.97)])
+    rho = np.where((scene["object_id"] > 0)[..., None], np.array([0.5, 0.4, 0.3]), 0.1)
+    return scene, rho
+
+
 def _brute_force_shares(scene, rho, counts, epsilon=metrics.images.DEFAULT_EPSILON):
     """Every replicate's relMSE shares recomputed from its own re-weighted passes (w held at the full Ḡ)."""
     G, D, B = scene["global_passes"], scene["direct_passes"], scene["bounce_passes"]
@@ -241,12 +252,7 @@ def _brute_force_shares(scene, rho, counts, epsilon=metrics.images.DEFAULT_EPSIL
 def test_share_intervals_equal_brute_force_replicates(sims, resampling):
     """The shares' replicates, from per-pass sums of one sweep, are those of re-weighting the passes
     and recomputing every image: the standard errors agree to rounding."""
-    scene = sims.sphere_above_plane(size=20, passes=5)
-    scene.pop("shadow")
-    rng = np.random.default_rng(7)
-    G = scene["global_passes"]
-    scene["bounce_passes"] = np.stack([np.abs(G * f + 0.01 * rng.standard_normal(G.shape)) for f in (0.9, 0.97)])
-    rho = np.where((scene["object_id"] > 0)[..., None], np.array([0.5, 0.4, 0.3]), 0.1)
+    scene, rho = _scene_with_bounces_and_ambient(sims, size=20, passes=5, seed=7)
     d = metrics.decompose(**scene, ambient_reflectance=rho, resampling=resampling, resamples=50, rng_seed=3)
     from compare.metrics._resampling import Resampling
 
@@ -275,12 +281,7 @@ def test_share_interval_is_nan_when_the_jackknife_has_two_passes(sims):
 def test_float32_passes_are_reduced_to_the_float64_results_within_rounding(sims):
     """float32 passes (the renderers' output) are reduced in float32 block by block, the sums then in float64:
     every value and interval agrees with the float64 computation far below the noise."""
-    scene = sims.sphere_above_plane(size=64, passes=6)
-    scene.pop("shadow")
-    rng = np.random.default_rng(11)
-    G = scene["global_passes"]
-    scene["bounce_passes"] = np.stack([np.abs(G * f + 0.01 * rng.standard_normal(G.shape)) for f in (0.9, 0.97)])
-    rho = np.where((scene["object_id"] > 0)[..., None], np.array([0.5, 0.4, 0.3]), 0.1)
+    scene, rho = _scene_with_bounces_and_ambient(sims, size=64, passes=6, seed=11)
     single = {k: (v.astype(np.float32) if isinstance(v, np.ndarray) and v.dtype == np.float64 else v)
               for k, v in scene.items()}
     d64 = metrics.decompose(**{k: (v.astype(np.float32).astype(np.float64)

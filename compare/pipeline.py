@@ -646,8 +646,9 @@ def _measure(scene: Scene, layers: Mapping[str, np.ndarray], local: Mapping[str,
     if gp.shape[0] >= 3 and dp.shape == gp.shape:
         for name, res in m.compute_all_with_noise(gp, test_passes=dp, names=LINEAR_METRICS).items():
             metrics[f"{name}[direct|global]"] = _metric_dict(res)
-    for name, res in m.compute_all(layers["global"], layers["local"], names=DISPLAY_METRICS,
-                                   display=m.DisplayModel()).items():
+    # The display metrics' intervals recompute them on every jackknife replicate (P + 1 evaluations).
+    for name, res in m.compute_all_with_noise(gp, layers["local"], names=DISPLAY_METRICS,
+                                              display=m.DisplayModel()).items():
         metrics[name] = _metric_dict(res)
         if res.map is not None:
             maps[f"map_{name}"] = np.asarray(res.map, dtype=np.float32)

@@ -97,6 +97,12 @@ class Pair:
     def mse(self) -> float:
         return float(self.squared.mean())
 
+    def with_reference(self, reference: np.ndarray) -> "Pair":
+        """The pair of another (checked) reference with this test image, sharing the test's display conversions."""
+        other = Pair(reference, self.test, checked=True)
+        other._display = {model: (DisplayImage(reference, model), images[1]) for model, images in self._display.items()}
+        return other
+
     def display(self, model: DisplayModel, layers=()) -> tuple[DisplayImage, DisplayImage]:
         """The pair under ``model`` (conversions cached per model); ``layers`` are computed now, in one sweep."""
         if not isinstance(model, DisplayModel):

@@ -343,32 +343,83 @@ def compute_all_with_noise(reference_passes, test=None, *, test_passes=None, nam
     if names is None:
         names = [n for n in linear if n != "psnr" or "peak" in options]
     names = [metric_spec(n).name for n in names]
-    for n in names:
-        if METRICS[n].domain != "linear":
-            raise ValueError(f"noise-aware intervals are for linear metrics; {n!r} is a display metric; "
-                             f"valid: {', '.join(linear)}")
-    unknown = [k for k in options if k not in ("epsilon", "peak")]
+    display_names = [n for n in names if METRICS[n].domain == "display"]
+    unknown = [k for k in options if k not in ("epsilon", "peak", "display")]
     if unknown:
-        raise TypeError(f"unknown option {unknown[0]!r}; valid options: epsilon, peak")
+        raise TypeError(f"unknown option {unknown[0]!r}; valid options: epsilon, peak, display")
+    if "display" in options and not display_names:
+        raise TypeError("option 'display' is for display metrics, and none is selected")
     if "psnr" in names and "peak" not in options:
         raise TypeError("metric 'psnr' needs option 'peak'")
     peak = _images._check_peak(options["peak"]) if "psnr" in names else None
     epsilon = _images._check_epsilon(options.get("epsilon", _images.DEFAULT_EPSILON))
+    display = options.get("display", _images.DisplayModel())
+    if not isinstance(display, _images.DisplayModel):
+        raise TypeError(f"display must be a DisplayModel, got {type(display).__name__}")
 
     passes, tst, noisy_test = _check_inputs(reference_passes, test, test_passes)
     n_passes = passes.shape[0]
     corrected = bool(noise_corrected)
-    if rs.method == "jackknife" and corrected and n_passes < 3:
+    linear_names = [n for n in names if n not in display_names]
+    if rs.method == "jackknife" and corrected and n_passes < 3 and linear_names:
         raise ValueError("a jackknife interval of a noise-corrected metric needs at least 3 passes "
                          f"(the variance of P − 1 passes), got {n_passes}")
     counts = rs.counts(n_passes).astype(np.float64)
+    base_parameters = {"passes": n_passes, "noise_corrected": corrected, "test": "passes" if noisy_test else
+                       "deterministic", **rs.to_dict()}
+    results = _display_with_noise(passes, tst, noisy_test, display_names, display, rs, counts, base_parameters)
+    if linear_names:
+        results.update(_linear_with_noise(passes, tst, noisy_test, linear_names, rs, counts, corrected, epsilon,
+                                           peak, base_parameters))
+    return {n: results[n] for n in names}
+
+
+def _display_with_noise(passes, tst, noisy_test, names, display, rs: Resampling, counts,
+                        base_parameters) -> dict[str, MetricResult]:
+    """Display metrics of the pass means, with intervals from the metric recomputed on every replicate.
+
+    SSIM, FLIP and ΔE are not linear in the reference: each replicate (P for
+    the jackknife, ``resamples`` for the bootstrap) costs a full evaluation,
+    the test image's conversions shared.  No noise correction exists for them
+    (noise raises FLIP and ΔE and lowers SSIM), so they carry no verdict.
+    """
+    if not names:
+        return {}
+    from .registry import compute_on_pair
+
+    specs = [METRICS[n] for n in names]
+    options = {"display": display}
+
+    def mean(weights, stack):
+        return np.tensordot(weights, stack, axes=1)
+
+    uniform = np.full(passes.shape[0], 1.0 / passes.shape[0])
+    test_mean = mean(uniform, tst) if noisy_test else np.asarray(tst, dtype=np.float64)
+    pair = _images.Pair(mean(uniform, passes), test_mean, checked=True)
+    full = compute_on_pair(pair, specs, options)
+    weights = counts / counts.sum(axis=1, keepdims=True)
+    reps: dict[str, list[float]] = {n: [] for n in names}
+    for w in weights:
+        rep_pair = (_images.Pair(mean(w, passes), mean(w, tst), checked=True) if noisy_test
+                    else pair.with_reference(mean(w, passes)))
+        for n, r in compute_on_pair(rep_pair, specs, options).items():
+            reps[n].append(r.value)
+    out = {}
+    for n in names:
+        low, high, se = rs.bounds(np.asarray(full[n].value), np.asarray(reps[n]))
+        params = {**full[n].parameters, **base_parameters, "noise_corrected": False,
+                  "standard_error": float(se), "uncorrected_value": full[n].value}
+        out[n] = MetricResult(n, full[n].value, full[n].map, params, float(low), float(high), None)
+    return out
+
+
+def _linear_with_noise(passes, tst, noisy_test, names, rs: Resampling, counts, corrected, epsilon, peak,
+                       base_parameters) -> dict[str, MetricResult]:
+    """The linear metrics of :func:`compute_all_with_noise`, every replicate from one sweep."""
     full = rs.method != "jackknife"
     sw = _sweep(passes, tst, noisy_test, counts / counts.sum(axis=1, keepdims=True), full, epsilon, corrected)
     values, reps = _replicate_values(sw, names, counts, full, corrected)
     uncorrected = {n: sw.point[n] / sw.values for n in _SMOOTH}
-
-    base_parameters = {"passes": n_passes, "noise_corrected": corrected, "test": "passes" if noisy_test else
-                       "deterministic", **rs.to_dict()}
     results: dict[str, MetricResult] = {}
     bounds = {k: rs.bounds(np.asarray(values[k]), np.asarray(reps[k])) for k in values}
     for name in names:

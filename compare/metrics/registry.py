@@ -189,7 +189,12 @@ def compute_all(reference, test, *, names: Iterable[str] | None = None, **option
     if unknown:
         raise TypeError(f"no selected metric takes option {unknown[0]!r}; options of the selected "
                         f"metrics: {', '.join(sorted(accepted)) or 'none'}")
-    pair = _images.Pair(reference, test)
+    return compute_on_pair(_images.Pair(reference, test), specs, options)
+
+
+def compute_on_pair(pair: _images.Pair, specs: Iterable[MetricSpec], options: Mapping) -> dict[str, MetricResult]:
+    """:func:`compute_all` on a checked :class:`~compare.metrics.images.Pair` (options already validated)."""
+    specs = list(specs)
     # Every display layer the selected metrics read, per display model, from one sweep over each image.
     layers: dict = {}
     for spec in specs:

@@ -90,9 +90,36 @@ def test_jackknife_of_corrected_metric_needs_three_passes(sims):
     assert metrics.compute_with_noise("mse", passes, truth, noise_corrected=False).ci_low is not None
 
 
-def test_noise_aware_metrics_refuse_display_metrics_and_bad_passes(sims):
+def test_display_metrics_get_intervals_from_recomputing_every_replicate(sims):
+    """SSIM, FLIP, ΔE are not linear in the reference: each jackknife replicate is the metric of the
+    leave-one-out mean; their spread grows with the reference's noise, and there is no verdict."""
+    truth, passes = _noisy_reference(sims, size=24, sigma=0.1, seed=9)
+    test = truth * 1.2
+    names = ["ssim", "flip_ldr", "delta_e_2000"]
+    results = metrics.compute_all_with_noise(passes, test, names=names)
+    P = passes.shape[0]
+    for name in names:
+        reps = np.array([metrics.compute(name, np.delete(passes, q, axis=0).mean(axis=0), test).value
+                         for q in range(P)])
+        expected = np.sqrt((P - 1) / P * np.sum((reps - reps.mean()) ** 2))
+        r = results[name]
+        assert r.parameters["standard_error"] == pytest.approx(expected, rel=1e-9), name
+        assert r.value == pytest.approx(metrics.compute(name, passes.mean(axis=0), test).value, rel=1e-12)
+        assert r.ci_low < r.value < r.ci_high and r.explained_by_noise is None
+    quieter = metrics.compute_all_with_noise(truth[None] + 0.5 * (passes - truth[None]), test, names=["delta_e_2000"])
+    ratio = results["delta_e_2000"].parameters["standard_error"] / quieter["delta_e_2000"].parameters["standard_error"]
+    # To first order the spread is proportional to the noise (2×); ΔE's kink where a pixel's difference
+    # vanishes (|·| of a colour difference) makes it grow somewhat faster.
+    assert 1.6 < ratio < 3.5, ratio
+    exact = metrics.compute_all_with_noise(np.broadcast_to(truth, passes.shape), test, names=["ssim"])["ssim"]
+    assert exact.ci_low == exact.value == exact.ci_high  # identical passes: nothing to be unsure of
+
+
+def test_noise_aware_metrics_refuse_bad_options_and_bad_passes(sims):
     truth, passes = _noisy_reference(sims, size=8)
-    with pytest.raises(ValueError, match="display metric"):
+    with pytest.raises(TypeError, match="display"):
+        metrics.compute_all_with_noise(passes, truth, names=["mse"], display=metrics.DisplayModel())
+    with pytest.raises(ValueError, match="at least 11×11"):
         metrics.compute_with_noise("ssim", passes, truth)
     with pytest.raises(ValueError, match="at least 2 independent passes"):
         metrics.significance_map(passes[:1], truth)

@@ -1,6 +1,6 @@
 """Benchmark of compare.metrics: all metrics and the full gap decomposition, relative to HDR-FLIP.
 
-Run as ``python bench/bench_metrics.py [--size 512] [--passes 8] [--repeat 3]``.
+Run as ``python bench/bench_metrics.py [--size 512] [--passes 8] [--repeat 5] [--emitter both]``.
 One synthetic 512² scene (a sphere with a specular highlight above a floor lit
 by a point light: a shadow, an inverse-square falloff, indirect light that
 fills the shadow, background pixels), 8 passes of D, G and 3 bounce counts G_k,
@@ -108,11 +108,21 @@ def main(argv=None) -> int:
     parser.add_argument("--size", type=int, default=512)
     parser.add_argument("--passes", type=int, default=8)
     parser.add_argument("--repeat", type=int, default=5)
-    parser.add_argument("--no-emitter", action="store_true",
-                        help="no light source in view (lower dynamic range: fewer HDR-FLIP exposures)")
+    parser.add_argument("--emitter", choices=("both", "in-view", "none"), default="both",
+                        help="a light source in view (as in a Cornell box: high dynamic range, more HDR-FLIP "
+                             "exposures), none (fewer exposures: a faster HDR-FLIP), or both, one after the other")
     args = parser.parse_args(argv)
+    cases = {"both": (True, False), "in-view": (True,), "none": (False,)}[args.emitter]
+    summary = [run_case(args, emitter) for emitter in cases]
+    print()
+    for line in summary:
+        print(line)
+    return 0
 
-    scene = synthetic_scene(args.size, args.passes, emitter=not args.no_emitter)
+
+def run_case(args, emitter: bool) -> str:
+    """Print the table of one scene; return its one-line summary."""
+    scene = synthetic_scene(args.size, args.passes, emitter=emitter)
     reference = scene["global_passes"].mean(axis=0, dtype=np.float64)
     test = scene["local"]
     display = metrics.DisplayModel(exposure=0.0, tone_mapper="aces")
@@ -158,13 +168,17 @@ def main(argv=None) -> int:
 
     base_wall, base_cpu = wall["HDR-FLIP alone"], cpu["HDR-FLIP alone"]
     print(f"compare.metrics benchmark: {args.size}x{args.size}, {args.passes} passes, best of {args.repeat} "
-          f"interleaved rounds, emitter {'not ' if args.no_emitter else ''}in view; HDR-FLIP used "
+          f"interleaved rounds, emitter {'' if emitter else 'not '}in view; HDR-FLIP used "
           f"{flip.parameters['num_exposures']} exposures; {_parallel.thread_count()} metric threads")
     print(f"{'step':62s} {'wall s':>7s} {'x FLIP':>7s} {'CPU s':>7s} {'x FLIP':>7s}")
     for label in wall:
         print(f"{label:62s} {wall[label]:7.3f} {wall[label] / base_wall:7.2f} "
               f"{cpu[label]:7.3f} {cpu[label] / base_cpu:7.2f}")
-    return 0
+    print()
+    key = "= all 13 metrics + decomposition"
+    return (f"{flip.parameters['num_exposures']} HDR-FLIP exposures (emitter {'' if emitter else 'not '}in view): "
+            f"all 13 metrics + decomposition = {wall[key] / base_wall:.2f}x HDR-FLIP wall, "
+            f"{cpu[key] / base_cpu:.2f}x CPU (target <= 1.5x)")
 
 
 if __name__ == "__main__":

@@ -204,8 +204,11 @@ class DisplayImage:
         flat = radiance.reshape(-1, 3)
         out = {n: np.empty(flat.shape, dtype=np.float64) for n in missing}
 
+        known = self._layers.get("display_linear")
+        known = known.reshape(-1, 3) if known is not None else None
+
         def convert(block: slice) -> None:
-            d = self.model.tone_map(flat[block])
+            d = known[block] if known is not None else self.model.tone_map(flat[block])
             if "display_linear" in out:
                 out["display_linear"][block] = d
             if "encoded" in out:

@@ -298,7 +298,7 @@ def _object_labels(object_id, object_names, pixel_shape) -> tuple[np.ndarray | N
         first = tuple(int(i) for i in np.unravel_index(int(np.argmax(bad)), ids.shape))
         raise ImageValueError(f"object_id has {int(bad.sum())} negative ids (first at index {first}); "
                               "0 is the background, 1..N the objects")
-    present = [int(i) for i in np.unique(ids) if i > 0]
+    present = [int(i) for i in np.flatnonzero(np.bincount(ids.ravel())) if i > 0]
     names: dict[int, str] = {}
     for i in present:
         if object_names is None:
@@ -323,15 +323,17 @@ class _BadPasses(Exception):
 
 
 def _label_sums(values: np.ndarray, labels: np.ndarray | None, n_labels: int) -> np.ndarray:
-    """Sums of ``values`` (..., M, n) over each label of ``labels`` (n,), the whole as a last label: (..., M, n_labels + 1)."""
-    whole = values.sum(axis=-1, keepdims=True)
+    """Sums of ``values`` (M, n) or (n,) over each label of ``labels`` (n,), the whole as a last label: (M, n_labels + 1)."""
+    rows = np.atleast_2d(values)
     if labels is None:
-        return np.concatenate([whole, whole], axis=-1)
-    lead = values.shape[:-1]
-    rows = int(np.prod(lead, dtype=np.int64))
-    index = (np.arange(rows)[:, None] * n_labels + labels[None, :]).ravel()
-    per = np.bincount(index, weights=values.reshape(rows, -1).ravel(), minlength=rows * n_labels)
-    return np.concatenate([per.reshape(*lead, n_labels), whole], axis=-1)
+        whole = rows.sum(axis=-1, keepdims=True)
+        out = np.concatenate([whole, whole], axis=-1)
+    else:
+        out = np.empty((rows.shape[0], n_labels + 1))
+        for i, row in enumerate(rows):
+            out[i, :-1] = np.bincount(labels, weights=row, minlength=n_labels)
+        out[:, -1] = out[:, :-1].sum(axis=1)
+    return out if values.ndim > 1 else out[0]
 
 
 def _per_channel_dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -403,23 +405,22 @@ def _reduce(stacks, originals, L, Lv, rho, labels, n_labels, epsilon, full_cross
             if not np.isfinite(m).all() or x2.min() < 0:
                 raise _BadPasses(name)
             means[s][b] = m.reshape(nb, 3)
-            m64 = means[s][b]
             dev = x2 - m  # δ_s, (P, 3 nb)
             # Per-pass sums as Σ a·m (in float64, the same for every pass) + Σ a·δ_p: the part that differs
             # between passes, which the intervals are made of, is summed apart from the large common part.
-            y, y_mean = dev.reshape(P, nb, 3) @ lum_w, m64 @ LUMINANCE_WEIGHTS
+            y, y_mean = dev.reshape(P, nb, 3) @ lum_w, m.reshape(nb, 3) @ lum_w
             if labels is not None:
-                per_pass = np.asarray(y @ onehot, dtype=np.float64) + y_mean @ onehot
+                per_pass = np.asarray(y @ onehot, dtype=np.float64) + np.asarray(y_mean @ onehot, dtype=np.float64)
             else:
                 per_pass = np.repeat(np.asarray(y.sum(axis=1, keepdims=True), dtype=np.float64)
-                                     + y_mean.sum(), 2, axis=1)
+                                     + float(y_mean.sum(dtype=np.float64)), 2, axis=1)
             out["luminance"].append(per_pass)
             if s == 0:
                 g, dev_g = m.reshape(nb, 3), dev
                 variance[b] = np.einsum("pn,pn->n", dev, dev).reshape(nb, 3) / (P * (P - 1))
                 if rho is not None:
                     out["rho_passes"] = (np.asarray(_per_channel_dot(dev.reshape(P, nb, 3), rho[b].astype(dtype)),
-                                                    dtype=np.float64) + np.einsum("nc,nc->c", m64, rho[b]))
+                                                    dtype=np.float64) + np.einsum("nc,nc->c", means[0][b], rho[b]))
                 w = 1 / (g * g + eps)
                 wt = (w * (g - L[b].astype(dtype))).ravel()
                 w_dg = dev * w.ravel()
@@ -592,7 +593,7 @@ def decompose(*, local, local_shadowed, direct_passes, global_passes, bounce_pas
 
     # ---- one sweep over blocks of pixels: checks, means, per-pass sums, share matrices
     red = _reduce(stacks, originals, L2, Lv2, rho2, labels, n_labels, epsilon, rs.method != "jackknife")
-    G_mean, G_var, D_mean = red.means[0], red.variance, red.means[1]
+    G_mean, G_var = red.means[0], red.variance
     S_G, S_D = red.luminance[0], red.luminance[1]
     S_L = _label_sums(L2 @ LUMINANCE_WEIGHTS, labels, n_labels)
     S_Lv = _label_sums(Lv2 @ LUMINANCE_WEIGHTS, labels, n_labels)
@@ -651,7 +652,7 @@ def decompose(*, local, local_shadowed, direct_passes, global_passes, bounce_pas
         c_full = np.where(rho_rho > 0, (red.rho_passes.mean(axis=0) - rho_L) / safe, 0.0)
         c_reps = np.where(rho_rho > 0, (weights @ red.rho_passes - rho_L) / safe, 0.0)
         c_low, c_high, _ = rs.bounds(c_full, c_reps)
-        rho_sums = _label_sums(rho2.T, labels, n_labels).T  # (n_labels + 1, 3)
+        rho_sums = _label_sums(np.ascontiguousarray(rho2.T), labels, n_labels).T  # (n_labels + 1, 3)
         fitted_full = (rho_sums * c_full) @ LUMINANCE_WEIGHTS  # Y of c·ρ summed per label
         fitted_reps = np.einsum("lc,rc->rl", rho_sums * LUMINANCE_WEIGHTS, c_reps)
         residual_img = images["gap.total"] - c_full * rho2

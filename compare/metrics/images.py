@@ -42,14 +42,12 @@ as a stack of images.
 
 from __future__ import annotations
 
-from functools import cached_property
-
 import numpy as np
 
 from . import _parallel
 from . import display as _display
 from ._checks import ImageValueError, check_pair
-from .display import DisplayImage, DisplayModel, luminance
+from .display import DisplayImage, DisplayModel
 from .results import MetricResult
 
 #: Default ε of relMSE, MRSE and SMAPE (radiance units).
@@ -76,26 +74,49 @@ class Pair:
         else:
             self.reference, self.test = check_pair(reference, test)
         self._display: dict[DisplayModel, tuple[DisplayImage, DisplayImage]] = {}
+        self._terms: dict[float, dict] = {}
 
-    @cached_property
-    def difference(self) -> np.ndarray:
-        return self.test - self.reference
+    def terms(self, epsilon: float = DEFAULT_EPSILON) -> dict[str, tuple[float, np.ndarray]]:
+        """The linear metrics' per-value terms: name → (mean over every value, per-pixel mean over channels).
 
-    @cached_property
-    def squared(self) -> np.ndarray:
-        return self.difference * self.difference
+        ``sq`` (x − r)², ``abs`` |x − r|, ``rel`` (x − r)²/(r² + ε), ``mrse``
+        (x − r)²/(r + ε)², ``smape`` |x − r|/(x + r + ε); and ``energy`` →
+        (Σ Y(r), Σ Y(x)).  One blockwise sweep (on the metric threads) computes
+        them all, once per ε.
+        """
+        if epsilon not in self._terms:
+            self._terms[epsilon] = self._sweep_terms(epsilon)
+        return self._terms[epsilon]
 
-    @cached_property
-    def absolute(self) -> np.ndarray:
-        return np.abs(self.difference)
+    def _sweep_terms(self, epsilon: float) -> dict:
+        shape = self.reference.shape
+        r_all, x_all = self.reference.reshape(-1, 3), self.test.reshape(-1, 3)
+        n = r_all.shape[0]
+        names = ("sq", "abs", "rel", "mrse", "smape")
+        maps = {k: np.empty(n) for k in names}
 
-    @cached_property
-    def reference_squared(self) -> np.ndarray:
-        return self.reference * self.reference
+        def block(b: slice) -> np.ndarray:
+            r, x = r_all[b], x_all[b]
+            d = x - r
+            sq, ad = d * d, np.abs(d)
+            shifted = r + epsilon
+            terms = (sq, ad, sq / (r * r + epsilon), sq / (shifted * shifted), ad / (x + shifted))
+            sums = np.empty(len(names) + 2)
+            for i, (k, term) in enumerate(zip(names, terms)):
+                per_pixel = term.sum(axis=1)
+                sums[i] = per_pixel.sum()
+                maps[k][b] = per_pixel / 3.0
+            sums[-2], sums[-1] = (r @ _display.LUMINANCE_WEIGHTS).sum(), (x @ _display.LUMINANCE_WEIGHTS).sum()
+            return sums
 
-    @cached_property
+        total = np.sum(_parallel.for_blocks(block, n), axis=0)
+        out = {k: (float(total[i]) / (3 * n), maps[k].reshape(shape[:-1])) for i, k in enumerate(names)}
+        out["energy"] = (float(total[-2]), float(total[-1]))
+        return out
+
+    @property
     def mse(self) -> float:
-        return float(self.squared.mean())
+        return self.terms()["sq"][0]
 
     def with_reference(self, reference: np.ndarray) -> "Pair":
         """The pair of another (checked) reference with this test image, sharing the test's display conversions."""
@@ -151,42 +172,40 @@ def _check_epsilon(epsilon: float) -> float:
     return epsilon
 
 
-def _channel_mean(a: np.ndarray) -> np.ndarray:
-    return a.mean(axis=-1)
-
-
 # --------------------------------------------------------------------------- linear kernels
 
 
 def _mse(pair: Pair) -> MetricResult:
-    return MetricResult("mse", pair.mse, _channel_mean(pair.squared), linear_parameters("mse"))
+    value, per_pixel = pair.terms()["sq"]
+    return MetricResult("mse", value, per_pixel, linear_parameters("mse"))
 
 
 def _rmse(pair: Pair) -> MetricResult:
-    return MetricResult("rmse", np.sqrt(pair.mse), np.sqrt(_channel_mean(pair.squared)), linear_parameters("rmse"))
+    value, per_pixel = pair.terms()["sq"]
+    return MetricResult("rmse", np.sqrt(value), np.sqrt(per_pixel), linear_parameters("rmse"))
 
 
 def _mae(pair: Pair) -> MetricResult:
-    return MetricResult("mae", pair.absolute.mean(), _channel_mean(pair.absolute), linear_parameters("mae"))
+    value, per_pixel = pair.terms()["abs"]
+    return MetricResult("mae", value, per_pixel, linear_parameters("mae"))
 
 
 def _relmse(pair: Pair, *, epsilon: float = DEFAULT_EPSILON) -> MetricResult:
     epsilon = _check_epsilon(epsilon)
-    term = pair.squared / (pair.reference_squared + epsilon)
-    return MetricResult("relmse", term.mean(), _channel_mean(term), linear_parameters("relmse", epsilon=epsilon))
+    value, per_pixel = pair.terms(epsilon)["rel"]
+    return MetricResult("relmse", value, per_pixel, linear_parameters("relmse", epsilon=epsilon))
 
 
 def _mrse(pair: Pair, *, epsilon: float = DEFAULT_EPSILON) -> MetricResult:
     epsilon = _check_epsilon(epsilon)
-    denominator = pair.reference + epsilon
-    term = pair.squared / (denominator * denominator)
-    return MetricResult("mrse", term.mean(), _channel_mean(term), linear_parameters("mrse", epsilon=epsilon))
+    value, per_pixel = pair.terms(epsilon)["mrse"]
+    return MetricResult("mrse", value, per_pixel, linear_parameters("mrse", epsilon=epsilon))
 
 
 def _smape(pair: Pair, *, epsilon: float = DEFAULT_EPSILON) -> MetricResult:
     epsilon = _check_epsilon(epsilon)
-    term = pair.absolute / (pair.test + pair.reference + epsilon)
-    return MetricResult("smape", term.mean(), _channel_mean(term), linear_parameters("smape", epsilon=epsilon))
+    value, per_pixel = pair.terms(epsilon)["smape"]
+    return MetricResult("smape", value, per_pixel, linear_parameters("smape", epsilon=epsilon))
 
 
 def _check_peak(peak) -> float:
@@ -214,7 +233,7 @@ def _energy_ratio_value(reference_energy: float, test_energy: float) -> float:
 
 
 def _energy_ratio(pair: Pair) -> MetricResult:
-    value = _energy_ratio_value(float(luminance(pair.reference).sum()), float(luminance(pair.test).sum()))
+    value = _energy_ratio_value(*pair.terms()["energy"])
     return MetricResult("energy_ratio", value, None, linear_parameters("energy_ratio"))
 
 

@@ -43,7 +43,7 @@ from . import _parallel
 from . import images as _images
 from ._checks import ImageValueError, check_channels, check_choice, check_passes, check_values
 from ._resampling import Resampling
-from .display import LUMINANCE_WEIGHTS, luminance
+from .display import LUMINANCE_WEIGHTS
 from .registry import METRICS, metric_spec
 from .results import MetricResult, _freeze
 

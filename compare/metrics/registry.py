@@ -195,22 +195,16 @@ def compute_all(reference, test, *, names: Iterable[str] | None = None, **option
 def compute_on_pair(pair: _images.Pair, specs: Iterable[MetricSpec], options: Mapping) -> dict[str, MetricResult]:
     """:func:`compute_all` on a checked :class:`~compare.metrics.images.Pair` (options already validated)."""
     specs = list(specs)
-    # Every display layer the selected metrics read, per display model, from one sweep over each image.
-    layers: dict = {}
-    for spec in specs:
-        if spec.domain == "display":
-            model = options.get("display", _images.DisplayModel())
-            layers.setdefault(model, set()).update(_images.DISPLAY_LAYERS[spec.name])
-    for model, names in layers.items():
-        if isinstance(model, _images.DisplayModel):
-            pair.display(model, sorted(names))
     own = {}
     for spec in specs:
         own[spec.name] = {k: v for k, v in options.items() if k in spec.options}
         _check_options(spec, own[spec.name])
+    model = options.get("display", _images.DisplayModel())
+    if any(s.domain == "display" for s in specs):
+        pair.display(model, ["display_linear"])  # the tone-mapped images, shared by every display layer
     # FLIP runs alone, on its own OpenMP threads; the others run side by side on the metric
-    # threads (each one serially inside its task): the linear metrics as one task (they share
-    # the pair's difference images), SSIM, ΔE 2000 and ΔE ITP as one task each.
+    # threads (each one serially inside its task, its display layers converted there): the
+    # linear metrics as one task (they share one sweep of the pair), SSIM, ΔE 2000, ΔE ITP.
     flips = [s for s in specs if s.name.startswith("flip_")]
     linear = [s for s in specs if s.domain == "linear"]
     others = [s for s in specs if s not in flips and s not in linear]
@@ -218,11 +212,15 @@ def compute_on_pair(pair: _images.Pair, specs: Iterable[MetricSpec], options: Ma
     def run_linear() -> dict:
         return {s.name: s.kernel(pair, **own[s.name]) for s in linear}
 
-    tasks = ([run_linear] if linear else []) + [
-        (lambda s=s: {s.name: s.kernel(pair, **own[s.name])}) for s in others]
+    def run_display(spec: MetricSpec) -> dict:
+        pair.display(model, _images.DISPLAY_LAYERS[spec.name])
+        return {spec.name: spec.kernel(pair, **own[spec.name])}
+
+    tasks = ([run_linear] if linear else []) + [(lambda s=s: run_display(s)) for s in others]
     done: dict[str, MetricResult] = {}
     for part in _parallel.run(tasks):
         done.update(part)
     for spec in flips:
+        pair.display(model, _images.DISPLAY_LAYERS[spec.name])
         done[spec.name] = spec.kernel(pair, **own[spec.name])
     return {spec.name: done[spec.name] for spec in specs}

@@ -45,6 +45,8 @@ significance_gap_total where G − L differs from 0 beyond the reference's noise
                        (Benjamini–Hochberg over every pixel and channel,
                        α = 0.05): +1 where local is too dark, −1 too bright,
                        0 elsewhere
+significance_gap_*     the same for D − Lv (light shape) and G − D (indirect;
+                       both noisy, from the paired passes)
 depth                  distance from the eye, scene units (0 = background;
                        Mitsuba, primary ray through the pixel centre)
 object_id              0 = background, i + 1 = ``scene.objects[i]`` (local
@@ -235,7 +237,8 @@ def layer_order(names) -> list[str]:
     """Layers in report order: local ones, reference ones, gaps, errors, AOVs, others."""
     fixed = list(LOCAL_MODES) + ["direct", "global"]
     bounces = sorted((n for n in names if n.startswith("bounce") and n[6:].isdigit()), key=lambda n: int(n[6:]))
-    gaps = ["gap_total", "gap_shadowing", "gap_light_shape", "gap_indirect", "significance_gap_total"]
+    gaps = ["gap_total", "gap_shadowing", "gap_light_shape", "gap_indirect", "significance_gap_total",
+            "significance_gap_light_shape", "significance_gap_indirect"]
     maps = [f"map_{m}" for m in METRIC_MAP_RANGES]
     errs = sorted(n for n in names if n.startswith("stderr_"))
     aovs = ["depth", "object_id", "normal"]
@@ -652,13 +655,21 @@ def _measure(scene: Scene, layers: Mapping[str, np.ndarray], local: Mapping[str,
         metrics[name] = _metric_dict(res)
         if res.map is not None:
             maps[f"map_{name}"] = np.asarray(res.map, dtype=np.float32)
-    sig = m.significance_map(gp, layers["local"], alpha=SIGNIFICANCE_ALPHA)
-    brighter = (layers["global"].astype(np.float64) - layers["local"]) @ m.LUMINANCE_WEIGHTS  # Y(G − L)
-    maps["significance_gap_total"] = np.where(sig.significant, np.sign(brighter), 0.0).astype(np.float32)
-    metrics["significance.gap_total"] = to_json({
-        "value": sig.fraction, "count": sig.count, "explained_by_noise": sig.explained_by_noise,
-        "unit": "fraction of pixels where G − L differs from 0 beyond the reference's noise",
-        "parameters": {**dict(sig.parameters), "threshold_p": sig.threshold}})
+    # Where each noisy component differs from 0 beyond the noise: G − L, D − Lv, and G − D (both noisy:
+    # the paired passes' differences give its standard error).
+    Lv = layers.get("local_shadowed", layers["local"])
+    tests = {"gap_total": (gp, {"test": layers["local"]}, layers["global"], layers["local"], "G − L"),
+             "gap_light_shape": (dp, {"test": Lv}, layers["direct"], Lv, "D − Lv")}
+    if dp.shape == gp.shape:
+        tests["gap_indirect"] = (gp, {"test_passes": dp}, layers["global"], layers["direct"], "G − D")
+    for name, (passes, test, upper, lower, what) in tests.items():
+        sig = m.significance_map(passes, alpha=SIGNIFICANCE_ALPHA, **test)
+        brighter = (upper.astype(np.float64) - lower) @ m.LUMINANCE_WEIGHTS
+        maps[f"significance_{name}"] = np.where(sig.significant, np.sign(brighter), 0.0).astype(np.float32)
+        metrics[f"significance.{name}"] = to_json({
+            "value": sig.fraction, "count": sig.count, "explained_by_noise": sig.explained_by_noise,
+            "unit": f"fraction of pixels where {what} differs from 0 beyond the noise",
+            "parameters": {**dict(sig.parameters), "threshold_p": sig.threshold}})
     return metrics, per_object, maps
 
 

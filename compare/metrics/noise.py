@@ -29,7 +29,9 @@ Significance map
     false discoveries among flagged pixels, and the chance of any false flag
     when nothing differs) or Šidák (controls the chance of any false flag,
     as in Mitsuba's own image tests).  A pixel is flagged when any of its
-    channels is.
+    channels is.  The standard error is floored at the float32 resolution of
+    the values (:data:`ROUNDING_RESOLUTION`), so that noise-free pixels do not
+    flag rounding differences between two renderers.
 """
 
 from __future__ import annotations
@@ -52,6 +54,10 @@ NOISE_CORRECTABLE = ("mse", "rmse", "relmse", "mrse", "psnr", "energy_ratio")
 
 #: Multiple-comparison corrections of :func:`significance_map`.
 CORRECTIONS = ("fdr_bh", "sidak", "none")
+
+#: Relative resolution below which two images are taken to agree (8 float32 ulp): the significance map's
+#: standard error is at least this times |r̄| + |x|.
+ROUNDING_RESOLUTION = 8.0 * float(np.finfo(np.float32).eps)
 
 #: Null distributions of the per-pixel statistic.
 NULL_DISTRIBUTIONS = ("t", "normal")
@@ -509,7 +515,8 @@ class SignificanceMap:
         Pixels where at least one channel's difference is significant after the
         multiple-comparison correction.
     z : numpy.ndarray, shape (...)
-        Largest |x − r̄| / s over the channels (inf where s = 0 and x ≠ r̄).
+        Largest |x − r̄| / s over the channels, s never below the rounding
+        floor :data:`ROUNDING_RESOLUTION` · (|r̄| + |x|).
     threshold : float
         Uncorrected two-sided p-value at or below which a test was flagged
         (−1 when none can be).
@@ -687,8 +694,13 @@ def _significance(mean: np.ndarray, se: np.ndarray, tst: np.ndarray, dof: int | 
     if not 0.0 < alpha < 1.0:
         raise ValueError(f"alpha must lie strictly between 0 and 1, got {alpha}")
     diff = np.abs(tst - mean)
+    # The standard error is never taken below the float32 resolution of the values compared: two
+    # renderers agree to rounding, not bit for bit, and a pixel without noise (a delta light on a flat
+    # floor: every pass the same) would otherwise flag any rounding difference as infinitely significant.
+    floor = ROUNDING_RESOLUTION * (np.abs(mean) + np.abs(tst))
+    se = np.maximum(se, floor)
     with np.errstate(divide="ignore", invalid="ignore"):
-        z = np.where(se > 0.0, diff / se, np.where(diff > 0.0, np.inf, 0.0))
+        z = np.where(se > 0.0, diff / se, 0.0)  # se = 0 only where both values are 0
     m = z.size
     # Every correction flags the tests whose p-value is at or below a threshold, i.e. whose z is at or
     # above a critical value: no p-value per test is needed.

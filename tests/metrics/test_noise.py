@@ -309,3 +309,15 @@ def test_float32_inputs_give_the_float64_values_within_rounding(sims):
                 assert wb == pytest.approx(wa, rel=1e-3), (name, bound)
     np.testing.assert_array_equal(metrics.significance_map(p32, t32).significant,
                                   metrics.significance_map(p32.astype(np.float64), t32.astype(np.float64)).significant)
+
+
+def test_noise_free_pixels_do_not_flag_rounding_differences(sims):
+    """A delta light on a flat floor gives every pass the same value: a rounding-level difference between two
+    renderers is no discovery, a real one (1e-4 relative, 100× the float32 resolution) still is."""
+    truth = sims.smooth_image(32, seed=14, low=0.2)
+    passes = np.broadcast_to(truth, (4,) + truth.shape).astype(np.float32)
+    rounding = (truth * (1.0 + 3e-7)).astype(np.float32)
+    assert metrics.significance_map(passes, rounding).count == 0
+    real = (truth * (1.0 + 1e-4)).astype(np.float32)
+    assert metrics.significance_map(passes, real).fraction == 1.0
+    assert np.isfinite(metrics.significance_map(passes, real).z).all()

@@ -140,3 +140,29 @@ def test_shading_models_phong_beats_gouraud_beats_flat(mi):
     direct = r.layers["direct"]
     err = {name: metrics.relmse(direct, r.layers[name]).value for name in ("local", "local_gouraud", "local_flat")}
     assert err["local"] < err["local_gouraud"] < err["local_flat"], err
+
+
+@pytest.mark.parametrize("name, point", [("shadows", 0), ("light-types", 0), ("light-types", 1), ("light-types", 2)])
+def test_under_delta_lights_local_with_shadow_rays_is_mitsubas_direct_light(name, point, mi):
+    """Point, spot and directional lights have no shape: D − Lv vanishes within the noise, nearly everywhere
+    (what is left are silhouette pixels, where four local samples and the reference's random ones see a
+    different share of each side), while the total gap is significant over much of the image."""
+    r = _result(name, point)
+    assert r.metrics["significance.gap_light_shape"]["value"] < 0.01, r.metrics["significance.gap_light_shape"]
+    assert r.metrics["significance.gap_total"]["value"] > 0.05
+    ls = r.metrics["gap.light_shape"]
+    assert abs(ls["value"]) < 0.01, ls
+
+
+def test_under_the_sky_light_shape_is_significant_where_the_sphere_occludes_it(mi):
+    """The ambient light is a uniform sky: the local model adds it unoccluded, while Mitsuba's direct light
+    is occluded — by the sphere on the floor around it, by the floor on the sphere's underside.  D − Lv is
+    then significant on both objects, and negative wherever it is."""
+    r = _result("light-types", 3)
+    assert r.metrics["significance.gap_light_shape"]["value"] > 0.05
+    assert r.metrics["gap.light_shape"]["ci_high"] < 0
+    sig, ids = r.layers["significance_gap_light_shape"], r.layers["object_id"]
+    assert (sig < 0).sum() > 0.95 * (sig != 0).sum()
+    names = [o.name for o in load_scene(SCENES / "light-types.toml").objects]
+    for name in ("floor", "sphere"):
+        assert (sig[ids == 1 + names.index(name)] < 0).mean() > 0.1, name

@@ -153,7 +153,7 @@
     else if (A.kind === "signed") { table = RDBU; lo = -d.signed_limit / g; hi = d.signed_limit / g; what = "luminance of " + A.name; }
     else if (A.kind === "error") { table = MAGMA; lo = 0; hi = d.error_max / g; what = "luminance of " + A.name; }
     else if (A.kind === "metric") { table = MAGMA; lo = A.shown_range[0]; hi = A.shown_range[1]; what = A.name.slice(4) + " per pixel (not exposed)"; }
-    else if (A.kind === "significance") { table = RDBU; lo = -1; hi = 1; what = "−1: local significantly too bright, +1: too dark (Benjamini–Hochberg)"; }
+    else if (A.kind === "significance") { table = RDBU; lo = -1; hi = 1; what = A.name.slice(13) + " beyond the noise: −1 significantly negative, +1 positive (Benjamini–Hochberg)"; }
     else if (A.kind === "depth") { table = MAGMA; lo = (d.depth_range || [0, 1])[0]; hi = (d.depth_range || [0, 1])[1]; what = "depth"; }
     if (!table) return;
     var c = document.createElement("canvas");

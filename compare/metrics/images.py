@@ -2,7 +2,8 @@
 
 Every function takes ``reference`` first and ``test`` second, float arrays of
 linear radiance of shape ``(..., 3)`` (Rec. 709 primaries, Mitsuba units,
-channels last; float16/32/64 accepted, computed in float64); options are
+channels last; float16/32/64 accepted, computed in float64, SSIM in
+float32); options are
 keyword-only; shapes are checked before anything else, then NaN/±inf and
 negative values are refused (:class:`~compare.metrics._checks.ImageValueError`).
 Each returns a :class:`~compare.metrics.results.MetricResult` with the value,
@@ -38,6 +39,10 @@ mapper), ΔE 2000 (CIE L*a*b* from display-linear sRGB through XYZ) and ΔE ITP
 (ICtCp with display white at the model's paper white).  SSIM and FLIP need
 images of at least ``(H, W, 3)``; leading axes ``(..., H, W, 3)`` are treated
 as a stack of images.
+
+Speed: a :class:`Pair` computes the linear metrics' terms in one blockwise
+sweep and each display conversion once; the work runs on the metric threads
+(:mod:`compare.metrics._parallel`), FLIP on its own OpenMP threads.
 """
 
 from __future__ import annotations

@@ -14,12 +14,26 @@ Noise correction
     the energy ratio needs no correction.  MAE and SMAPE have no unbiased
     correction: they are reported as measured and carry no verdict.
 
+Noisy test images
+    A test image may itself come as P passes (``test_passes``: Mitsuba's
+    direct light against its global illumination, say).  Pass p of both is
+    left out together, and the variance of x̄ − r̄ is estimated from the P
+    paired differences x_p − r_p, which holds whether the two are correlated
+    or not; the significance map is then a paired t-test.
+
 Confidence intervals
     From the passes, by delete-one jackknife (default; Student-t interval with
     P − 1 degrees of freedom, deterministic) or seeded bootstrap (percentile
     interval).  The verdict "difference explained by noise" holds when the
     interval contains the value of two identical images (0; 1 for the energy
-    ratio).
+    ratio).  The linear metrics' replicates all come from one blockwise sweep
+    over the passes (exact for MSE, MAE and the energy ratio; relMSE, MRSE and
+    SMAPE denominators expanded to second order in the replicate's shift of
+    the mean, within ≈ 2 % of the recomputed jackknife's standard error at
+    10–30 % noise per pass).  The display metrics (SSIM, FLIP, ΔE) are not
+    linear in the reference: each replicate recomputes them, so their
+    intervals cost P (jackknife) or ``resamples`` (bootstrap) evaluations;
+    they have no noise correction and no verdict.
 
 Significance map
     Per pixel and channel, z = |x − r̄| / s; two-sided p-values from Student's t
@@ -297,7 +311,7 @@ def compute_all_with_noise(reference_passes, test=None, *, test_passes=None, nam
                            confidence: float = 0.95, resampling: str = "jackknife", resamples: int = 200,
                            rng_seed: int = 0, noise_corrected: bool = True,
                            **options) -> dict[str, MetricResult]:
-    """Linear metrics of a test image against a noisy reference, with confidence intervals.
+    """Metrics of a test image against a noisy reference, with confidence intervals.
 
     Parameters
     ----------
@@ -313,8 +327,9 @@ def compute_all_with_noise(reference_passes, test=None, *, test_passes=None, nam
         correction subtracts the variance of x̄ − r̄ estimated from the paired
         differences, so the two may be correlated or independent.
     names : iterable of str, optional
-        Linear metrics to compute (default: all linear metrics; PSNR only when
-        ``peak`` is given).
+        Metrics to compute (default: all linear metrics, PSNR only when
+        ``peak`` is given).  Display metrics (SSIM, FLIP, ΔE) are computed
+        only when named: their intervals recompute them on every replicate.
     confidence : float
         Confidence level of the intervals.
     resampling : {"jackknife", "bootstrap"}
@@ -327,22 +342,24 @@ def compute_all_with_noise(reference_passes, test=None, *, test_passes=None, nam
         Subtract the variance of the difference from squared errors
         (metrics in :data:`NOISE_CORRECTABLE`).
     **options
-        ``epsilon`` (relMSE, MRSE, SMAPE), ``peak`` (PSNR).
+        ``epsilon`` (relMSE, MRSE, SMAPE), ``peak`` (PSNR), ``display``
+        (a :class:`~compare.metrics.DisplayModel`, for the display metrics).
 
     Returns
     -------
     dict of str to MetricResult
-        Each with ``ci_low``, ``ci_high`` and ``explained_by_noise``;
+        Each with ``ci_low``, ``ci_high`` and ``explained_by_noise`` (None for
+        MAE, SMAPE and the display metrics, which have no noise correction);
         ``parameters`` record the correction, the uncorrected value, the
         number of passes and the resampling.
 
     Notes
     -----
-    One sweep over blocks of pixels gives every value and every replicate:
-    the squared-error terms (d² − v)·h(r̄) are expanded to second order in the
-    replicates' shifts of the means (exact for MSE), |d| is evaluated exactly
-    per replicate, the energy ratio from per-pass sums.  Denominators are
-    taken at r̄ (first order) as in the module notes.
+    For the linear metrics, one sweep over blocks of pixels gives every value
+    and every replicate: the squared-error terms (d² − v)·h(r̄) are expanded to
+    second order in the replicates' shifts of the means (exact for MSE), |d|
+    is evaluated exactly per replicate, the energy ratio from per-pass sums.
+    Denominators are taken at r̄ (first order) as in the module notes.
     """
     rs = Resampling(resampling, confidence, resamples, rng_seed)
     linear = [n for n, s in METRICS.items() if s.domain == "linear"]

@@ -79,49 +79,69 @@ class Pair:
         else:
             self.reference, self.test = check_pair(reference, test)
         self._display: dict[DisplayModel, tuple[DisplayImage, DisplayImage]] = {}
-        self._terms: dict[float, dict] = {}
+        self._terms: dict[tuple, tuple] = {}  # (term, ε or None) → (mean, per-pixel map)
 
-    def terms(self, epsilon: float = DEFAULT_EPSILON) -> dict[str, tuple[float, np.ndarray]]:
-        """The linear metrics' per-value terms: name → (mean over every value, per-pixel mean over channels).
+    #: The linear metrics' per-value terms (see :meth:`terms`).
+    TERMS = ("sq", "abs", "rel", "mrse", "smape", "energy")
+
+    def terms(self, names=TERMS, epsilon: float = DEFAULT_EPSILON) -> dict[str, tuple]:
+        """Linear metrics' per-value terms: name → (mean over every value, per-pixel mean over channels).
 
         ``sq`` (x − r)², ``abs`` |x − r|, ``rel`` (x − r)²/(r² + ε), ``mrse``
         (x − r)²/(r + ε)², ``smape`` |x − r|/(x + r + ε); and ``energy`` →
-        (Σ Y(r), Σ Y(x)).  One blockwise sweep (on the metric threads) computes
-        them all, once per ε.
+        (Σ Y(r), Σ Y(x)).  The terms ``names`` not computed yet come from one
+        blockwise sweep (on the metric threads); :func:`compare.metrics.compute_all`
+        asks for all it needs at once.
         """
-        if epsilon not in self._terms:
-            self._terms[epsilon] = self._sweep_terms(epsilon)
-        return self._terms[epsilon]
+        def key(term):  # only relMSE's, MRSE's and SMAPE's terms depend on ε
+            return (term, epsilon) if term in ("rel", "mrse", "smape") else (term, None)
 
-    def _sweep_terms(self, epsilon: float) -> dict:
+        missing = [k for k in self.TERMS if k in names and key(k) not in self._terms]
+        if missing:
+            self._terms.update({key(k): v for k, v in self._sweep_terms(missing, epsilon).items()})
+        return {k: self._terms[key(k)] for k in self.TERMS if key(k) in self._terms}
+
+    def _sweep_terms(self, names, epsilon: float) -> dict:
         shape = self.reference.shape
         r_all, x_all = self.reference.reshape(-1, 3), self.test.reshape(-1, 3)
         n = r_all.shape[0]
-        names = ("sq", "abs", "rel", "mrse", "smape")
-        maps = {k: np.empty(n) for k in names}
+        images = [k for k in names if k != "energy"]
+        maps = {k: np.empty(n) for k in images}
 
         def block(b: slice) -> np.ndarray:
             r, x = r_all[b], x_all[b]
             d = x - r
-            sq, ad = d * d, np.abs(d)
-            shifted = r + epsilon
-            terms = (sq, ad, sq / (r * r + epsilon), sq / (shifted * shifted), ad / (x + shifted))
-            sums = np.empty(len(names) + 2)
-            for i, (k, term) in enumerate(zip(names, terms)):
+            sums = np.empty(len(images) + 2)
+            sq = d * d if {"sq", "rel", "mrse"} & set(images) else None
+            ad = np.abs(d) if {"abs", "smape"} & set(images) else None
+            for i, k in enumerate(images):
+                if k == "sq":
+                    term = sq
+                elif k == "abs":
+                    term = ad
+                elif k == "rel":
+                    term = sq / (r * r + epsilon)
+                elif k == "mrse":
+                    shifted = r + epsilon
+                    term = sq / (shifted * shifted)
+                else:
+                    term = ad / (x + r + epsilon)
                 per_pixel = term.sum(axis=1)
                 sums[i] = per_pixel.sum()
                 maps[k][b] = per_pixel / 3.0
-            sums[-2], sums[-1] = (r @ _display.LUMINANCE_WEIGHTS).sum(), (x @ _display.LUMINANCE_WEIGHTS).sum()
+            if "energy" in names:
+                sums[-2], sums[-1] = (r @ _display.LUMINANCE_WEIGHTS).sum(), (x @ _display.LUMINANCE_WEIGHTS).sum()
             return sums
 
         total = np.sum(_parallel.for_blocks(block, n), axis=0)
-        out = {k: (float(total[i]) / (3 * n), maps[k].reshape(shape[:-1])) for i, k in enumerate(names)}
-        out["energy"] = (float(total[-2]), float(total[-1]))
+        out: dict = {k: (float(total[i]) / (3 * n), maps[k].reshape(shape[:-1])) for i, k in enumerate(images)}
+        if "energy" in names:
+            out["energy"] = (float(total[-2]), float(total[-1]))
         return out
 
     @property
     def mse(self) -> float:
-        return self.terms()["sq"][0]
+        return self.terms(("sq",))["sq"][0]
 
     def with_reference(self, reference: np.ndarray) -> "Pair":
         """The pair of another (checked) reference with this test image, sharing the test's display conversions."""
@@ -139,6 +159,10 @@ class Pair:
             image.prepare(layers)
         return self._display[model]
 
+
+#: The terms (:meth:`Pair.terms`) each linear metric reads.
+LINEAR_TERMS = {"mse": ("sq",), "rmse": ("sq",), "psnr": ("sq",), "mae": ("abs",), "relmse": ("rel",),
+                "mrse": ("mrse",), "smape": ("smape",), "energy_ratio": ("energy",)}
 
 #: The display layers (:class:`~compare.metrics.display.DisplayImage`) each display metric reads.
 DISPLAY_LAYERS = {"ssim": ("encoded",), "flip_ldr": ("encoded",), "flip_hdr": (),
@@ -181,35 +205,35 @@ def _check_epsilon(epsilon: float) -> float:
 
 
 def _mse(pair: Pair) -> MetricResult:
-    value, per_pixel = pair.terms()["sq"]
+    value, per_pixel = pair.terms(("sq",))["sq"]
     return MetricResult("mse", value, per_pixel, linear_parameters("mse"))
 
 
 def _rmse(pair: Pair) -> MetricResult:
-    value, per_pixel = pair.terms()["sq"]
+    value, per_pixel = pair.terms(("sq",))["sq"]
     return MetricResult("rmse", np.sqrt(value), np.sqrt(per_pixel), linear_parameters("rmse"))
 
 
 def _mae(pair: Pair) -> MetricResult:
-    value, per_pixel = pair.terms()["abs"]
+    value, per_pixel = pair.terms(("abs",))["abs"]
     return MetricResult("mae", value, per_pixel, linear_parameters("mae"))
 
 
 def _relmse(pair: Pair, *, epsilon: float = DEFAULT_EPSILON) -> MetricResult:
     epsilon = _check_epsilon(epsilon)
-    value, per_pixel = pair.terms(epsilon)["rel"]
+    value, per_pixel = pair.terms(("rel",), epsilon)["rel"]
     return MetricResult("relmse", value, per_pixel, linear_parameters("relmse", epsilon=epsilon))
 
 
 def _mrse(pair: Pair, *, epsilon: float = DEFAULT_EPSILON) -> MetricResult:
     epsilon = _check_epsilon(epsilon)
-    value, per_pixel = pair.terms(epsilon)["mrse"]
+    value, per_pixel = pair.terms(("mrse",), epsilon)["mrse"]
     return MetricResult("mrse", value, per_pixel, linear_parameters("mrse", epsilon=epsilon))
 
 
 def _smape(pair: Pair, *, epsilon: float = DEFAULT_EPSILON) -> MetricResult:
     epsilon = _check_epsilon(epsilon)
-    value, per_pixel = pair.terms(epsilon)["smape"]
+    value, per_pixel = pair.terms(("smape",), epsilon)["smape"]
     return MetricResult("smape", value, per_pixel, linear_parameters("smape", epsilon=epsilon))
 
 
@@ -238,7 +262,7 @@ def _energy_ratio_value(reference_energy: float, test_energy: float) -> float:
 
 
 def _energy_ratio(pair: Pair) -> MetricResult:
-    value = _energy_ratio_value(*pair.terms()["energy"])
+    value = _energy_ratio_value(*pair.terms(("energy",))["energy"])
     return MetricResult("energy_ratio", value, None, linear_parameters("energy_ratio"))
 
 

@@ -210,6 +210,9 @@ def compute_on_pair(pair: _images.Pair, specs: Iterable[MetricSpec], options: Ma
     others = [s for s in specs if s not in flips and s not in linear]
 
     def run_linear() -> dict:
+        # every term the selected metrics read, from one sweep of the pair
+        pair.terms(tuple(t for s in linear for t in _images.LINEAR_TERMS[s.name]),
+                   options.get("epsilon", _images.DEFAULT_EPSILON))
         return {s.name: s.kernel(pair, **own[s.name]) for s in linear}
 
     def run_display(spec: MetricSpec) -> dict:

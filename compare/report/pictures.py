@@ -49,8 +49,26 @@ def encode_png(image: np.ndarray) -> bytes:
             + chunk(b"IDAT", zlib.compress(raw, 1)) + chunk(b"IEND", b""))
 
 
-def _b64(a: np.ndarray) -> str:
-    return base64.b64encode(np.ascontiguousarray(a).astype(a.dtype.newbyteorder("<"), copy=False).tobytes()).decode("ascii")
+#: How the viewer's layer payloads are packed: little-endian values, their bytes regrouped by position
+#: within a value (all first bytes, then all second bytes …: the sign/exponent bytes of neighbouring pixels
+#: are alike and compress well), zlib (RFC 1950, which the browser's DecompressionStream("deflate")
+#: reads), base64.  About a third of the raw size on rendered scenes.
+CODEC = "shuffle+deflate"
+
+
+def pack_layer(a: np.ndarray) -> str:
+    """A layer's values as the viewer receives them (see :data:`CODEC`)."""
+    le = np.ascontiguousarray(a).astype(a.dtype.newbyteorder("<"), copy=False)
+    planes = le.view(np.uint8).reshape(-1, le.dtype.itemsize).T
+    return base64.b64encode(zlib.compress(np.ascontiguousarray(planes).tobytes(), 6)).decode("ascii")
+
+
+def unpack_layer(text: str, dtype: str, shape) -> np.ndarray:
+    """Inverse of :func:`pack_layer` (``dtype`` "f32", "f16" or "u32"), as the viewer decodes it."""
+    kind = {"f32": "<f4", "f16": "<f2", "u32": "<u4"}[dtype]
+    size = np.dtype(kind).itemsize
+    planes = np.frombuffer(zlib.decompress(base64.b64decode(text)), np.uint8).reshape(size, -1)
+    return np.ascontiguousarray(planes.T).view(kind).reshape(shape)
 
 
 # --------------------------------------------------------------------------- display
@@ -181,7 +199,8 @@ def viewer_data(result: SceneResult, display: Mapping[str, Any]) -> dict:
         else:
             data, dtype = a.astype(np.float32), "f32"
         entry = {"name": name, "kind": kind, "channels": 1 if a.ndim == 2 else int(a.shape[2]),
-                 "dtype": dtype, "data": _b64(data), "stderr": stderr_layer_of(name, result.layers)}
+                 "dtype": dtype, "codec": CODEC, "data": pack_layer(data),
+                 "stderr": stderr_layer_of(name, result.layers)}
         if kind == "metric":
             entry["shown_range"] = list(metric_range(name))
         layers.append(entry)

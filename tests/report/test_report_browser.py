@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 
 import numpy as np
 import pytest
@@ -192,4 +193,20 @@ def test_metric_maps_and_the_significance_map_show_their_values_on_their_own_sca
     shown = _pixels(page)[..., :3].astype(int)
     assert np.array_equal(shown, tables["rdbu"][np.rint((0.5 + 0.5 * sig) * 255).astype(int)])
     assert "Benjamini" in page.locator("#colourbar").text_content()
+    _assert_clean(page, report_dir)
+
+
+def test_switching_sweep_points_shows_the_last_one_asked_for(page, report_dir):
+    """Layers are inflated asynchronously: switching points quickly must end on the last point chosen."""
+    _open(page, report_dir / "hostile" / "index.html")
+    stems = page.eval_on_selector("#point", "s => [...s.options].map(o => o.value)")
+    assert len(stems) == 2
+    first = _pixels(page)
+    for stem in (stems[1], stems[0], stems[1]):
+        _set(page, "#point", stem)
+    page.wait_for_function(f"() => document.body.dataset.ready === {json.dumps(stems[1])}")
+    page.wait_for_timeout(200)  # any slower, earlier decode would land now
+    assert page.evaluate("() => document.body.dataset.ready") == stems[1]
+    assert not np.array_equal(first, _pixels(page))  # k_diffuse 0.2 → 0.7: the other picture
+    assert page.evaluate("() => document.body.dataset.error") is None
     _assert_clean(page, report_dir)

@@ -86,10 +86,12 @@ def test_every_layer_has_a_thumbnail_and_viewer_data(report_dir):
     data = json.loads(js[js.index("= {") + 2:].rstrip().rstrip(";"))
     assert sorted(l["name"] for l in data["layers"]) == sorted(layers)
     by = {l["name"]: l for l in data["layers"]}
-    import base64
+    from compare.report.pictures import unpack_layer
 
-    glob = np.frombuffer(base64.b64decode(by["global"]["data"]), "<f4").reshape(layers["global"].shape)
+    glob = unpack_layer(by["global"]["data"], by["global"]["dtype"], layers["global"].shape)
     assert np.array_equal(glob, layers["global"])
+    ids = unpack_layer(by["object_id"]["data"], by["object_id"]["dtype"], layers["object_id"].shape)
+    assert np.array_equal(ids, layers["object_id"])
     assert by["global"]["stderr"] == "stderr_global" and by["local"]["stderr"] is None
 
 

@@ -1,5 +1,6 @@
 // lightgap scene viewer: plain JavaScript on a canvas, no network, works from file://.
-// Layers arrive as base64 little-endian arrays in data/STEM.js, loaded by a script tag (which works under file://).
+// Layers arrive in data/STEM.js, loaded by a script tag (which works under file://): little-endian arrays,
+// their bytes grouped by position within a value, zlib-compressed, base64 (compare.report.pictures.CODEC).
 // Display model (as compare.metrics.DisplayModel): x = 2^EV · L → tone mapper → sRGB OETF → 8 bit.
 (function () {
   "use strict";
@@ -26,13 +27,31 @@
     if (e === 31) return f ? NaN : s * Infinity;
     return s * Math.pow(2, e - 15) * (1 + f / 1024);
   }
-  function decode(layer) {
-    var bytes = bytesOf(layer.data);
-    if (layer.dtype === "f32") return new Float32Array(bytes.buffer);
-    if (layer.dtype === "u32") return new Uint32Array(bytes.buffer);
+  var SIZES = {f32: 4, f16: 2, u32: 4};
+  // Payloads: the values' bytes grouped by position within a value, zlib-compressed, base64 (pictures.CODEC).
+  function inflate(bytes) {  // → Promise of the zlib stream's bytes (the browser's own decompressor)
+    var stream = new Blob([bytes]).stream().pipeThrough(new DecompressionStream("deflate"));
+    return new Response(stream).arrayBuffer().then(function (b) { return new Uint8Array(b); });
+  }
+  function unshuffle(planes, size) {
+    var n = planes.length / size, out = new Uint8Array(planes.length);
+    for (var k = 0; k < size; k++) {
+      var base = k * n;
+      for (var i = 0; i < n; i++) out[i * size + k] = planes[base + i];
+    }
+    return out;
+  }
+  function typed(dtype, bytes) {
+    if (dtype === "f32") return new Float32Array(bytes.buffer);
+    if (dtype === "u32") return new Uint32Array(bytes.buffer);
     var h = new Uint16Array(bytes.buffer), out = new Float32Array(h.length);
     for (var i = 0; i < h.length; i++) out[i] = halfToFloat(h[i]);
     return out;
+  }
+  function decode(layer) {  // → Promise of the layer's values
+    var bytes = bytesOf(layer.data);
+    if (layer.codec !== "shuffle+deflate") return Promise.resolve(typed(layer.dtype, bytes));
+    return inflate(bytes).then(function (planes) { return typed(layer.dtype, unshuffle(planes, SIZES[layer.dtype])); });
   }
 
   // ------------------------------------------------------------------ display
@@ -283,26 +302,36 @@
     if (!point) return;
     document.querySelectorAll("section.point").forEach(function (s) { s.hidden = s.getAttribute("data-stem") !== point.stem; });
     if ($("point")) $("point").value = point.stem;
+    state.requested = point.stem;
     loadScript(point, function (data) {
-      state.point = point; state.data = data; state.layers = {}; state.diffLimits = {};
-      data.layers.forEach(function (l) {
-        state.layers[l.name] = {name: l.name, kind: l.kind, channels: l.channels, values: decode(l), shown_range: l.shown_range};
+      Promise.all(data.layers.map(decode)).then(function (values) {
+        if (state.requested === point.stem) show(point, data, values);  // the last point asked for wins
+      }, function (e) {
+        document.body.setAttribute("data-error", String(e));
+        throw e;
       });
-      var names = data.layers.map(function (l) { return l.name; });
-      if (!state.layers[state.a]) state.a = names.indexOf("local") >= 0 ? "local" : names[0];
-      if (!state.layers[state.b]) state.b = names.indexOf("global") >= 0 ? "global" : names[names.length > 1 ? 1 : 0];
-      fillSelect($("layer-a"), names, state.a);
-      fillSelect($("layer-b"), names, state.b);
-      if (state.first === undefined) {
-        state.first = true;
-        state.exposure = data.display.exposure || 0;
-        state.tonemap = data.display.tone_mapper || "aces";
-        state.zoom = Math.max(1, Math.min(16, Math.floor(640 / data.width)));
-        syncControls();
-      }
-      draw();
-      document.body.setAttribute("data-ready", point.stem);
     });
+  }
+
+  function show(point, data, values) {
+    state.point = point; state.data = data; state.layers = {}; state.diffLimits = {};
+    data.layers.forEach(function (l, i) {
+      state.layers[l.name] = {name: l.name, kind: l.kind, channels: l.channels, values: values[i], shown_range: l.shown_range};
+    });
+    var names = data.layers.map(function (l) { return l.name; });
+    if (!state.layers[state.a]) state.a = names.indexOf("local") >= 0 ? "local" : names[0];
+    if (!state.layers[state.b]) state.b = names.indexOf("global") >= 0 ? "global" : names[names.length > 1 ? 1 : 0];
+    fillSelect($("layer-a"), names, state.a);
+    fillSelect($("layer-b"), names, state.b);
+    if (state.first === undefined) {
+      state.first = true;
+      state.exposure = data.display.exposure || 0;
+      state.tonemap = data.display.tone_mapper || "aces";
+      state.zoom = Math.max(1, Math.min(16, Math.floor(640 / data.width)));
+      syncControls();
+    }
+    draw();
+    document.body.setAttribute("data-ready", point.stem);
   }
 
   function syncControls() {

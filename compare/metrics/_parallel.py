@@ -12,7 +12,8 @@ The number of threads is the number of CPUs this process may run on, or
 that ``--jobs`` processes share the machine instead of oversubscribing it).
 With one thread everything runs in the calling thread, in the same order.
 A task that itself asks for parallel work runs that work serially, so nested
-calls never wait on the pool they occupy.
+calls never wait on the pool they occupy; a forked child process starts a pool
+of its own.
 """
 
 from __future__ import annotations
@@ -74,6 +75,16 @@ def _pool(threads: int) -> ThreadPoolExecutor:
 
 def _mark_worker() -> None:
     _inside.worker = True
+
+
+def _forget_pool_after_fork() -> None:
+    """A forked child has none of the parent's threads: it must not wait on the parent's pool."""
+    global _executor, _executor_threads, _lock, _blas_controller
+    _executor, _executor_threads, _lock, _blas_controller = None, 0, threading.Lock(), None
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_pool_after_fork)
 
 
 def _serial() -> bool:

@@ -91,3 +91,22 @@ def test_blockwise_sums_do_not_depend_on_the_block_size(monkeypatch, sims):
                                                          c.relmse_share, c.relmse_share_interval.standard_error)]
                    + [x for r in n.values() for x in (r.value, r.ci_low, r.ci_high)])
     np.testing.assert_allclose(out[1], out[0], rtol=1e-10, atol=1e-15)
+
+
+def test_a_forked_child_process_gets_a_pool_of_its_own(monkeypatch, sims):
+    """The parent's worker threads do not exist in a forked child: metrics there must still finish."""
+    import multiprocessing as mp
+
+    monkeypatch.setenv(_parallel.THREADS_VARIABLE, "2")
+    scene = sims.sphere_above_plane(size=40, passes=4)
+    ref, test = scene["global_passes"].mean(axis=0), scene["local"]
+    expected = metrics.compute_all(ref, test, names=["relmse", "delta_e_2000"])  # the pool now exists here
+    ctx = mp.get_context("fork")
+    with ctx.Pool(1) as pool:
+        got = pool.apply_async(_child_metrics, (ref, test)).get(timeout=30)
+    assert got == pytest.approx([expected["relmse"].value, expected["delta_e_2000"].value], rel=1e-12)
+
+
+def _child_metrics(ref, test):
+    r = metrics.compute_all(ref, test, names=["relmse", "delta_e_2000"])
+    return [r["relmse"].value, r["delta_e_2000"].value]

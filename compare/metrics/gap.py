@@ -406,8 +406,8 @@ def _reduce(stacks, originals, L, Lv, rho, labels, n_labels, epsilon, full_cross
                 raise _BadPasses(name)
             means[s][b] = m.reshape(nb, 3)
             dev = x2 - m  # δ_s, (P, 3 nb)
-            # Per-pass sums as Σ a·m (in float64, the same for every pass) + Σ a·δ_p: the part that differs
-            # between passes, which the intervals are made of, is summed apart from the large common part.
+            # Per-pass sums as Σ a·m (the same for every pass) + Σ a·δ_p: the part that differs between
+            # passes, which the intervals are made of, is summed apart from the large common part.
             y, y_mean = dev.reshape(P, nb, 3) @ lum_w, m.reshape(nb, 3) @ lum_w
             if labels is not None:
                 per_pass = np.asarray(y @ onehot, dtype=np.float64) + np.asarray(y_mean @ onehot, dtype=np.float64)

@@ -655,16 +655,19 @@ def _measure(scene: Scene, layers: Mapping[str, np.ndarray], local: Mapping[str,
         metrics[name] = _metric_dict(res)
         if res.map is not None:
             maps[f"map_{name}"] = np.asarray(res.map, dtype=np.float32)
-    # Where each noisy component differs from 0 beyond the noise: G − L, D − Lv, and G − D (both noisy:
-    # the paired passes' differences give its standard error).
+    # Where each noisy component differs from 0 beyond the noise: G − L, D − Lv, and G − D (both noisy), each
+    # against the standard-error layer that goes with it (for G − D, that of the paired passes' differences).
     Lv = layers.get("local_shadowed", layers["local"])
-    tests = {"gap_total": (gp, {"test": layers["local"]}, layers["global"], layers["local"], "G − L"),
-             "gap_light_shape": (dp, {"test": Lv}, layers["direct"], Lv, "D − Lv")}
-    if dp.shape == gp.shape:
-        tests["gap_indirect"] = (gp, {"test_passes": dp}, layers["global"], layers["direct"], "G − D")
-    for name, (passes, test, upper, lower, what) in tests.items():
-        sig = m.significance_map(passes, alpha=SIGNIFICANCE_ALPHA, **test)
-        brighter = (upper.astype(np.float64) - lower) @ m.LUMINANCE_WEIGHTS
+    components = {"gap_total": ("global", layers["local"], gp, "G − L"),
+                  "gap_light_shape": ("direct", Lv, dp, "D − Lv"),
+                  "gap_indirect": ("global", layers["direct"], gp, "G − D")}
+    for name, (upper, lower, passes, what) in components.items():
+        se = stderr_layer_of(name, layers)
+        if se is None:
+            continue
+        sig = m.significance_from_standard_error(layers[upper], lower, standard_error=layers[se],
+                                                 passes=passes.shape[0], alpha=SIGNIFICANCE_ALPHA)
+        brighter = (layers[upper].astype(np.float64) - lower) @ m.LUMINANCE_WEIGHTS
         maps[f"significance_{name}"] = np.where(sig.significant, np.sign(brighter), 0.0).astype(np.float32)
         metrics[f"significance.{name}"] = to_json({
             "value": sig.fraction, "count": sig.count, "explained_by_noise": sig.explained_by_noise,

@@ -693,9 +693,9 @@ class _Shares:
     (Σ_p n_p Σ w δ_{G,p}² − k ωᵀ (Σ w δ_G δ_Gᵀ) ω) / ((k − 1) k), k = Σ n.
     """
 
-    #: α_cs of each component: stack index → coefficient (0: G, 1: D, 2 + k: G_{k+1}).
     @staticmethod
     def _alpha(name: str, K: int) -> dict[int, float]:
+        """α_cs of component ``name``: stack index → coefficient (0: G, 1: D, 2 + k: G_{k+1})."""
         if name == "gap.total":
             return {0: 1.0}
         if name == "gap.shadowing":

@@ -92,18 +92,8 @@ def mean_and_standard_error(passes) -> tuple[np.ndarray, np.ndarray]:
     standard_error : numpy.ndarray, shape (..., 3)
         std over passes (ddof = 1) / √P, same units.
     """
-    p = check_passes("reference_passes", passes)
-    mean = p.mean(axis=0)
-    return mean, np.sqrt(_variance_of_mean(p, mean))
-
-
-def _variance_of_mean(passes: np.ndarray, mean: np.ndarray) -> np.ndarray:
-    n = passes.shape[0]
-    acc = np.zeros_like(mean)
-    for q in range(n):
-        dev = passes[q] - mean
-        acc += dev * dev
-    return acc / (n * (n - 1))
+    mean, _, se = _difference_standard_error(check_passes("reference_passes", passes, convert=False), None, False)
+    return mean, se
 
 
 def _check_inputs(reference_passes, test, test_passes=None) -> tuple[np.ndarray, np.ndarray, bool]:
@@ -642,13 +632,16 @@ def significance_map(reference_passes, test=None, *, test_passes=None, alpha: fl
     return _significance(mean, se, test_mean, n - 1 if null_distribution == "t" else None, n, alpha, correction)
 
 
-def _difference_standard_error(passes: np.ndarray, test: np.ndarray, noisy_test: bool):
-    """(r̄, x̄, standard error of x̄ − r̄) per pixel and channel, blockwise on the metric threads."""
+def _difference_standard_error(passes: np.ndarray, test: np.ndarray | None, noisy_test: bool):
+    """(r̄, x̄, standard error of x̄ − r̄) per pixel and channel, blockwise on the metric threads.
+
+    Without a test (``None``), x̄ is None and the standard error is that of r̄.
+    """
     P = passes.shape[0]
     shape = passes.shape[1:]
     n_pix = int(np.prod(shape[:-1], dtype=np.int64))
     refs = passes.reshape(P, n_pix, 3)
-    tests = test.reshape((P, n_pix, 3) if noisy_test else (n_pix, 3))
+    tests = None if test is None else test.reshape((P, n_pix, 3) if noisy_test else (n_pix, 3))
     r_mean, x_mean, se = (np.empty((n_pix, 3)) for _ in range(3))
 
     def block(b: slice) -> None:
@@ -659,12 +652,12 @@ def _difference_standard_error(passes: np.ndarray, test: np.ndarray, noisy_test:
             x = np.asarray(tests[:, b], dtype=np.float64)
             x_mean[b] = mx = x.mean(axis=0)
             e = (x - mx) - e
-        else:
+        elif tests is not None:
             x_mean[b] = tests[b]
         se[b] = np.sqrt(np.einsum("pnc,pnc->nc", e, e) / (P * (P - 1)))
 
     _parallel.for_blocks(block, n_pix, _BLOCK_PIXELS)
-    return r_mean.reshape(shape), x_mean.reshape(shape), se.reshape(shape)
+    return r_mean.reshape(shape), None if test is None else x_mean.reshape(shape), se.reshape(shape)
 
 
 def significance_from_standard_error(reference, test, *, standard_error, passes: int | None = None,

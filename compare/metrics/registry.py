@@ -200,7 +200,7 @@ def compute_on_pair(pair: _images.Pair, specs: Iterable[MetricSpec], options: Ma
         own[spec.name] = {k: v for k, v in options.items() if k in spec.options}
         _check_options(spec, own[spec.name])
     model = options.get("display", _images.DisplayModel())
-    if any(s.domain == "display" for s in specs):
+    if any(_images.DISPLAY_LAYERS.get(s.name) for s in specs):
         pair.display(model, ["display_linear"])  # the tone-mapped images, shared by every display layer
     # FLIP runs alone, on its own OpenMP threads; the others run side by side on the metric
     # threads (each one serially inside its task, its display layers converted there): the

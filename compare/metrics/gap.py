@@ -43,8 +43,9 @@ come from the delete-one jackknife over the pass index (all inputs' pass p
 left out together, valid whether or not pass p of two inputs are correlated)
 or from a seeded bootstrap over the pass index.  Energy fractions are ratios of
 sums that are linear in the passes, so every replicate costs only a few
-multiplications of per-pass sums.  The pass stacks are read once, block by
-block of pixels on the metric threads (:mod:`compare.metrics._parallel`).
+multiplications of per-pass sums.  Every input is read once, block by block
+of pixels on the metric threads (:mod:`compare.metrics._parallel`), its values
+checked and every sum taken while the block is in cache.
 """
 
 from __future__ import annotations
@@ -81,7 +82,9 @@ class GapComponent:
         ``"gap.indirect"``, ``"gap.bounce"`` (with ``bounce``),
         ``"gap.bounces_beyond"`` or ``"ambient_fit.residual"``.
     image : numpy.ndarray, shape (..., 3)
-        Signed linear radiance of the component (read-only).
+        Signed linear radiance of the component (read-only), in the passes'
+        precision: float32 for float16/float32 passes (what the renderers
+        give), float64 otherwise.
     energy_fraction : Estimate
         Σ Y(component) / Σ Y(G) over the image, with its confidence interval.
     relmse_share : float
@@ -315,64 +318,56 @@ def _object_labels(object_id, object_names, pixel_shape) -> tuple[np.ndarray | N
 
 
 class _BadPasses(Exception):
-    """Raised inside a block when a pass stack holds NaN/±inf or negative values (the caller reports it)."""
+    """Raised inside a block when an input holds NaN/±inf or negative values (the caller reports it)."""
 
     def __init__(self, name: str):
         super().__init__(name)
         self.name = name
 
 
-def _label_sums(values: np.ndarray, labels: np.ndarray | None, n_labels: int) -> np.ndarray:
-    """Sums of ``values`` (M, n) or (n,) over each label of ``labels`` (n,), the whole as a last label: (M, n_labels + 1)."""
-    rows = np.atleast_2d(values)
-    if labels is None:
-        whole = rows.sum(axis=-1, keepdims=True)
-        out = np.concatenate([whole, whole], axis=-1)
-    else:
-        out = np.empty((rows.shape[0], n_labels + 1))
-        for i, row in enumerate(rows):
-            out[i, :-1] = np.bincount(labels, weights=row, minlength=n_labels)
-        out[:, -1] = out[:, :-1].sum(axis=1)
-    return out if values.ndim > 1 else out[0]
-
-
 def _per_channel_dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Σ_n x[p, n, c] · y[n, c] as (P, 3): einsum("pnc,nc->pc") through BLAS (2× faster)."""
-    return (x.transpose(2, 0, 1) @ y.T[:, :, None])[:, :, 0].T
+    """Σ_n x[p, n, c] · y[n, c, j] as (P, 3, J): einsum("pnc,ncj->pcj") through BLAS (2× faster)."""
+    return (x.transpose(2, 0, 1) @ y.transpose(1, 0, 2)).transpose(1, 0, 2)
 
 
 @dataclass
 class _Reduction:
-    """What one blockwise sweep over the pass stacks gives (see :func:`_reduce`).
+    """What one blockwise sweep over the inputs gives (see :func:`_reduce`).
 
     Stacks s = 0 (G), 1 (D), 2 … K + 1 (G_1 … G_K); δ_{s,p} = pass p − mean of stack s;
     w = 1 / (Ḡ² + ε) and T = Ḡ − L per pixel and channel; sums run over every pixel and channel.
+    Sums "per label" have n_labels + 1 entries: one per object id, the last over the whole image.
     """
 
-    means: list                  # per stack, (N, 3) float64
-    variance: np.ndarray         # (N, 3) variance of Ḡ (the mean of the global passes)
-    luminance: list              # per stack, (P, n_labels + 1): Σ Y of each pass per label, last = image
-    images: dict                 # component name → (N, 3) signed image
+    mean_g: np.ndarray           # (N, 3) float64 Ḡ, the mean of the global passes
+    standard_error: np.ndarray   # (N, 3) float64 standard error of Ḡ
+    luminance: list              # per stack, (P, n_labels + 1): Σ Y of each pass per label
+    luminance_local: np.ndarray  # (2, n_labels + 1): Σ Y of L and of Lv per label
+    images: dict                 # component name → (N, 3) signed image, in the passes' precision
     point: dict                  # component name → Σ w c T
     linear_g: dict               # component name → (P,) Σ w c δ_{G,p}
     linear_t: np.ndarray         # (S, P) Σ w T δ_{s,p}
-    cross: np.ndarray            # (S, P, P) Σ w δ_{s,p} δ_{G,p'}
+    cross: np.ndarray            # (S, P, P) Σ w δ_{s,p} δ_{G,p'}, or its diagonals (S, P)
     rho_passes: np.ndarray | None     # (P, 3) Σ ρ x_p of the global passes per channel
     rho_w_t: np.ndarray | None        # (3,) Σ w ρ T per channel
     rho_w_rho: np.ndarray | None      # (3,) Σ w ρ² per channel
     rho_w_dg: np.ndarray | None       # (P, 3) Σ w ρ δ_{G,p} per channel
+    rho_rho: np.ndarray | None        # (3,) Σ ρ² per channel
+    rho_l: np.ndarray | None          # (3,) Σ ρ L per channel
+    rho_labels: np.ndarray | None     # (n_labels + 1, 3) Σ ρ per label and channel
 
 
 def _reduce(stacks, originals, L, Lv, rho, labels, n_labels, epsilon, full_cross) -> _Reduction:
     """One sweep over blocks of pixels: checks, means, per-pass sums and the share matrices.
 
     ``stacks`` are (name, passes (P, N, 3)) with G first, D second, then the
-    bounce counts; ``originals`` the stacks as given (for error messages).
-    Each block reads its pixels of every pass once; the block's values stay in
-    cache while every sum is taken from them.  Blocks run on the
-    metric threads and write disjoint slices of the full-size outputs.
-    ``full_cross``: the (P, P) matrices Σ w δ_{s,p} δ_{G,p'} (for the bootstrap);
-    otherwise only their diagonals, all the jackknife needs.
+    bounce counts; ``L``, ``Lv``, ``rho`` (ρ_a or None) the deterministic
+    (N, 3) images as given; ``originals`` every input as given, by argument
+    name (for error messages).  Each block reads its pixels of every input
+    once, checks them and takes every sum while they are in cache.  Blocks run
+    on the metric threads and write disjoint slices of the full-size outputs.
+    ``full_cross``: the (P, P) matrices Σ w δ_{s,p} δ_{G,p'} (for the
+    bootstrap); otherwise only their diagonals, all the jackknife needs.
     """
     n_pix = L.shape[0]
     P = stacks[0][1].shape[0]
@@ -382,97 +377,123 @@ def _reduce(stacks, originals, L, Lv, rho, labels, n_labels, epsilon, full_cross
     uniform = np.full(P, 1.0 / P, dtype=dtype)
     lum_w = LUMINANCE_WEIGHTS.astype(dtype)
     eps = dtype(epsilon)
-    K = len(stacks) - 2
+    S = len(stacks)
+    K = S - 2
     names = ["gap.total", "gap.shadowing", "gap.light_shape", "gap.indirect"]
     names += [f"gap.bounce.{k + 2}" for k in range(K - 1)] + (["gap.bounces_beyond"] if K else [])
-    means = [np.empty((n_pix, 3)) for _ in stacks]
-    variance = np.empty((n_pix, 3))
-    images = {n: np.empty((n_pix, 3)) for n in names}
+    deterministic = [("local", L), ("local_shadowed", Lv)] + ([("ambient_reflectance", rho)] if rho is not None else [])
+    # Full-size outputs: Ḡ and its standard error in float64, the component images in the passes'
+    # precision (differences of means rounded to it anyway).  Nothing else is written full-size: the
+    # other stacks' means stay inside their block (every full-size array written costs memory
+    # traffic the sweep is bound by).  The 2-D BLAS products go through np.dot: measured here, a
+    # (7, n) × (n, 8) product ran 2× faster on two threads through np.dot, not at all through matmul.
+    mean_g = np.empty((n_pix, 3))
+    standard_error = np.empty((n_pix, 3))
+    images = {n: np.empty((n_pix, 3), dtype=dtype) for n in names}
 
     def block(b: slice) -> dict:
         nb = b.stop - b.start
+        for name, image in deterministic:
+            part = image[b]
+            if not (np.isfinite(part).all() and part.min() >= 0):
+                raise _BadPasses(name)
         if labels is not None:
             onehot = np.zeros((nb, n_labels + 1), dtype=dtype)
             onehot[np.arange(nb), labels[b]] = 1.0
             onehot[:, -1] = 1.0
-        out: dict = {"luminance": [], "linear_t": [], "cross": []}
-        w_dg = wt = dev_g = g = None
+
+        def per_label(rows: np.ndarray) -> np.ndarray:
+            """Sums of rows (M, nb) over each label and the whole block: (M, n_labels + 1), float64."""
+            if labels is None:
+                return np.repeat(rows.sum(axis=1, keepdims=True, dtype=np.float64), 2, axis=1)
+            return np.dot(rows, onehot.astype(rows.dtype, copy=False)).astype(np.float64, copy=False)
+
+        # Every stack's means (S, 3 nb) and deviations δ (S, P, 3 nb) side by side: the sums below are
+        # then one numpy call for all stacks (few calls, each long: the threads rarely wait on the GIL).
+        means = np.empty((S, 3 * nb), dtype=dtype)
+        dev = np.empty((S, P, 3 * nb), dtype=dtype)
         for s, (name, passes) in enumerate(stacks):
-            x = np.asarray(passes[:, b], dtype=dtype)
-            x2 = x.reshape(P, -1)
-            m = uniform @ x2
+            x = np.asarray(passes[:, b], dtype=dtype).reshape(P, -1)
+            np.dot(uniform, x, out=means[s])
             # NaN/±inf in any pass make the mean non-finite.
-            if not np.isfinite(m).all() or x2.min() < 0:
+            if not np.isfinite(means[s]).all() or x.min() < 0:
                 raise _BadPasses(name)
-            means[s][b] = m.reshape(nb, 3)
-            dev = x2 - m  # δ_s, (P, 3 nb)
-            # Per-pass sums as Σ a·m (the same for every pass) + Σ a·δ_p: the part that differs between
-            # passes, which the intervals are made of, is summed apart from the large common part.
-            y, y_mean = dev.reshape(P, nb, 3) @ lum_w, m.reshape(nb, 3) @ lum_w
-            if labels is not None:
-                per_pass = np.asarray(y @ onehot, dtype=np.float64) + np.asarray(y_mean @ onehot, dtype=np.float64)
-            else:
-                per_pass = np.repeat(np.asarray(y.sum(axis=1, keepdims=True), dtype=np.float64)
-                                     + float(y_mean.sum(dtype=np.float64)), 2, axis=1)
-            out["luminance"].append(per_pass)
-            if s == 0:
-                g, dev_g = m.reshape(nb, 3), dev
-                variance[b] = np.einsum("pn,pn->n", dev, dev).reshape(nb, 3) / (P * (P - 1))
-                if rho is not None:
-                    out["rho_passes"] = (np.asarray(_per_channel_dot(dev.reshape(P, nb, 3), rho[b].astype(dtype)),
-                                                    dtype=np.float64) + np.einsum("nc,nc->c", means[0][b], rho[b]))
-                w = 1 / (g * g + eps)
-                wt = (w * (g - L[b].astype(dtype))).ravel()
-                w_dg = dev * w.ravel()
-            out["linear_t"].append(dev @ wt)
-            out["cross"].append(dev @ w_dg.T if full_cross else np.einsum("pn,pn->p", dev, w_dg))
-        l_b, lv_b = L[b], Lv[b]
-        g64 = means[0][b]
-        comps = {"gap.total": g64 - l_b, "gap.shadowing": lv_b - l_b, "gap.light_shape": means[1][b] - lv_b,
-                 "gap.indirect": g64 - means[1][b]}
-        for k in range(K - 1):
-            comps[f"gap.bounce.{k + 2}"] = means[3 + k][b] - means[2 + k][b]
+            np.subtract(x, means[s], out=dev[s])
+        out: dict = {}
+        # Per-pass sums as Σ a·m (the same for every pass) + Σ a·δ_p: the part that differs between
+        # passes, which the intervals are made of, is summed apart from the large common part.
+        y = dev.reshape(S * P, nb, 3) @ lum_w
+        y_mean = means.reshape(S, nb, 3) @ lum_w
+        out["luminance"] = (per_label(y).reshape(S, P, -1) + per_label(y_mean)[:, None, :])
+        g, dev_g = means[0].reshape(nb, 3), dev[0]
+        mean_g[b] = g
+        standard_error[b] = np.sqrt(np.einsum("pn,pn->n", dev_g, dev_g) / (P * (P - 1))).reshape(nb, 3)
+        w = 1 / (g * g + eps)
+        wt = (w * (g - L[b].astype(dtype))).ravel()
+        w_dg = dev_g * w.ravel()
+        flat = dev.reshape(S * P, -1)
+        out["linear_t"] = np.dot(flat, wt).reshape(S, P)
+        out["cross"] = (np.dot(flat, w_dg.T).reshape(S, P, P) if full_cross
+                        else np.vecdot(dev, w_dg[None]))
+        m = means.reshape(S, nb, 3)
+        l_b, lv_b = L[b].astype(dtype), Lv[b].astype(dtype)
+        matrix = np.empty((len(names), nb, 3), dtype=dtype)
+        comps = dict(zip(names, matrix))
+        np.subtract(g, l_b, out=comps["gap.total"])
+        np.subtract(lv_b, l_b, out=comps["gap.shadowing"])
+        np.subtract(m[1], lv_b, out=comps["gap.light_shape"])
+        np.subtract(g, m[1], out=comps["gap.indirect"])
         if K:
-            comps["gap.bounces_beyond"] = g64 - means[1 + K][b]
-        matrix = np.empty((len(names), wt.size), dtype=dtype)
-        for i, n in enumerate(names):
+            np.subtract(m[3:], m[2:-1], out=matrix[4:3 + K])  # gap.bounce.k+2 = G_{k+2} − G_{k+1}
+            np.subtract(g, m[1 + K], out=comps["gap.bounces_beyond"])
+        for n in names:
             images[n][b] = comps[n]
-            matrix[i] = comps[n].ravel()
-        out["point"] = matrix @ wt
-        out["linear_g"] = matrix @ w_dg.T
-        out["linear_t"] = np.stack(out["linear_t"])
-        out["cross"] = np.stack(out["cross"])
+        matrix = matrix.reshape(len(names), -1)
+        out["point"] = np.dot(matrix, wt)
+        out["linear_g"] = np.dot(matrix, w_dg.T)
+        # The deterministic images' sums in float64 (no mean/deviation split to keep them accurate).
+        out["luminance_local"] = per_label(np.stack([L[b] @ LUMINANCE_WEIGHTS, Lv[b] @ LUMINANCE_WEIGHTS]))
         if rho is not None:
             r = rho[b].astype(dtype)
-            t = comps["gap.total"].astype(dtype)
-            wr = (1 / (g * g + eps)) * r
-            out["rho_w_t"] = np.einsum("nc,nc->c", wr, t)
+            r64 = rho[b].astype(np.float64, copy=False)
+            wr = w * r
+            rho_dg = _per_channel_dot(dev_g.reshape(P, nb, 3), np.stack([r, wr], axis=-1))  # (P, 3, 2)
+            out["rho_passes"] = (np.asarray(rho_dg[..., 0], dtype=np.float64)
+                                 + np.einsum("nc,nc->c", mean_g[b], r64))
+            out["rho_w_dg"] = rho_dg[..., 1]
+            out["rho_w_t"] = np.einsum("nc,nc->c", wr, comps["gap.total"])
             out["rho_w_rho"] = np.einsum("nc,nc->c", wr, r)
-            out["rho_w_dg"] = _per_channel_dot(dev_g.reshape(P, nb, 3), wr)
+            out["rho_rho"] = np.einsum("nc,nc->c", r64, r64)
+            out["rho_l"] = np.einsum("nc,nc->c", r64, L[b])
+            out["rho_labels"] = per_label(np.ascontiguousarray(r64.T)).T
         # Sums over the block's pixels are added up over blocks in float64.
         return {k: ([np.asarray(a, dtype=np.float64) for a in v] if isinstance(v, list)
                     else np.asarray(v, dtype=np.float64)) for k, v in out.items()}
 
     try:
         parts = _parallel.for_blocks(block, n_pix, _BLOCK_PIXELS)
-    except _BadPasses as bad:
-        # Report the count and the index in the whole stack, (pass, pixel…) or (k, pass, pixel…).
-        check_values(bad.name, originals[bad.name], convert=False)
+    except _BadPasses:
+        # Blocks may fail on different inputs: check them in argument order, reporting the count
+        # and the index in the whole input, (pass, pixel…) or (k, pass, pixel…) for the stacks.
+        for name in originals:
+            check_values(name, originals[name], convert=False)
         raise  # pragma: no cover - check_values raises
 
     def total(key):
         return sum(part[key] for part in parts)
 
+    def total_or_none(key):
+        return total(key) if rho is not None else None
+
     point, linear_g = total("point"), total("linear_g")
     return _Reduction(
-        means, variance,
-        [sum(part["luminance"][s] for part in parts) for s in range(len(stacks))],
+        mean_g, standard_error,
+        list(total("luminance")),
+        total("luminance_local"),
         images, dict(zip(names, point)), dict(zip(names, linear_g)),
         total("linear_t"), total("cross"),
-        total("rho_passes") if rho is not None else None,
-        total("rho_w_t") if rho is not None else None,
-        total("rho_w_rho") if rho is not None else None,
-        total("rho_w_dg") if rho is not None else None,
+        *(total_or_none(k) for k in ("rho_passes", "rho_w_t", "rho_w_rho", "rho_w_dg", "rho_rho", "rho_l",
+                                     "rho_labels")),
     )
 
 
@@ -572,18 +593,17 @@ def decompose(*, local, local_shadowed, direct_passes, global_passes, bounce_pas
             raise ImageValueError(f"ambient_reflectance must have the shape of local {shape}, got {rho_in.shape}")
     labels, names = _object_labels(object_id, object_names, shape[:-1])
 
-    L = check_values("local", L_in)
-    Lv = check_values("local_shadowed", Lv_in)
-    rho = check_values("ambient_reflectance", rho_in) if rho_in is not None else None
-
-    # ---- flatten pixels: (N, 3) images, (P, N, 3) passes
+    # ---- flatten pixels: (N, 3) images, (P, N, 3) passes; their values are checked in the sweep
     n_pix = int(np.prod(shape[:-1], dtype=np.int64))
-    L2, Lv2 = L.reshape(n_pix, 3), Lv.reshape(n_pix, 3)
-    rho2 = rho.reshape(n_pix, 3) if rho is not None else None
+    L2, Lv2 = L_in.reshape(n_pix, 3), Lv_in.reshape(n_pix, 3)
+    rho2 = rho_in.reshape(n_pix, 3) if rho_in is not None else None
     n_labels = (int(labels.max()) + 1) if labels is not None and labels.size else 1
     stacks = [("global_passes", G_in.reshape(n_passes, n_pix, 3)),
               ("direct_passes", D_in.reshape(n_passes, n_pix, 3))]
-    originals = {"global_passes": G_in, "direct_passes": D_in}
+    originals = {"local": L_in, "local_shadowed": Lv_in}
+    if rho_in is not None:
+        originals["ambient_reflectance"] = rho_in
+    originals.update({"global_passes": G_in, "direct_passes": D_in})
     K = 0
     if B_in is not None:
         K = B_in.shape[0]
@@ -593,10 +613,8 @@ def decompose(*, local, local_shadowed, direct_passes, global_passes, bounce_pas
 
     # ---- one sweep over blocks of pixels: checks, means, per-pass sums, share matrices
     red = _reduce(stacks, originals, L2, Lv2, rho2, labels, n_labels, epsilon, rs.method != "jackknife")
-    G_mean, G_var = red.means[0], red.variance
     S_G, S_D = red.luminance[0], red.luminance[1]
-    S_L = _label_sums(L2 @ LUMINANCE_WEIGHTS, labels, n_labels)
-    S_Lv = _label_sums(Lv2 @ LUMINANCE_WEIGHTS, labels, n_labels)
+    S_L, S_Lv = red.luminance_local
     counts = rs.counts(n_passes).astype(np.float64)  # (R, P)
     weights = counts / counts.sum(axis=1, keepdims=True)
 
@@ -646,16 +664,16 @@ def decompose(*, local, local_shadowed, direct_passes, global_passes, bounce_pas
     # ---- ambient fit: c = Σ ρ (G − L) / Σ ρ², per channel
     ambient = None
     if rho2 is not None:
-        rho_rho = np.einsum("nc,nc->c", rho2, rho2)
-        rho_L = np.einsum("nc,nc->c", rho2, L2)
+        rho_rho, rho_L = red.rho_rho, red.rho_l
         safe = np.where(rho_rho > 0, rho_rho, 1.0)
         c_full = np.where(rho_rho > 0, (red.rho_passes.mean(axis=0) - rho_L) / safe, 0.0)
         c_reps = np.where(rho_rho > 0, (weights @ red.rho_passes - rho_L) / safe, 0.0)
         c_low, c_high, _ = rs.bounds(c_full, c_reps)
-        rho_sums = _label_sums(np.ascontiguousarray(rho2.T), labels, n_labels).T  # (n_labels + 1, 3)
+        rho_sums = red.rho_labels  # (n_labels + 1, 3)
         fitted_full = (rho_sums * c_full) @ LUMINANCE_WEIGHTS  # Y of c·ρ summed per label
         fitted_reps = np.einsum("lc,rc->rl", rho_sums * LUMINANCE_WEIGHTS, c_reps)
-        residual_img = images["gap.total"] - c_full * rho2
+        total_img = images["gap.total"]
+        residual_img = (total_img - c_full * rho2).astype(total_img.dtype, copy=False)
         shares.add_ambient(c_full, c_reps)
         residual = component("ambient_fit.residual", residual_img, mG - S_L - fitted_full,
                              rG - S_L - fitted_reps)
@@ -674,7 +692,7 @@ def decompose(*, local, local_shadowed, direct_passes, global_passes, bounce_pas
         "object_names": {str(i): names[i] for i in label_ids},
     }
     return GapDecomposition(total, shadowing, light_shape, indirect, tuple(bounces), beyond, ambient,
-                            G_mean.reshape(shape), np.sqrt(G_var).reshape(shape), float(mG[-1]),
+                            red.mean_g.reshape(shape), red.standard_error.reshape(shape), float(mG[-1]),
                             shares.total_error, objects, parameters)
 
 

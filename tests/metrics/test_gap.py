@@ -186,9 +186,35 @@ def test_decompose_refuses_inconsistent_inputs(sims):
         metrics.decompose(**scene, object_id=ids.astype(float))
 
 
+@pytest.mark.parametrize("threads", [1, 2])
+def test_bad_values_are_reported_for_the_first_bad_input_in_argument_order(sims, monkeypatch, threads):
+    """Values are checked inside the blockwise sweep; whichever block fails first, the error names the
+    first bad input in argument order, with its count and index, as a check before the sweep would."""
+    from compare.metrics import gap
+
+    monkeypatch.setattr(gap, "_BLOCK_PIXELS", 16)  # 8×8 pixels: 4 blocks
+    monkeypatch.setenv("LIGHTGAP_THREADS", str(threads))
+    scene = sims.integrating_sphere(size=8)
+    rho = np.full_like(scene["local"], 0.5)
+    local = scene["local"].copy()
+    local[7, 7, 1] = np.inf  # last block
+    passes = scene["global_passes"].copy()
+    passes[0, 0, 0, 2] = -1.0  # first block
+    with pytest.raises(ImageValueError, match=r"local has 1 pixel with NaN or infinite values.*\(7, 7\)"):
+        metrics.decompose(**{**scene, "local": local, "global_passes": passes}, ambient_reflectance=rho)
+    rho[5, 2, 0] = -0.1
+    with pytest.raises(ImageValueError, match=r"ambient_reflectance has 1 pixel with negative.*\(5, 2\)"):
+        metrics.decompose(**{**scene, "global_passes": passes}, ambient_reflectance=rho)
+    with pytest.raises(ImageValueError, match=r"global_passes has 1 pixel with negative.*\(0, 0, 0\)"):
+        metrics.decompose(**{**scene, "global_passes": passes})
+
+
 def test_decompose_accepts_float32_passes_and_bootstrap(sims):
     scene = {k: v.astype(np.float32) for k, v in sims.integrating_sphere(albedo=0.5).items()}
     jack = metrics.decompose(**scene)
+    # the images keep the passes' precision; Ḡ and its standard error are float64
+    assert all(c.image.dtype == np.float32 for c in jack.components())
+    assert jack.reference_standard_error.dtype == np.float64
     boot = metrics.decompose(**scene, resampling="bootstrap", resamples=300, rng_seed=1)
     assert jack.indirect.energy_fraction.value == boot.indirect.energy_fraction.value
     assert boot.indirect.energy_fraction.contains(0.5)

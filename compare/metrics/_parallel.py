@@ -11,9 +11,9 @@ The number of threads is the number of CPUs this process may run on, or
 ``LIGHTGAP_THREADS`` when set (the batch sets it for its worker processes so
 that ``--jobs`` processes share the machine instead of oversubscribing it).
 With one thread everything runs in the calling thread, in the same order.
-A task that itself asks for parallel work runs that work serially, so nested
-calls never wait on the pool they occupy; a forked child process starts a pool
-of its own.
+A task that itself asks for parallel work runs that work itself, and the
+workers that fall idle help it (caller-runs sharing: nested calls never wait
+on the pool they occupy); a forked child process starts a pool of its own.
 """
 
 from __future__ import annotations
@@ -87,10 +87,6 @@ if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_forget_pool_after_fork)
 
 
-def _serial() -> bool:
-    return getattr(_inside, "worker", False) or thread_count() == 1
-
-
 _blas_controller = None
 
 
@@ -116,11 +112,13 @@ def run(tasks: Sequence[Callable[[], T]]) -> list[T]:
     """Run independent callables, on the worker threads when there are several; results in order.
 
     The first exception raised by a task is raised here (after every task has
-    finished, so that none still writes into shared outputs).
+    finished, so that none still writes into shared outputs).  Called from a
+    worker (nested work), the worker runs the tasks itself, and the other
+    workers take some of them if they fall idle (see :func:`_share`).
     """
     tasks = list(tasks)
     if getattr(_inside, "worker", False):
-        return [task() for task in tasks]
+        return _share(tasks) if len(tasks) > 1 and thread_count() > 1 else [task() for task in tasks]
     if len(tasks) <= 1 or thread_count() == 1:
         with _one_blas_thread():
             return [task() for task in tasks]
@@ -131,6 +129,48 @@ def run(tasks: Sequence[Callable[[], T]]) -> list[T]:
         if error is not None:
             raise error
     return [f.result() for f in futures]
+
+
+def _share(tasks: list[Callable[[], T]]) -> list[T]:
+    """Nested work: the calling worker runs the tasks in order; idle workers may take the next ones.
+
+    Helpers are queued behind the work already waiting for the pool, so they
+    only start on a worker that has nothing else to do, and one that starts
+    after every task was taken returns at once.  The caller waits only for
+    tasks a running helper has taken: it never waits on the pool it occupies.
+    Results do not depend on which thread ran a task.
+    """
+    n = len(tasks)
+    results: list = [None] * n
+    errors: list = [None] * n
+    state = {"next": 0, "finished": 0}
+    condition = threading.Condition()
+
+    def work() -> None:
+        while True:
+            with condition:
+                i = state["next"]
+                if i >= n:
+                    return
+                state["next"] = i + 1
+            try:
+                results[i] = tasks[i]()
+            except BaseException as error:  # raised by the caller, in task order
+                errors[i] = error
+            with condition:
+                state["finished"] += 1
+                condition.notify_all()
+
+    pool = _pool(thread_count())
+    for _ in range(min(thread_count(), n) - 1):
+        pool.submit(work)
+    work()
+    with condition:
+        condition.wait_for(lambda: state["finished"] == n)
+    for error in errors:
+        if error is not None:
+            raise error
+    return results
 
 
 def blocks(count: int, size: int | None = None) -> list[slice]:
@@ -146,8 +186,10 @@ def for_blocks(function: Callable[[slice], T], count: int, size: int | None = No
     block's slice of preallocated arrays, so blocks never overlap.
     """
     parts = blocks(count, size)
-    if len(parts) <= 1 or _serial():
+    if len(parts) <= 1 or thread_count() == 1:
         return run([lambda: [function(b) for b in parts]])[0]
+    if getattr(_inside, "worker", False):  # nested: block by block, idle workers helping
+        return run([lambda b=b: function(b) for b in parts])
     threads = min(thread_count(), len(parts))
     # Each thread takes every threads-th block: blocks of one thread are evenly spread over the image.
     groups = [parts[i::threads] for i in range(threads)]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -38,11 +39,62 @@ def test_the_first_error_of_a_task_is_raised_after_all_tasks_ran(monkeypatch):
     assert sorted(done) == [1, 3]
 
 
-def test_nested_parallel_work_runs_serially_inside_a_worker(monkeypatch):
+def _within(seconds, function):
+    """function() in a thread, its result, or a failure if it has not returned after ``seconds`` (a hang)."""
+    out = {}
+
+    def target():
+        try:
+            out["result"] = function()
+        except BaseException as error:
+            out["error"] = error
+
+    thread = threading.Thread(target=target, daemon=True)
+    thread.start()
+    thread.join(seconds)
+    assert not thread.is_alive(), "nested parallel work hung"
+    if "error" in out:
+        raise out["error"]
+    return out["result"]
+
+
+def test_nested_parallel_work_never_waits_on_the_busy_pool(monkeypatch):
+    """Every worker busy with a task that asks for parallel work itself: it runs that work, nothing hangs."""
     monkeypatch.setenv(_parallel.THREADS_VARIABLE, "2")
-    inner = _parallel.run([lambda: _parallel.for_blocks(lambda b: threading.get_ident(), 50, 5)] * 2)
-    for idents in inner:
-        assert len(set(idents)) == 1  # each task's blocks ran in its own thread, none waited on the pool
+
+    def outer(k):
+        return _parallel.for_blocks(lambda b: (time.sleep(0.001), (k, b.start))[1], 50, 5)
+
+    inner = _within(20, lambda: _parallel.run([lambda k=k: outer(k) for k in range(4)]))
+    assert inner == [[(k, s) for s in range(0, 50, 5)] for k in range(4)]
+
+
+def test_an_idle_worker_helps_with_the_nested_work_of_another(monkeypatch):
+    """A long task with nested blocks beside a short one: the worker that finished the short one takes
+    some of the long one's blocks, so the long task's blocks ran on two threads, still in order."""
+    monkeypatch.setenv(_parallel.THREADS_VARIABLE, "2")
+
+    def long_task():
+        return _parallel.for_blocks(lambda b: (time.sleep(0.005), (threading.get_ident(), b.start))[1], 40, 2)
+
+    blocks, _ = _within(20, lambda: _parallel.run([long_task, lambda: None]))
+    assert [start for _, start in blocks] == list(range(0, 40, 2))
+    assert len({ident for ident, _ in blocks}) == 2
+
+
+def test_the_first_error_of_nested_work_is_raised_after_all_of_it_ran(monkeypatch):
+    monkeypatch.setenv(_parallel.THREADS_VARIABLE, "2")
+    done = []
+
+    def block(b):
+        time.sleep(0.001)
+        if b.start in (6, 12):
+            raise KeyError(f"block {b.start}")
+        done.append(b.start)
+
+    with pytest.raises(KeyError, match="block 6"):
+        _within(20, lambda: _parallel.run([lambda: _parallel.for_blocks(block, 30, 2), lambda: None]))
+    assert sorted(done) == [s for s in range(0, 30, 2) if s not in (6, 12)]
 
 
 def test_bad_thread_count_is_refused_naming_the_variable(monkeypatch):

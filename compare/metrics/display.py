@@ -60,6 +60,28 @@ _MATRIX_SRGB_TO_XYZ = np.asarray(_SRGB.matrix_RGB_to_XYZ, dtype=np.float64)
 _MATRIX_SRGB_TO_XYZ.setflags(write=False)
 
 
+def _for_rows(matrix: np.ndarray) -> np.ndarray:
+    """Mᵀ, C-contiguous and read-only: ``values @ _for_rows(M)`` applies M to every RGB row of (n, 3)
+    values (measured 2.7× faster than ``values @ M.T``, whose transposed view NumPy multiplies slowly)."""
+    out = np.ascontiguousarray(matrix.T)
+    out.setflags(write=False)
+    return out
+
+
+_ROWS_SRGB_TO_XYZ = _for_rows(_MATRIX_SRGB_TO_XYZ)
+_ROWS_709_TO_ICTCP_LMS = _for_rows(_MATRIX_709_TO_ICTCP_LMS)
+_ROWS_ICTCP_LMS_P_TO_ICTCP = _for_rows(_MATRIX_ICTCP_LMS_P_TO_ICTCP)
+
+
+def channel_mean(values: np.ndarray) -> np.ndarray:
+    """Mean over the last axis of 3 channels, as a product with (⅓, ⅓, ⅓), in the input's precision.
+
+    NumPy's ``mean(axis=-1)`` over an axis of length 3 is ~15× slower than
+    this product (measured on 65536 pixels); the two agree to rounding.
+    """
+    return values @ np.full(3, 1.0 / 3.0, dtype=np.result_type(values.dtype, np.float32))
+
+
 def luminance(image) -> np.ndarray:
     """Rec. 709 relative luminance of linear RGB values.
 
@@ -81,8 +103,16 @@ def _aces_narkowicz(x: np.ndarray) -> np.ndarray:
     # Mapping Curve", 2016-01-06): f(x) = x(2.51x + 0.03) / (x(2.43x + 0.59) + 0.14),
     # saturated to [0, 1].  The fit is made for input pre-exposed by 0.6, as in
     # the blog post's note and in NVIDIA FLIP's ACES tone mapper.
-    x = 0.6 * x
-    return np.clip((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), 0.0, 1.0)
+    # In place on x (the caller's own float64 array, 0-d included) and one more array: the blockwise
+    # conversions call this on every block.
+    x *= 0.6
+    numerator = np.multiply(x, 2.51, out=np.empty_like(x))
+    numerator += 0.03
+    numerator *= x
+    x *= 2.43 * x + 0.59
+    x += 0.14
+    numerator /= x
+    return np.clip(numerator, 0.0, 1.0, out=numerator)
 
 
 @dataclass(frozen=True)
@@ -146,13 +176,14 @@ class DisplayModel:
         numpy.ndarray
             float64, same shape, in [0, 1].
         """
-        x = np.asarray(radiance, dtype=np.float64) * self.scale
+        x = np.array(radiance, dtype=np.float64)  # a copy, changed in place below
+        x *= self.scale
         if self.tone_mapper == "clip":
-            return np.clip(x, 0.0, 1.0)
+            return np.clip(x, 0.0, 1.0, out=x)
+        np.maximum(x, 0.0, out=x)
         if self.tone_mapper == "reinhard":
-            x = np.maximum(x, 0.0)
             return x / (1.0 + x)
-        return _aces_narkowicz(np.maximum(x, 0.0))
+        return _aces_narkowicz(x)
 
     def encode(self, radiance) -> np.ndarray:
         """Encoded display values in [0, 1] (sRGB transfer function) of ``radiance``."""
@@ -216,7 +247,7 @@ class DisplayImage:
             if "xyz" in out or "lab" in out:
                 # colour.RGB_to_XYZ(d, sRGB) without chromatic adaptation is this product
                 # with colour-science's sRGB matrix; written out, it is 4× faster.
-                xyz = d @ _MATRIX_SRGB_TO_XYZ.T
+                xyz = d @ _ROWS_SRGB_TO_XYZ
                 if "xyz" in out:
                     out["xyz"][block] = xyz
                 if "lab" in out:
@@ -225,9 +256,9 @@ class DisplayImage:
                 # colour.RGB_to_ICtCp(BT.2020 RGB in cd/m², method="ITU-R BT.2100-2 PQ") is
                 # matrix → PQ (colour's ST 2084 inverse EOTF, 10000 cd/m² peak) → matrix; its matrix
                 # products run through einsum, here through BLAS (2× faster; equal to rounding).
-                lms = d @ (_MATRIX_709_TO_ICTCP_LMS.T * self.model.paper_white)
+                lms = d @ (_ROWS_709_TO_ICTCP_LMS * self.model.paper_white)
                 lms_p = colour.models.eotf_inverse_ST2084(lms, 10000)
-                out["ictcp"][block] = lms_p @ _MATRIX_ICTCP_LMS_P_TO_ICTCP.T
+                out["ictcp"][block] = lms_p @ _ROWS_ICTCP_LMS_P_TO_ICTCP
 
         # colour-science's scale is process-wide: set once here, read by every worker thread.
         with colour.domain_range_scale("reference"):

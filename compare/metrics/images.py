@@ -126,15 +126,15 @@ class Pair:
                     term = sq / (shifted * shifted)
                 else:
                     term = ad / (x + r + epsilon)
-                per_pixel = term.sum(axis=1)
+                per_pixel = _display.channel_mean(term)
                 sums[i] = per_pixel.sum()
-                maps[k][b] = per_pixel / 3.0
+                maps[k][b] = per_pixel
             if "energy" in names:
                 sums[-2], sums[-1] = (r @ _display.LUMINANCE_WEIGHTS).sum(), (x @ _display.LUMINANCE_WEIGHTS).sum()
             return sums
 
         total = np.sum(_parallel.for_blocks(block, n), axis=0)
-        out: dict = {k: (float(total[i]) / (3 * n), maps[k].reshape(shape[:-1])) for i, k in enumerate(images)}
+        out: dict = {k: (float(total[i]) / n, maps[k].reshape(shape[:-1])) for i, k in enumerate(images)}
         if "energy" in names:
             out["energy"] = (float(total[-2]), float(total[-1]))
         return out

@@ -59,7 +59,7 @@ from . import _parallel
 from . import images as _images
 from ._checks import ImageValueError, check_channels, check_choice, check_passes, check_values
 from ._resampling import Resampling
-from .display import LUMINANCE_WEIGHTS
+from .display import LUMINANCE_WEIGHTS, channel_mean
 from .registry import METRICS, metric_spec
 from .results import MetricResult, _freeze
 
@@ -213,7 +213,7 @@ def _sweep(ref_passes: np.ndarray, test: np.ndarray, test_passes: bool, weights:
                 out["linear"][name] = e @ (2.0 * d)
                 out["quadratic"][name] = gram(e, e, None)
                 out["quadratic"][name + ".v"] = out["quadratic"][name]
-                maps[name][b] = sq.reshape(nb, 3).mean(axis=1)
+                maps[name][b] = channel_mean(sq.reshape(nb, 3))
                 continue
             h, h1, h2 = hw
             out["point"][name] = float(d2 @ h)
@@ -222,7 +222,7 @@ def _sweep(ref_passes: np.ndarray, test: np.ndarray, test_passes: bool, weights:
             q_ee = gram(e, e, h)
             out["quadratic"][name + ".v"] = q_ee
             out["quadratic"][name] = q_ee + gram(e, dr, 2.0 * d * h1) + gram(dr, dr, d2 * h2)
-            maps[name][b] = (sq * h).reshape(nb, 3).mean(axis=1)
+            maps[name][b] = channel_mean((sq * h).reshape(nb, 3))
         # MAE and SMAPE: |d| is not smooth at 0, so every replicate's Σ|d'| is exact.
         ad = np.abs(d)
         g = 1 / (x + r + eps)
@@ -232,8 +232,8 @@ def _sweep(ref_passes: np.ndarray, test: np.ndarray, test_passes: bool, weights:
         # SMAPE's denominator moves with the means too (first order): −|d| g² (δx + δr).
         moved = (e + 2.0 * dr) if test_passes else dr
         out["linear"]["smape"] = moved @ (-ad * g * g)
-        maps["mae"][b] = ad.reshape(nb, 3).mean(axis=1)
-        maps["smape"][b] = (ad * g).reshape(nb, 3).mean(axis=1)
+        maps["mae"][b] = channel_mean(ad.reshape(nb, 3))
+        maps["smape"][b] = channel_mean((ad * g).reshape(nb, 3))
         # Sums over the block's pixels are added up over blocks in float64.
         for kind in ("linear", "quadratic"):
             out[kind] = {k: np.asarray(v, dtype=np.float64) for k, v in out[kind].items()}

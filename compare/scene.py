@@ -48,6 +48,10 @@ IDENT_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_-]*$")
 SHAPES = ("sphere", "rectangle", "cube", "disk", "mesh")
 MODELS = ("blinn-phong", "phong")
 LIGHT_TYPES = ("point", "spot", "directional", "ambient", "area")
+#: Largest magnitude of a vector component (positions, directions, scales) or of a colour (intensity,
+#: radiance): both renderers work in 32-bit floats, where the squared distance of two points 1e19 apart
+#: already overflows, and an intensity of 1e38 is infinite.
+COORDINATE_LIMIT = 1e15
 
 
 # --------------------------------------------------------------------------- dataclasses
@@ -467,6 +471,11 @@ class _Table:
         out = [_check_number(self.c, _join(p, i), x) for i, x in enumerate(v)]
         if any(x is None for x in out):
             return None
+        for i, x in enumerate(out):
+            if abs(x) > COORDINATE_LIMIT:
+                self.c.error(_join(p, i), f"{x:g} is too large: the renderers work in 32-bit floats; "
+                                          f"keep vector components within ±{COORDINATE_LIMIT:g}")
+                return None
         if nonzero and math.hypot(*out) <= 1e-12:
             self.c.error(p, f"{list(out)} has zero length; expected a direction")
             return None
@@ -497,6 +506,10 @@ class _Table:
                 return None
             if hi is not None and y > hi:
                 self.c.error(pp, f"{what} {y} is above {hi}")
+                return None
+            if y > COORDINATE_LIMIT:
+                self.c.error(pp, f"{what} {y:g} is too large: the renderers work in 32-bit floats; "
+                                 f"keep it within {COORDINATE_LIMIT:g}")
                 return None
             out.append(y)
         return tuple(out)
@@ -651,6 +664,10 @@ def _read_transform(c: _Checker, data: Any, path: str) -> np.ndarray | None:
         c.error(spath, f"expected a number or an array of 3 numbers, found {_describe(s_raw)}")
     if scale is not None and any(abs(s) < 1e-12 for s in scale):
         c.error(spath, f"scale {list(scale)} is degenerate (a zero factor flattens the object)")
+        scale = None
+    if scale is not None and any(abs(s) > COORDINATE_LIMIT for s in scale):
+        c.error(spath, f"scale {list(scale)} is too large: the renderers work in 32-bit floats; "
+                       f"keep each factor within ±{COORDINATE_LIMIT:g}")
         scale = None
     t.finish()
     if translate is None or rotations is None or scale is None:

@@ -67,6 +67,8 @@ MALFORMED = [
     ("camera.resolution", [32], "camera.resolution", "width, height"),
     ("camera.fov_axis", "z", "camera.fov_axis", "one of"),
     ("camera.origin", [0.0, math.nan, 1.0], "camera.origin[1]", "finite"),
+    ("camera.origin", [1e300, 0.0, 1.0], "camera.origin[0]", "32-bit floats"),
+    ("lights[0].position", [0.0, -2e16, 1.0], "lights[0].position[1]", "too large"),
     ("camera.zoom", 2.0, "camera.zoom", "unknown key"),
     ("materials.white.k_diffuse", -0.1, "materials.white.k_diffuse", "range"),
     ("materials.white.color_diffuse", [1.2, 0.5, 0.5], "materials.white.color_diffuse[0]", "above 1"),
@@ -83,6 +85,7 @@ MALFORMED = [
     ("objects[0].transform.scale", 0.0, "objects[0].transform.scale", "degenerate"),
     ("objects[0].transform.scale", [1.0, 0.0, 1.0], "objects[0].transform.scale", "degenerate"),
     ("objects[0].transform.scale", [1.0, 2.0], "objects[0].transform.scale", "3 numbers"),
+    ("objects[0].transform.scale", -1e300, "objects[0].transform.scale", "32-bit floats"),
     ("objects[0].transform.rotate", [{"axis": [0.0, 0.0, 0.0], "angle": 10.0}], "objects[0].transform.rotate[0].axis", "zero length"),
     ("objects[0].transform.rotate", [{"axis": [0.0, 1.0, 0.0]}], "objects[0].transform.rotate[0].angle", "missing"),
     ("objects[0].transform.shear", 1.0, "objects[0].transform.shear", "unknown key"),
@@ -90,6 +93,7 @@ MALFORMED = [
     ("objects[1].name", "ball", "objects[1].name", "duplicate"),
     ("objects[1].shape", "mesh", "objects[1].file", "missing"),
     ("lights[0].intensity", -1.0, "lights[0].intensity", "negative"),
+    ("lights[0].intensity", 1e39, "lights[0].intensity", "32-bit floats"),
     ("lights[0].intensity", [1.0, math.nan, 1.0], "lights[0].intensity[1]", "finite"),
     ("lights[0].type", "laser", "lights[0].type", "one of"),
     ("lights[0].position", DELETE, "lights[0].position", "missing"),
@@ -246,6 +250,7 @@ def _paths(d, prefix=()):
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
+@pytest.mark.filterwarnings("error::RuntimeWarning")  # validation never computes with overflowing values
 def test_random_mutations_raise_only_scene_errors(data):
     d = base_scene()
     for _ in range(data.draw(st.integers(1, 3))):

@@ -11,6 +11,14 @@ decomposition" is HDR-FLIP alone + ``compute_all`` of the 12 other metrics +
 ``decompose``: the work of ``compute_all`` of all 13 and ``decompose``, with
 FLIP timed once.  The metric threads (``LIGHTGAP_THREADS``, default: the CPUs
 available) are printed; FLIP runs its own OpenMP threads in every case.
+
+Why two scenes: HDR-FLIP runs one LDR-FLIP evaluation per exposure, and the
+number of exposures N follows the reference's dynamic range (7 with the light
+source in view, 5 without).  LDR-FLIP alone is one more evaluation, so the
+target (all 13 + decomposition ≤ 1.5 × HDR-FLIP) leaves everything else
+0.5·N − 1 FLIP evaluations: 2.5 at N = 7, 1.5 at N = 5 (and 1 at N = 4).
+Each scene's summary prints what everything else used, in FLIP evaluations
+(HDR-FLIP's time / N).
 """
 
 from __future__ import annotations
@@ -176,9 +184,13 @@ def run_case(args, emitter: bool) -> str:
               f"{cpu[label]:7.3f} {cpu[label] / base_cpu:7.2f}")
     print()
     key = "= all 13 metrics + decomposition"
-    return (f"{flip.parameters['num_exposures']} HDR-FLIP exposures (emitter {'' if emitter else 'not '}in view): "
+    n = flip.parameters["num_exposures"]
+    evaluation = base_wall / n  # one FLIP evaluation, as HDR-FLIP runs it per exposure
+    rest = wall[key] - base_wall - evaluation  # all but HDR-FLIP and LDR-FLIP's own evaluation
+    return (f"{n} HDR-FLIP exposures (emitter {'' if emitter else 'not '}in view): "
             f"all 13 metrics + decomposition = {wall[key] / base_wall:.2f}x HDR-FLIP wall, "
-            f"{cpu[key] / base_cpu:.2f}x CPU (target <= 1.5x)")
+            f"{cpu[key] / base_cpu:.2f}x CPU (target <= 1.5x); all but the FLIP evaluations took "
+            f"{rest / evaluation:.2f} of them, of the {0.5 * n - 1:g} the target leaves")
 
 
 if __name__ == "__main__":

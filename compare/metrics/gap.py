@@ -389,7 +389,8 @@ def _reduce(stacks, originals, L, Lv, rho, labels, n_labels, epsilon, full_cross
     # (7, n) × (n, 8) product ran 2× faster on two threads through np.dot, not at all through matmul.
     mean_g = np.empty((n_pix, 3))
     standard_error = np.empty((n_pix, 3))
-    images = {n: np.empty((n_pix, 3), dtype=dtype) for n in names}
+    images_all = np.empty((len(names), n_pix, 3), dtype=dtype)  # written in place by the blocks
+    images = dict(zip(names, images_all))
 
     def block(b: slice) -> dict:
         nb = b.stop - b.start
@@ -415,10 +416,11 @@ def _reduce(stacks, originals, L, Lv, rho, labels, n_labels, epsilon, full_cross
         for s, (name, passes) in enumerate(stacks):
             x = np.asarray(passes[:, b], dtype=dtype).reshape(P, -1)
             np.dot(uniform, x, out=means[s])
-            # NaN/±inf in any pass make the mean non-finite.
-            if not np.isfinite(means[s]).all() or x.min() < 0:
+            if x.min() < 0:
                 raise _BadPasses(name)
             np.subtract(x, means[s], out=dev[s])
+        if not np.isfinite(means).all():  # NaN/±inf in any pass make its stack's mean non-finite
+            raise _BadPasses(stacks[int(np.argmin(np.isfinite(means).all(axis=1)))][0])
         out: dict = {}
         # Per-pass sums as Σ a·m (the same for every pass) + Σ a·δ_p: the part that differs between
         # passes, which the intervals are made of, is summed apart from the large common part.
@@ -437,7 +439,7 @@ def _reduce(stacks, originals, L, Lv, rho, labels, n_labels, epsilon, full_cross
                         else np.vecdot(dev, w_dg[None]))
         m = means.reshape(S, nb, 3)
         l_b, lv_b = L[b].astype(dtype), Lv[b].astype(dtype)
-        matrix = np.empty((len(names), nb, 3), dtype=dtype)
+        matrix = images_all[:, b]  # (components, nb, 3): each row one component's block
         comps = dict(zip(names, matrix))
         np.subtract(g, l_b, out=comps["gap.total"])
         np.subtract(lv_b, l_b, out=comps["gap.shadowing"])
@@ -446,9 +448,7 @@ def _reduce(stacks, originals, L, Lv, rho, labels, n_labels, epsilon, full_cross
         if K:
             np.subtract(m[3:], m[2:-1], out=matrix[4:3 + K])  # gap.bounce.k+2 = G_{k+2} − G_{k+1}
             np.subtract(g, m[1 + K], out=comps["gap.bounces_beyond"])
-        for n in names:
-            images[n][b] = comps[n]
-        matrix = matrix.reshape(len(names), -1)
+        matrix = matrix.reshape(len(names), -1)  # a view: each block of a row is contiguous
         out["point"] = np.dot(matrix, wt)
         out["linear_g"] = np.dot(matrix, w_dg.T)
         # The deterministic images' sums in float64 (no mean/deviation split to keep them accurate).

@@ -409,8 +409,8 @@ def _reduce(stacks, originals, L, Lv, rho, labels, n_labels, epsilon, full_cross
                 return np.repeat(rows.sum(axis=1, keepdims=True, dtype=np.float64), 2, axis=1)
             return np.dot(rows, onehot.astype(rows.dtype, copy=False)).astype(np.float64, copy=False)
 
-        # Every stack's means (S, 3 nb) and deviations δ (S, P, 3 nb) side by side: the sums below are
-        # then one numpy call for all stacks (few calls, each long: the threads rarely wait on the GIL).
+        # Every stack's means (S, 3 nb) and deviations δ (S, P, 3 nb) side by side: each sum below is
+        # then one numpy call for all stacks (fewer, longer calls: measured faster on two threads).
         means = np.empty((S, 3 * nb), dtype=dtype)
         dev = np.empty((S, P, 3 * nb), dtype=dtype)
         for s, (name, passes) in enumerate(stacks):
@@ -451,7 +451,7 @@ def _reduce(stacks, originals, L, Lv, rho, labels, n_labels, epsilon, full_cross
         matrix = matrix.reshape(len(names), -1)  # a view: each block of a row is contiguous
         out["point"] = np.dot(matrix, wt)
         out["linear_g"] = np.dot(matrix, w_dg.T)
-        # The deterministic images' sums in float64 (no mean/deviation split to keep them accurate).
+        # The deterministic images' sums, taken in float64 (they have no mean and deviation to split).
         out["luminance_local"] = per_label(np.stack([L[b] @ LUMINANCE_WEIGHTS, Lv[b] @ LUMINANCE_WEIGHTS]))
         if rho is not None:
             r = rho[b].astype(dtype)
@@ -467,8 +467,7 @@ def _reduce(stacks, originals, L, Lv, rho, labels, n_labels, epsilon, full_cross
             out["rho_l"] = np.einsum("nc,nc->c", r64, L[b])
             out["rho_labels"] = per_label(np.ascontiguousarray(r64.T)).T
         # Sums over the block's pixels are added up over blocks in float64.
-        return {k: ([np.asarray(a, dtype=np.float64) for a in v] if isinstance(v, list)
-                    else np.asarray(v, dtype=np.float64)) for k, v in out.items()}
+        return {k: np.asarray(v, dtype=np.float64) for k, v in out.items()}
 
     try:
         parts = _parallel.for_blocks(block, n_pix, _BLOCK_PIXELS)

@@ -436,7 +436,7 @@ def _reduce(stacks, originals, L, Lv, rho, labels, n_labels, epsilon, full_cross
         flat = dev.reshape(S * P, -1)
         out["linear_t"] = np.dot(flat, wt).reshape(S, P)
         out["cross"] = (np.dot(flat, w_dg.T).reshape(S, P, P) if full_cross
-                        else np.vecdot(dev, w_dg[None]))
+                        else np.einsum("spn,pn->sp", dev, w_dg))  # (np.vecdot holds the GIL)
         m = means.reshape(S, nb, 3)
         l_b, lv_b = L[b].astype(dtype), Lv[b].astype(dtype)
         matrix = images_all[:, b]  # (components, nb, 3): each row one component's block

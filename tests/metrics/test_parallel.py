@@ -75,7 +75,7 @@ def test_an_idle_worker_helps_with_the_nested_work_of_another(monkeypatch):
     monkeypatch.setenv(_parallel.THREADS_VARIABLE, "2")
 
     def long_task():
-        return _parallel.for_blocks(lambda b: (time.sleep(0.005), (threading.get_ident(), b.start))[1], 40, 2)
+        return _parallel.for_blocks(lambda b: (time.sleep(0.01), (threading.get_ident(), b.start))[1], 40, 2)
 
     blocks, _ = _within(20, lambda: _parallel.run([long_task, lambda: None]))
     assert [start for _, start in blocks] == list(range(0, 40, 2))

@@ -64,7 +64,7 @@ from .display import LUMINANCE_WEIGHTS, luminance
 from .images import DEFAULT_EPSILON
 from .results import Estimate, _freeze, _plain
 
-#: Pixels per block of the decomposition's sweep: with 8 passes, 8192 pixels are 1.5 MiB of float64 per stack.
+#: Pixels per block of the decomposition's sweep: with 8 float32 passes, 8192 pixels are 768 KiB per stack.
 _BLOCK_PIXELS = 8192
 
 #: Names of the additive components, in report order.

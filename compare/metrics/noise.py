@@ -185,14 +185,14 @@ def _sweep(ref_passes: np.ndarray, test: np.ndarray, test_passes: bool, weights:
         # Per-pass sums of Y as Σ Y(mean) (float64, common to every pass) + Σ Y(δ_p): the part that
         # differs between passes, which the intervals are made of, is summed apart from the common part.
         lum = np.empty((P, 2))
-        lum[:, 0] = float(np.asarray(r, dtype=np.float64).reshape(nb, 3) @ LUMINANCE_WEIGHTS @ np.ones(nb)) \
+        lum[:, 0] = float((np.asarray(r, dtype=np.float64).reshape(nb, 3) @ LUMINANCE_WEIGHTS).sum()) \
             + (dr.reshape(P, nb, 3) @ lum_w).sum(axis=1, dtype=np.float64)
         if test_passes:
             x2 = np.asarray(tests[:, b], dtype=dtype).reshape(P, -1)
             x = uniform @ x2
             dx = x2 - x
             e = dx - dr
-            lum[:, 1] = float(np.asarray(x, dtype=np.float64).reshape(nb, 3) @ LUMINANCE_WEIGHTS @ np.ones(nb)) \
+            lum[:, 1] = float((np.asarray(x, dtype=np.float64).reshape(nb, 3) @ LUMINANCE_WEIGHTS).sum()) \
                 + (dx.reshape(P, nb, 3) @ lum_w).sum(axis=1, dtype=np.float64)
         else:
             x = np.asarray(tests[b], dtype=dtype).ravel()

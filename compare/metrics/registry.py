@@ -203,8 +203,8 @@ def compute_on_pair(pair: _images.Pair, specs: Iterable[MetricSpec], options: Ma
     if any(_images.DISPLAY_LAYERS.get(s.name) for s in specs):
         pair.display(model, ["display_linear"])  # the tone-mapped images, shared by every display layer
     # FLIP runs alone, on its own OpenMP threads; the others run side by side on the metric
-    # threads (each one serially inside its task, its display layers converted there): the
-    # linear metrics as one task (they share one sweep of the pair), SSIM, ΔE 2000, ΔE ITP.
+    # threads, each task converting its display layers (nested work shared with idle workers):
+    # the linear metrics as one task (they share one sweep of the pair), SSIM, ΔE 2000, ΔE ITP.
     flips = [s for s in specs if s.name.startswith("flip_")]
     linear = [s for s in specs if s.domain == "linear"]
     others = [s for s in specs if s not in flips and s not in linear]

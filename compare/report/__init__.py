@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 from ..exr import write_bytes_atomic, write_text_atomic
-from ..pipeline import GAP_COMPONENTS, KEY_METRICS, SceneResult, layer_order
+from ..pipeline import GAP_COMPONENTS, KEY_METRICS, METRIC_MAP_RANGES, SceneResult, layer_order
 from .charts import _fmt, _pct, convergence_plot, gap_chart, line_plot
 from .pictures import (_PALETTE, TONE_MAPPERS, _colour_tables, data_script, display_ranges, encode_png,
                        layer_picture, script_json, viewer_data)
@@ -204,7 +204,7 @@ def write_scene_page(out: Path, name: str, items: Sequence[tuple[Any, SceneResul
         plots=[Markup(s) for s in sweep_plots(points)], failures=list(failures), meta=meta,
         settings=settings or {}, metric_titles=METRIC_TITLES, metric_help=METRIC_HELP, gap_components=("gap.total",) + GAP_COMPONENTS,
         markup=Markup, css=_inline_static("report.css"), js=_inline_static("viewer.js"),
-        key_metrics=KEY_METRICS,
+        key_metrics=KEY_METRICS, metric_map_ranges=METRIC_MAP_RANGES,
     )
     path = folder / "index.html"
     write_text_atomic(path, page)

@@ -17,6 +17,7 @@ comparisons mask or bound:
 from __future__ import annotations
 
 import copy
+import math
 
 import numpy as np
 import pytest
@@ -24,6 +25,7 @@ import pytest
 from compare.local import LocalRenderer, render_local_set
 from compare.local.arrays import NumPy
 from compare.local.cameras import film_samples
+from compare.scene import SpotLight
 
 from .helpers import load, mitsuba_render
 from .test_alignment import _near_plane_offset, three_objects
@@ -148,9 +150,41 @@ def test_scalar_frames_equal_the_jit_frames(jit, name):
         assert phong.specular.max() > 0.0  # the floor's underside, lit through its flipped normal
 
 
+#: float32 machine epsilon (2⁻²³).
+EPS32 = float(np.finfo(np.float32).eps)
+
+#: How far one path's dot product of unit vectors may round, in ε: the three-term sum itself γ₃ ≈ 1.5ε
+#: (FMA or not), and each of the two unit vectors it takes (v/√(v·v): the sum, the square root and the
+#: division) ≈ 1.5ε more; the difference of the two paths is at most twice that, ≈ 9ε, taken as 10ε.
+K_DOT = 10.0
+
+
+def shade_tolerance(scene, layer: str) -> float:
+    """The largest difference of the two paths' fragments, per unit of the layer's peak value.
+
+    A term is a product of dot products c of unit vectors (each rounds by ≤ K_DOT·ε, above) and of
+    functions of them; its absolute error is the sum of each factor's derivative times K_DOT·ε:
+
+    * the diffuse term's l·n and the light's geometry: derivative 1 (of the term at its peak);
+    * the specular lobe (c)ⁿ, c = n·h or r·v: n·cⁿ⁻¹ ≤ n, so n·K_DOT·ε at most (the largest exponent);
+    * a spot's ramp (cutoff − acos c)/(cutoff − beam): 1/(sin θ·(cutoff − beam)) with θ ≥ beam.
+
+    Ambient, emission and ρ_a involve no dot product (a factor 1 covers them).
+    """
+    condition = 1.0
+    for light in scene.lights:
+        if isinstance(light, SpotLight) and light.cutoff_angle > light.beam_width:
+            beam, cutoff = math.radians(light.beam_width), math.radians(light.cutoff_angle)
+            condition = max(condition, 1.0 + 1.0 / (math.sin(beam) * (cutoff - beam)))
+    if layer == "specular":
+        condition += max(m.exponent for m in scene.materials.values())
+    return K_DOT * EPS32 * condition
+
+
 def test_scalar_shade_fragments_equal_the_jit_ones(jit):
     """The same fragments (faces, barycentrics) through both paths: no rays involved, so only the
-    arithmetic's rounding differs (1e-5 relative, 1e-6 of the maximum)."""
+    arithmetic's rounding differs, bounded by :func:`shade_tolerance` times the layer's largest value
+    over the 4000 fragments (which stands in for the peak of each term: every light's highlight is hit)."""
     d, _ = case("spot")
     d["lights"] += [{"type": "point", "position": [1.0, 3.0, 1.0], "intensity": 12.0},
                     {"type": "directional", "direction": [-0.6, -1.0, -0.3], "irradiance": 1.5}]
@@ -167,8 +201,9 @@ def test_scalar_shade_fragments_equal_the_jit_ones(jit):
             tb = b.shade_fragments(faces, lam, shading=shading, units=units)
             for k, v in ta.items():
                 assert tb[k].shape == v.shape and tb[k].dtype == np.float32
-                np.testing.assert_allclose(tb[k], v, rtol=1e-5, atol=1e-6 * max(float(np.abs(v).max()), 1e-12),
-                                           err_msg=f"{shading} {units} {k}")
+                atol = shade_tolerance(scene, k) * max(float(np.abs(v).max()), 1e-30)
+                np.testing.assert_allclose(tb[k], v, rtol=0.0, atol=atol,
+                                           err_msg=f"{shading} {units} {k} (atol {atol:.3g})")
             assert ta["specular"].max() > 0.0
 
 

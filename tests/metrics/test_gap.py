@@ -323,3 +323,107 @@ def test_float32_passes_are_reduced_to_the_float64_results_within_rounding(sims)
                                                                        rel=1e-2, abs=1e-7), a.name
         np.testing.assert_allclose(b.image, a.image, rtol=1e-5, atol=1e-6)
     assert d32.relmse == pytest.approx(d64.relmse, rel=1e-4)
+
+
+# --------------------------------------------------------------------------- against noise.py
+
+U64 = float(np.finfo(np.float64).eps) / 2.0
+
+
+def _gamma(n: int) -> float:
+    """γ_n = n·u/(1 − n·u): the relative rounding bound of a float64 sum of n terms, in any order."""
+    return n * U64 / (1.0 - n * U64)
+
+
+def test_relmse_and_shares_equal_the_noise_modules_independent_estimates(sims):
+    """The decomposition's noise-corrected relMSE is the one :mod:`compare.metrics.noise` computes for L
+    against the global passes, and every share is its component's noise-corrected Σ w c T over it, with
+    Var(Ḡ) = s² from :func:`noise.mean_and_standard_error` (std with ddof = 1, over √P) and w = 1/(Ḡ² + ε).
+
+    Both sides sum the same 3N float64 terms (in other orders, after a few float64 products each), so they
+    agree within 2·γ_{3N+8} times the magnitude of the terms summed, over the result (Higham §4.2);
+    a wrong noise correction (Var(Ḡ) over P² instead of P(P − 1): 1/P of it, here ~1e-4 of the relMSE) is
+    far outside."""
+    from compare.metrics.images import DEFAULT_EPSILON
+
+    scene = sims.sphere_above_plane(size=32, passes=8, sigma=0.2)
+    scene.pop("shadow")
+    L, Lv, Gp, Dp = scene["local"], scene["local_shadowed"], scene["global_passes"], scene["direct_passes"]
+    d = metrics.decompose(**scene)
+    G, s = metrics.mean_and_standard_error(Gp)
+    n = G.size
+    tol = 2.0 * _gamma(n + 8)
+    np.testing.assert_allclose(d.reference, G, rtol=tol)
+    np.testing.assert_allclose(d.reference_standard_error, s, rtol=tol)
+
+    corrected = metrics.compute_all_with_noise(Gp, L, names=["relmse"])["relmse"].value
+    raw = metrics.compute_all_with_noise(Gp, L, names=["relmse"], noise_corrected=False)["relmse"].value
+    magnitude = raw + abs(raw - corrected)  # Σ w T² and Σ w s² over n: the terms the relMSE adds
+    assert abs(d.relmse - corrected) <= tol * magnitude, (d.relmse, corrected, tol * magnitude)
+    assert raw - corrected > 1e3 * tol * magnitude  # the correction itself is far above the rounding
+
+    w = 1.0 / (G * G + DEFAULT_EPSILON)
+    T, bias = G - L, float(np.sum(w * s * s))
+    D = Dp.mean(axis=0)
+    for c, image, alpha in ((d.total, T, 1.0), (d.shadowing, Lv - L, 0.0), (d.light_shape, D - Lv, 0.0),
+                            (d.indirect, G - D, 1.0)):
+        expected = (float(np.sum(w * image * T)) - alpha * bias) / n / corrected
+        terms = (float(np.sum(w * np.abs(image * T))) + alpha * bias) / n / corrected + abs(expected) * magnitude / corrected
+        assert abs(c.relmse_share - expected) <= tol * terms, (c.name, c.relmse_share, expected, tol * terms)
+    assert d.total.relmse_share == 1.0 or abs(d.total.relmse_share - 1.0) <= tol * (1 + magnitude / corrected)
+
+
+def _share_coverage(trials: int, seed: int) -> dict[str, float]:
+    """Fraction of ``trials`` simulations whose 95 % share interval holds the true share, per component.
+
+    The sphere above a plane with a soft shadow (D = Lv + 0.3 (L − Lv): light reaches into the
+    shadow) and 5 % interreflection; the true shares are Σ w c T / Σ w T² of the noise-free images,
+    w = 1/(G² + ε) at the true G; every trial draws 8 new passes of D and G (10 % noise per pass).
+    """
+    from compare.metrics.images import DEFAULT_EPSILON
+
+    base = sims_module().sphere_above_plane(size=16, passes=8)
+    L, Lv, shadow = base["local"], base["local_shadowed"], base["shadow"]
+    D = Lv + 0.3 * (L - Lv)
+    G = D + 0.05 * L + np.where(shadow[..., None], 0.02, 0.0)
+    w, T = 1.0 / (G * G + DEFAULT_EPSILON), G - L
+    truth = {name: float(np.sum(w * c * T) / np.sum(w * T * T))
+             for name, c in (("gap.shadowing", Lv - L), ("gap.light_shape", D - Lv), ("gap.indirect", G - D))}
+    assert min(abs(v) for v in truth.values()) > 0.05  # no share is 0: the intervals' linear part dominates
+    rng = np.random.default_rng(seed)
+    hits = dict.fromkeys(truth, 0)
+    noisy = sims_module().noisy_passes
+    for _ in range(trials):
+        d = metrics.decompose(local=L, local_shadowed=Lv, direct_passes=np.abs(noisy(D, 0.1, 8, rng)),
+                              global_passes=np.abs(noisy(G, 0.1, 8, rng)))
+        for c in (d.shadowing, d.light_shape, d.indirect):
+            interval = c.relmse_share_interval
+            hits[c.name] += interval.ci_low <= truth[c.name] <= interval.ci_high
+    return {name: h / trials for name, h in hits.items()}
+
+
+def sims_module():
+    from . import conftest
+
+    return conftest
+
+
+def test_share_intervals_cover_the_true_shares_at_their_confidence():
+    """Two-sided coverage of the 95 % share intervals over 600 seeded simulations.
+
+    The jackknife-t interval (w held at Ḡ) is approximate: its coverage is taken to lie in [0.93, 0.97].
+    Over 600 trials the observed rate then lies within ±3 binomial standard deviations of that
+    (√(0.93·0.07/600) = 1.0 %, √(0.97·0.03/600) = 0.7 %): [0.90, 0.99].  An interval twice too narrow
+    covers ~72 %, one twice too wide ~99.8 % (Student's t, 7 degrees of freedom)."""
+    coverage = _share_coverage(600, seed=1)
+    for name, rate in coverage.items():
+        assert 0.90 <= rate <= 0.99, (name, rate)
+
+
+@pytest.mark.slow
+def test_share_intervals_cover_the_true_shares_at_their_confidence_closely():
+    """As above with 6000 trials: the rate within ±3 sd (0.32 %, 0.24 %) of [0.935, 0.965], i.e. [0.925, 0.972];
+    an interval 1.5× too wide (99.1 %) fails here."""
+    coverage = _share_coverage(6000, seed=2)
+    for name, rate in coverage.items():
+        assert 0.925 <= rate <= 0.972, (name, rate)

@@ -70,11 +70,12 @@ import time
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Sequence, TextIO
+from typing import Any, Callable, Mapping, Sequence, TextIO
 
 from . import __version__
 from .errors import SceneError, SceneIssue
 from .exr import atomic_file, read_exr, remove_stale_temporaries, write_exr, write_text_atomic
+from .workers import WorkerInitError, WorkerPool
 from .pipeline import (KEY_METRICS, PipelineError, RenderOptions, SceneResult, load_backend, render_scene,
                        to_json)
 
@@ -215,6 +216,9 @@ class Entry:
         The sweep point: key paths and the values they take.
     key : str
         Cache key (see the module notes); empty for an invalid entry.
+    digest : str
+        ``scene.digest`` of the point when it was planned (a worker that finds
+        the file changed computes the key of what it rendered).
     error : str or None
         Why this entry cannot be rendered (invalid file or sweep point).
     """
@@ -227,6 +231,7 @@ class Entry:
     key: str = ""
     error: str | None = None
     description: str = ""
+    digest: str = ""
 
     @property
     def id(self) -> str:
@@ -375,7 +380,7 @@ def plan(files: Sequence[str | Path], options: RenderOptions, *, sweeps: Sequenc
             # it is a function of the point's scene and the options, which the key covers
             entries.append(Entry(base.name, source, label, stem, assignments,
                                  key=cache_key(scene, options, label, variant, backend),
-                                 description=base.description))
+                                 description=base.description, digest=scene.digest))
     return entries
 
 
@@ -514,29 +519,28 @@ class _Worker:
         except Exception as e:  # noqa: BLE001 - one failing scene must not stop the others
             log.debug("%s failed", entry.id, exc_info=True)
             return "failed", 0.0, f"{type(e).__name__}: {e}"
-        # the key of what was rendered: the file may have changed since the batch was planned
-        key = cache_key(scene, self.options, entry.label, versions.get("variant", self.options.variant),
-                        self.backend.name)
-        write_result(self.out, dataclasses.replace(entry, key=key), result)
+        # the key of what was rendered: the planned one, unless the file changed since the batch was planned
+        key = entry.key if scene.digest == entry.digest else cache_key(
+            scene, self.options, entry.label, versions.get("variant", self.options.variant), self.backend.name)
+        try:
+            write_result(self.out, dataclasses.replace(entry, key=key), result)
+        except OSError as e:
+            return "failed", result.render_seconds, f"cannot write its results: {e}"
         return "rendered", result.render_seconds, ""
 
 
-_POOL_WORKER: _Worker | None = None
-
-
-def _pool_init(backend_spec, options, out, threads) -> None:
-    global _POOL_WORKER  # noqa: PLW0603 - one worker object per pool process
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and terminates the pool
+def _worker_init(backend_spec: str | None, options: RenderOptions, out: str, threads: int) -> _Worker:
+    """Set up a worker process of the batch (see :mod:`compare.workers`): its backend, activated once."""
     # --jobs processes share the CPUs: each measures with its share of them (compare.metrics._parallel).
     os.environ.setdefault("LIGHTGAP_THREADS", str(threads))
-    _POOL_WORKER = _Worker(backend_spec, options, Path(out))
-    _POOL_WORKER.activate()
+    worker = _Worker(backend_spec, options, Path(out))
+    worker.activate()
+    return worker
 
 
-def _pool_render(entry: Entry) -> tuple[str, str, float, str]:
-    assert _POOL_WORKER is not None
-    status, seconds, reason = _POOL_WORKER.render(entry)
-    return entry.id, status, seconds, reason
+def _worker_render(worker: _Worker, entry: Entry) -> tuple[str, float, str]:
+    """Render and write one entry in a worker process: (status, seconds, reason)."""
+    return worker.render(entry)
 
 
 class _Progress:
@@ -662,50 +666,26 @@ def run_batch(files: Sequence[str | Path], *, out: str | Path = DEFAULT_OUT, opt
         if stale:
             log.info("removed %d temporary file(s) left by an interrupted run", len(stale))
         t = time.perf_counter()
-        worker = _Worker(backend, options, out)
-        versions = worker.activate()
+        parent = _Worker(backend, options, out)  # the variant and versions that the cache keys name
+        versions = parent.activate()
         summary.phases["activate"] = time.perf_counter() - t
-        t = time.perf_counter()
-        entries = plan(files, options, sweeps=sweeps, variant=versions.get("variant", options.variant),
-                       backend=worker.backend.name)
-        summary.phases["plan"] = time.perf_counter() - t
-        if not entries:
-            log.warning("no scene files found%s", "" if files else f" in {DEFAULT_SCENES}/")
-        todo: list[Entry] = []
-        outcomes: dict[str, Outcome] = {}
-        for e in entries:
-            if e.error is not None:
-                outcomes[e.id] = Outcome(e, "failed", reason=e.error)
-            elif is_cached(out, e):
-                outcomes[e.id] = Outcome(e, "cached")
-            else:
-                todo.append(e)
-        log.info("%d scene point(s): %d to render, %d cached, %d invalid", len(entries), len(todo),
-                 sum(o.status == "cached" for o in outcomes.values()),
-                 sum(o.status == "failed" for o in outcomes.values()))
-        for o in outcomes.values():
-            if o.status == "failed":
-                log.error("invalid: %s", o.reason)
-        bar = _Progress(len(todo), stream, progress)
-        t_loop = time.perf_counter()
+        from .metrics._parallel import thread_count
+
+        pool = WorkerPool(jobs, _worker_init, (backend, options, str(out), max(1, thread_count() // jobs)),
+                          _worker_render)
         try:
-            if jobs == 1 or len(todo) <= 1:
-                for e in todo:
-                    bar.starting(e)
-                    t = time.perf_counter()
-                    status, seconds, reason = worker.render(e)
-                    outcomes[e.id] = Outcome(e, status, seconds, time.perf_counter() - t, reason)
-                    bar.finished(e, status, seconds, reason)
-                    _after_entry(outcomes[e.id])
-                    _write_manifest(out, entries, outcomes, summary, t0, partial=True)
-            else:
-                _run_pool(todo, jobs, backend, options, out, outcomes, bar, entries, summary, t0)
-        except KeyboardInterrupt:
-            summary.interrupted = True
-            log.warning("interrupted: the finished scene points are kept; run again to resume")
+            pool.start(1)  # its set-up (imports, the Mitsuba variant) overlaps the planning
+            t = time.perf_counter()
+            entries = plan(files, options, sweeps=sweeps, variant=versions.get("variant", options.variant),
+                           backend=parent.backend.name)
+            summary.phases["plan"] = time.perf_counter() - t
+            todo, outcomes = _triage(out, entries, files)
+            t_loop = time.perf_counter()
+            _render_all(pool, todo, outcomes, stream, progress,
+                        lambda: _write_manifest(out, entries, outcomes, summary, t0, partial=True), summary)
+            summary.phases["render"] = time.perf_counter() - t_loop
         finally:
-            bar.close()
-        summary.phases["render"] = time.perf_counter() - t_loop
+            pool.close(now=summary.interrupted)
         summary.outcomes = [outcomes[e.id] for e in entries if e.id in outcomes]
         # the report and the tables of what is finished: quick, and written atomically
         t = time.perf_counter()
@@ -724,40 +704,65 @@ def run_batch(files: Sequence[str | Path], *, out: str | Path = DEFAULT_OUT, opt
     return summary
 
 
+def _triage(out: Path, entries: Sequence[Entry], files: Sequence[str | Path]) -> tuple[list[Entry], dict]:
+    """(entries to render, outcomes of the invalid and cached ones), logged."""
+    if not entries:
+        log.warning("no scene files found%s", "" if files else f" in {DEFAULT_SCENES}/")
+    todo: list[Entry] = []
+    outcomes: dict[str, Outcome] = {}
+    for e in entries:
+        if e.error is not None:
+            outcomes[e.id] = Outcome(e, "failed", reason=e.error)
+        elif is_cached(out, e):
+            outcomes[e.id] = Outcome(e, "cached")
+        else:
+            todo.append(e)
+    log.info("%d scene point(s): %d to render, %d cached, %d invalid", len(entries), len(todo),
+             sum(o.status == "cached" for o in outcomes.values()),
+             sum(o.status == "failed" for o in outcomes.values()))
+    for o in outcomes.values():
+        if o.status == "failed":
+            log.error("invalid: %s", o.reason)
+    return todo, outcomes
+
+
+def _render_all(pool: WorkerPool, todo: Sequence[Entry], outcomes: dict, stream, progress,
+                checkpoint: Callable[[], None], summary: BatchSummary) -> None:
+    """Render ``todo`` in the pool's workers; a point whose worker dies fails alone, with the reason."""
+    bar = _Progress(len(todo), stream, progress)
+    started: dict[str, float] = {}
+
+    def on_start(e: Entry) -> None:
+        started[e.id] = time.perf_counter()
+        bar.starting(e)
+
+    def finish(e: Entry, status: str, seconds: float, reason: str) -> None:
+        outcomes[e.id] = Outcome(e, status, seconds, time.perf_counter() - started.get(e.id, time.perf_counter()),
+                                 reason)
+        bar.finished(e, status, seconds, reason)
+        _after_entry(outcomes[e.id])
+        checkpoint()
+
+    def on_output(e: Entry, text: str) -> None:
+        for line in text.splitlines():
+            if line.strip():
+                log.info("%s: %s", e.stem, line)
+
+    try:
+        pool.run(todo, on_start=on_start, on_done=lambda e, r: finish(e, *r),
+                 on_crash=lambda e, reason: finish(e, "failed", 0.0, reason), on_output=on_output)
+    except WorkerInitError as e:
+        log.error("%s", e)
+    except KeyboardInterrupt:
+        summary.interrupted = True
+        log.warning("interrupted: the finished scene points are kept; run again to resume")
+    finally:
+        bar.close()
+
+
 def _after_entry(outcome: Outcome) -> None:
     if outcome.status == "failed":
         log.error("failed: %s: %s", outcome.entry.stem, outcome.reason)
-
-
-def _run_pool(todo, jobs, backend, options, out, outcomes, bar, entries, summary, t0) -> None:
-    import multiprocessing as mp
-
-    ctx = mp.get_context("spawn")
-    by_id = {e.id: e for e in todo}
-    from .metrics._parallel import thread_count
-
-    processes = min(jobs, len(todo))
-    threads = max(1, thread_count() // processes)
-    pool = ctx.Pool(processes=processes, initializer=_pool_init, initargs=(backend, options, str(out), threads))
-    try:
-        for e in todo[: min(jobs, len(todo))]:
-            bar.starting(e)
-        started = min(jobs, len(todo))
-        for eid, status, seconds, reason in pool.imap_unordered(_pool_render, todo):
-            e = by_id[eid]
-            outcomes[eid] = Outcome(e, status, seconds, 0.0, reason)
-            bar.finished(e, status, seconds, reason)
-            _after_entry(outcomes[eid])
-            _write_manifest(out, entries, outcomes, summary, t0, partial=True)
-            if started < len(todo):
-                bar.starting(todo[started])
-                started += 1
-        pool.close()
-    except BaseException:
-        pool.terminate()
-        raise
-    finally:
-        pool.join()
 
 
 def _write_manifest(out: Path, entries, outcomes: Mapping[str, Outcome], summary: BatchSummary, t0: float,

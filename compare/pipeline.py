@@ -104,6 +104,9 @@ DISPLAY_METRICS = ("ssim", "flip_hdr", "flip_ldr", "delta_e_2000", "delta_e_itp"
 METRIC_MAP_RANGES = {"ssim": (1.0, 0.0), "flip_hdr": (0.0, 1.0), "flip_ldr": (0.0, 1.0),
                      "delta_e_2000": (0.0, 10.0), "delta_e_itp": (0.0, 20.0)}
 
+#: Why every energy fraction of a black reference is undefined (its ``undefined`` entry).
+NO_REFERENCE_ENERGY = "the reference has no energy (Σ Y(G) = 0): fractions of it are undefined"
+
 #: Significance level (Benjamini–Hochberg false discovery rate) of the significance map.
 SIGNIFICANCE_ALPHA = 0.05
 
@@ -697,18 +700,20 @@ def _decompose(scene: Scene, layers, ref: ReferenceRender, object_id, rho_a) -> 
                   object_id=object_id, object_names=names, ambient_reflectance=rho_a).to_dict()
     per_object = d.pop("per_object", {}) or {}
     out: dict[str, Any] = {}
+    # a black reference (lights off, camera looking away) is a valid scene; fractions of its energy are not
+    undefined = {} if d.get("reference_energy", 0.0) > 0 else {"undefined": NO_REFERENCE_ENERGY}
     for key in ("gap.total", "gap.shadowing", "gap.light_shape", "gap.indirect"):
-        out[key] = {**d[key], "unit": "fraction of the reference energy"}
-    out["gap.bounces"] = d.get("gap.bounces") or []
+        out[key] = {**d[key], "unit": "fraction of the reference energy", **undefined}
+    out["gap.bounces"] = [{**b, **undefined} for b in d.get("gap.bounces") or []]
     if d.get("gap.bounces_beyond"):
-        out["gap.bounces_beyond"] = d["gap.bounces_beyond"]
+        out["gap.bounces_beyond"] = {**d["gap.bounces_beyond"], **undefined}
     fit = d.get("ambient_fit")
     if fit:
         # the scalar of the fit: the luminance of the best constant ambient radiance c
         y = [float(luminance(np.asarray(fit[k], dtype=np.float64))) for k in ("radiance", "radiance_ci_low", "radiance_ci_high")]
         out["ambient_fit"] = {"value": y[0], "ci_low": min(y[1], y[2]), "ci_high": max(y[1], y[2]),
                               "unit": "W·m⁻²·sr⁻¹ (Rec. 709 luminance of c)", **fit}
-        out["ambient_fit.residual"] = {**fit["residual"], "unit": "fraction of the reference energy"}
+        out["ambient_fit.residual"] = {**fit["residual"], "unit": "fraction of the reference energy", **undefined}
     out["gap.relmse"] = {"value": d.get("relmse"), "parameters": {**d.get("parameters", {}),
                                                                  "reference_energy": d.get("reference_energy")}}
     objects = []

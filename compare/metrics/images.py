@@ -261,9 +261,16 @@ def _energy_ratio_value(reference_energy: float, test_energy: float) -> float:
     return test_energy / reference_energy
 
 
+#: Why the energy ratio of a black reference is undefined (recorded as the result's ``undefined`` parameter).
+NO_REFERENCE_ENERGY = "the reference has no energy (Σ Y = 0): a ratio to it is undefined"
+
+
 def _energy_ratio(pair: Pair) -> MetricResult:
-    value = _energy_ratio_value(*pair.terms(("energy",))["energy"])
-    return MetricResult("energy_ratio", value, None, linear_parameters("energy_ratio"))
+    reference_energy, test_energy = pair.terms(("energy",))["energy"]
+    params = linear_parameters("energy_ratio")
+    if reference_energy == 0.0:
+        params["undefined"] = NO_REFERENCE_ENERGY
+    return MetricResult("energy_ratio", _energy_ratio_value(reference_energy, test_energy), None, params)
 
 
 # --------------------------------------------------------------------------- display kernels
@@ -328,10 +335,32 @@ def _flip_parameters(ppd, tone_mapper, start_exposure, stop_exposure, num_exposu
             raise ValueError(f"need finite start_exposure <= stop_exposure, got {start_exposure}, {stop_exposure}")
         out["startExposure"], out["stopExposure"] = start_exposure, stop_exposure
     if num_exposures is not None:
-        if int(num_exposures) != num_exposures or num_exposures < 1:
-            raise ValueError(f"num_exposures must be a positive integer, got {num_exposures}")
+        # FLIP divides the exposure range by num_exposures − 1: one exposure would be a division by zero
+        if int(num_exposures) != num_exposures or num_exposures < 2:
+            raise ValueError(f"num_exposures must be an integer >= 2, got {num_exposures}")
         out["numExposures"] = int(num_exposures)
     return out
+
+
+#: Smallest luminance FLIP's automatic exposure range can start from: flip-evaluator takes the stop
+#: exposure from the median luminance floored at float32's ε (2⁻²³) and the start exposure from the
+#: maximum, unfloored, and exits the process when start > stop, i.e. when max Y < ε. Twice ε leaves a
+#: margin for its float32 luminance rounding differently from ours.
+_FLIP_MIN_LUMINANCE = 2.0 * float(np.finfo(np.float32).eps)
+
+
+def _flip_black_reference(ref: np.ndarray) -> str | None:
+    """Why HDR-FLIP's automatic exposures are undefined for a stack of exposed references, or None.
+
+    flip-evaluator calls ``exit(-1)`` (taking the whole process down) on a
+    reference whose brightest pixel is darker than about float32's ε, an
+    all-black one included: such input is never handed to it.
+    """
+    y_max = np.max(ref @ _display.LUMINANCE_WEIGHTS, axis=(1, 2)) if ref.size else np.zeros(1)
+    if np.all(y_max >= _FLIP_MIN_LUMINANCE):
+        return None
+    return (f"the reference is black (its brightest pixel has luminance {float(np.min(y_max)):.3g} after the "
+            f"exposure, below {_FLIP_MIN_LUMINANCE:.3g}): HDR-FLIP has no exposure range to sweep")
 
 
 def _run_flip(ref: np.ndarray, tst: np.ndarray, dynamic_range: str, parameters: dict):
@@ -367,6 +396,12 @@ def _flip_hdr(pair: Pair, *, display: DisplayModel = DisplayModel(), ppd: float 
     options = _flip_parameters(ppd, tone_mapper, start_exposure, stop_exposure, num_exposures)
     ref, shape = _images(pair.reference * display.scale)
     tst, _ = _images(pair.test * display.scale)
+    if start_exposure is None:
+        black = _flip_black_reference(ref)
+        if black is not None:
+            return MetricResult("flip_hdr", float("nan"), None,
+                                {"domain": "display", "display": display.to_dict(), "input": "exposed linear",
+                                 "tone_mapper": tone_mapper, "undefined": black})
     value, stack, used = _run_flip(ref, tst, "HDR", options)
     return MetricResult("flip_hdr", value, stack.reshape(shape),
                         {"domain": "display", "display": display.to_dict(), "input": "exposed linear",

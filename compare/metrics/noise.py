@@ -465,7 +465,9 @@ def _linear_with_noise(passes, tst, noisy_test, names, rs: Resampling, counts, c
             map_ = sw.maps.get(name)
         params["uncorrected_value"] = float(plain)
         verdict = None
-        if correctable or name == "energy_ratio":
+        if name == "energy_ratio" and not np.isfinite(value):  # only a black reference makes it so
+            params["undefined"] = _images.NO_REFERENCE_ENERGY
+        elif correctable or name == "energy_ratio":
             verdict = bool(ci[0] <= spec.identical_value <= ci[1])
         results[name] = MetricResult(name, float(value), map_, params, ci[0], ci[1], verdict)
     return results

@@ -73,6 +73,8 @@ def _templates():
     env.filters["fmt"] = _fmt
     env.filters["pct"] = _pct
     env.filters["script_json"] = lambda v: __import__("markupsafe").Markup(script_json(v))
+    env.globals["undefined"] = undefined_reason
+    env.globals["undefined_metrics"] = undefined_metrics
     return env
 
 
@@ -102,6 +104,26 @@ def report_source_digest() -> str:
                 h.update(item.name.encode())
                 h.update(item.read_bytes())
     return h.hexdigest()
+
+
+def undefined_reason(entry: Any) -> str | None:
+    """Why a metric's value is undefined (``undefined``, or ``parameters.undefined``), or None."""
+    if not isinstance(entry, Mapping):
+        return None
+    why = entry.get("undefined")
+    if why is None and isinstance(entry.get("parameters"), Mapping):
+        why = entry["parameters"].get("undefined")
+    return str(why) if why else None
+
+
+def undefined_metrics(metrics: Mapping[str, Any]) -> dict[str, list[str]]:
+    """Reason → the metrics it leaves undefined (the scene page states each once)."""
+    out: dict[str, list[str]] = {}
+    for name, entry in metrics.items():
+        why = undefined_reason(entry)
+        if why is not None:
+            out.setdefault(why, []).append(name)
+    return out
 
 
 def _metric_value(m: Mapping[str, Any], name: str) -> Any:

@@ -110,7 +110,7 @@ def line_plot(title: str, xs: Sequence[Any], labels: Sequence[str], ys: Sequence
               log_x: bool | None = None, log_y: bool = False, xlabel: str = "", guide: Callable | None = None,
               width: int = 300, height: int = 190) -> str:
     """Inline SVG line plot with optional error bars; categorical x when ``xs`` are not all numbers."""
-    numeric = _numeric(xs)
+    numeric = bool(xs) and _numeric(xs)
     if numeric:
         xv = [float(v) for v in xs]
         if log_x is None:

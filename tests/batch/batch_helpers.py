@@ -103,3 +103,89 @@ def assert_same_results(a: dict, b: dict) -> None:
         assert sorted(a[stem]["layers"]) == sorted(b[stem]["layers"]), stem
         for name, arr in a[stem]["layers"].items():
             assert np.array_equal(arr, b[stem]["layers"][name]), (stem, name)
+
+
+# --------------------------------------------------------------------------- the documented layers
+
+#: Every layer the pipeline documents (compare/pipeline.py, module notes) but the per-bounce ones, with its
+#: kind (compare.pipeline.layer_kind) and its channel count (1: an (H, W) image).
+DOCUMENTED_LAYERS = {
+    **{name: ("radiance", 3) for name in ("local", "local_gouraud", "local_flat", "local_shadowed",
+                                           "local_gouraud_shadowed", "local_flat_shadowed", "direct", "global")},
+    **{name: ("signed", 3) for name in ("gap_total", "gap_shadowing", "gap_light_shape", "gap_indirect")},
+    # a standard error for every mean of passes: D, G and G − D (the paired passes' differences)
+    **{name: ("error", 3) for name in ("stderr_direct", "stderr_global", "stderr_gap_indirect")},
+    **{f"map_{m}": ("metric", 1) for m in ("ssim", "flip_hdr", "flip_ldr", "delta_e_2000", "delta_e_itp")},
+    **{f"significance_{g}": ("significance", 1) for g in ("gap_total", "gap_light_shape", "gap_indirect")},
+    "depth": ("depth", 1), "object_id": ("id", 1), "normal": ("normal", 3),
+}
+
+#: The documented ranges of the metric maps' values (SSIM ≤ 1, FLIP in [0, 1], colour differences ≥ 0).
+METRIC_MAP_VALUES = {"map_ssim": (-1.0, 1.0), "map_flip_hdr": (0.0, 1.0), "map_flip_ldr": (0.0, 1.0),
+                     "map_delta_e_2000": (0.0, np.inf), "map_delta_e_itp": (0.0, np.inf)}
+
+
+def documented_layers(bounces: int) -> dict:
+    """:data:`DOCUMENTED_LAYERS` with bounce1 … bounceK and their standard errors."""
+    out = dict(DOCUMENTED_LAYERS)
+    for k in range(1, bounces + 1):
+        out[f"bounce{k}"] = ("radiance", 3)
+        out[f"stderr_bounce{k}"] = ("error", 3)
+    return out
+
+
+def assert_documented_layers(layers: dict, height: int, width: int, *, bounces: int, objects: int) -> None:
+    """Every documented layer is there, of its kind, shape, dtype and range; nothing undocumented is.
+
+    Radiance, gaps, errors, maps, significance, depth and normals are float32 (the renderers' precision),
+    the object ids uint32; every value finite; radiance of the local and reference images, standard errors
+    and depths ≥ 0; significance in {−1, 0, +1}; ids in [0, objects]; normals of unit length or 0."""
+    from compare.pipeline import layer_kind
+
+    expected = documented_layers(bounces)
+    missing = sorted(set(expected) - set(layers))
+    assert not missing, f"layers missing: {missing}"
+    extra = sorted(set(layers) - set(expected))
+    assert not extra, f"layers the pipeline does not document: {extra}"
+    for name, (kind, channels) in expected.items():
+        a = np.asarray(layers[name])
+        assert layer_kind(name) == kind, (name, layer_kind(name), kind)
+        shape = (height, width) if channels == 1 else (height, width, channels)
+        assert a.shape == shape, (name, a.shape, shape)
+        assert a.dtype == (np.uint32 if kind == "id" else np.float32), (name, a.dtype)
+        assert np.isfinite(a).all(), name
+        if kind in ("error", "depth") or name in ("direct", "global") or name.startswith("local"):
+            assert a.min() >= 0.0, (name, float(a.min()))
+        if kind == "significance":
+            assert set(np.unique(a).tolist()) <= {-1.0, 0.0, 1.0}, (name, np.unique(a))
+        if kind == "metric":
+            low, high = METRIC_MAP_VALUES[name]
+            assert low <= a.min() and a.max() <= high, (name, float(a.min()), float(a.max()), low, high)
+        if kind == "id":
+            assert a.max() <= objects, (name, int(a.max()), objects)
+        if kind == "normal":
+            # a float32 unit vector v/‖v‖ has |‖n‖ − 1| of a few ε (the sum of squares, the square root, the
+            # division, and the components' rounding): 16ε bounds it
+            norm = np.linalg.norm(a.astype(np.float64), axis=-1)
+            bound = 16.0 * float(np.finfo(np.float32).eps)
+            assert np.all((norm == 0.0) | (np.abs(norm - 1.0) <= bound)), (name, norm.min(), norm.max())
+
+
+def exr_channel_types(path: Path) -> dict:
+    """Channel name → its stored pixel type (``"FLOAT"``, ``"HALF"``, ``"UINT"``), read with OpenEXR."""
+    import OpenEXR
+
+    with OpenEXR.File(str(path), separate_channels=True) as f:
+        return {name: str(c.type()).rsplit(".", 1)[-1] for name, c in f.channels().items()}
+
+
+def assert_stored_as_float(path: Path, layers: dict) -> None:
+    """Every float32 layer of ``layers`` is stored in ``path`` as 32-bit FLOAT channels (no HALF rounding)."""
+    from compare.exr import channel_names
+
+    types = exr_channel_types(path)
+    for name, a in layers.items():
+        want = "UINT" if np.asarray(a).dtype == np.uint32 else "FLOAT"
+        channels = 1 if np.ndim(a) == 2 else np.shape(a)[2]
+        for c in channel_names(name, channels):
+            assert types[c] == want, (name, c, types[c], want)

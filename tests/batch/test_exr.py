@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from batch_helpers import FAKE, scene_dir  # noqa: E402
+from batch_helpers import FAKE, assert_documented_layers, assert_stored_as_float, exr_channel_types, scene_dir  # noqa: E402
 
 from compare import exr  # noqa: E402
 from compare.exr import ExrError, atomic_file, read_exr, read_exr_attributes, remove_stale_temporaries, write_exr  # noqa: E402
@@ -85,13 +85,8 @@ def test_batch_exr_has_every_layer_and_header_attribute(tmp_path, mi):
     out = tmp_path / "out"
     assert run_batch([scenes], out=out, backend=FAKE, report=False).ok
     layers, attrs = read_exr(out / "a" / "a.exr")
-    for name in ("local", "local_flat", "local_gouraud", "local_shadowed", "local_flat_shadowed",
-                 "local_gouraud_shadowed", "direct", "global", "bounce1", "bounce2", "stderr_global",
-                 "gap_total", "gap_shadowing", "gap_light_shape", "gap_indirect", "depth", "object_id", "normal"):
-        assert name in layers, name
-    for name in ("local", "global", "direct", "gap_total", "bounce1", "stderr_global"):
-        assert layers[name].dtype == np.float32 and layers[name].shape == (24, 32, 3)
-    assert layers["depth"].shape == (24, 32) and layers["object_id"].dtype == np.uint32
+    assert_documented_layers(layers, 24, 32, bounces=2, objects=2)  # stderr_*, map_*, significance_* included
+    assert_stored_as_float(out / "a" / "a.exr", layers)
     for key in ("lightgap.scene_hash", "lightgap.settings", "lightgap.variant", "lightgap.versions",
                 "lightgap.seeds", "lightgap.spp", "lightgap.timings", "lightgap.cache_key"):
         assert key in attrs, key
@@ -100,6 +95,30 @@ def test_batch_exr_has_every_layer_and_header_attribute(tmp_path, mi):
     assert json.loads(attrs["lightgap.settings"])["quality"] == "preview"
     assert json.loads(attrs["lightgap.seeds"]) == [0, 1, 2]
     assert len(dict(mi.Bitmap(str(out / "a" / "a.exr")).split())) == len(layers)
+
+
+#: 1 + 2⁻²⁰: exact in float32 (24-bit significand), not in half (11 bits: it rounds to 1).
+NOT_HALF = 1.0 + 2.0 ** -20
+
+
+def test_float32_and_float64_layers_are_stored_as_float_and_come_back_exact(tmp_path):
+    """float32 and float64 layers are stored as 32-bit FLOAT channels: values half floats cannot hold
+    (1 + 2⁻²⁰, 1e5 beyond half's 65504, 1e-30 below its smallest subnormal) come back as they were
+    (float64 rounded once, to float32); float16 stays HALF, integers UINT."""
+    values = np.array([[NOT_HALF, 1e5, 1e-30], [-NOT_HALF, 3.0, 0.1]])
+    layers = {"f32": np.repeat(values.astype(np.float32)[..., None], 3, axis=2), "f64": values,
+              "f16": np.array([[0.5, 1.0, 2.0], [3.0, 4.0, 0.25]], np.float16), "ids": np.arange(6, dtype=np.uint32).reshape(2, 3)}
+    path = tmp_path / "a.exr"
+    write_exr(path, layers, {})
+    back, _ = read_exr(path)
+    for name in ("f32", "f64"):
+        assert back[name].dtype == np.float32, (name, back[name].dtype)
+        assert np.array_equal(back[name], layers[name].astype(np.float32)), (name, back[name], layers[name])
+    assert back["f64"][0, 0] == NOT_HALF and back["f32"][0, 0, 1] == NOT_HALF
+    assert np.float16(NOT_HALF) == 1.0  # the value does tell half from float
+    types = exr_channel_types(path)
+    assert {types[c] for c in ("f32.R", "f32.G", "f32.B", "f64.Y")} == {"FLOAT"}, types
+    assert types["f16.Y"] == "HALF" and types["ids.Y"] == "UINT", types
 
 
 def test_failed_write_leaves_the_old_file_and_no_temporary(tmp_path, monkeypatch):

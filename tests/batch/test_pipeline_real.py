@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from batch_helpers import assert_same_results, results, tiny_scene, write_scene  # noqa: E402
+from batch_helpers import (assert_documented_layers, assert_same_results, assert_stored_as_float, results,  # noqa: E402
+                           tiny_scene, write_scene)
 
 from compare.batch import run_batch  # noqa: E402
 from compare.exr import read_exr  # noqa: E402
@@ -29,6 +30,10 @@ def test_real_batch_writes_consistent_layers_and_reruns_identically(tmp_path, mi
     s = run_batch([path], out=out)
     assert s.ok and s.rendered == 1, [o.reason for o in s.of("failed")]
     layers, attrs = read_exr(out / "real" / "real.exr")
+    # every documented layer (stderr_*, map_*, significance_* included), of its kind, shape and dtype, stored
+    # as 32-bit FLOAT (no half-float rounding of the radiance)
+    assert_documented_layers(layers, 16, 24, bounces=2, objects=2)
+    assert_stored_as_float(out / "real" / "real.exr", layers)
     L, Lv, D, G = (layers[k].astype(np.float64) for k in ("local", "local_shadowed", "direct", "global"))
     for name in ("local", "local_flat", "local_gouraud", "local_shadowed", "direct", "global", "bounce1", "bounce2"):
         assert layers[name].shape == (16, 24, 3) and np.isfinite(layers[name]).all() and (layers[name] >= 0).all(), name

@@ -2,12 +2,18 @@
 #   make report   render every scene in scenes/ (preview quality) and write reports/latest/index.html
 #   make test     run the test suite
 # Both set up what they need first (tools/bootstrap.sh: .venv, packages, libLLVM, chromium for tests).
+# make test fails when libLLVM or chromium is missing after that (their tests would only skip); a
+# deliberately reduced run names what it may go without, and those tests then skip:
+#   make test LIGHTGAP_ALLOW_MISSING=chromium    (a comma list of: chromium, llvm; or all)
+#   make test LIGHTGAP_REDUCED=1                 (the same as LIGHTGAP_ALLOW_MISSING=all)
 
 PY := .venv/bin/python
 QUALITY ?= preview
 OUT ?= reports/latest
 
 .PHONY: report test test-slow bench setup clean
+
+export LIGHTGAP_REDUCED LIGHTGAP_ALLOW_MISSING
 
 report:
 	@tools/bootstrap.sh run

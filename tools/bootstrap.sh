@@ -5,10 +5,30 @@
 #   on Debian/Ubuntu; otherwise we say what to install and Mitsuba falls back to its scalar variant),
 #   and, for the tests, Debian's chromium for the browser tests of the HTML report.
 # Usage: tools/bootstrap.sh run|test
+# For "test", a missing libLLVM or chromium (after trying to install it) is an error: the tests that need it
+# would only skip. A deliberately reduced run names what it may go without:
+#   LIGHTGAP_ALLOW_MISSING=chromium,llvm (or all), or LIGHTGAP_REDUCED=1 (= all); the same switch tests/conftest.py reads.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 purpose="${1:-run}"
 say() { printf 'lightgap setup: %s\n' "$*" >&2; }
+may_miss() {  # may_miss chromium|llvm: whether this run was told it may go without it
+  if [ -n "${LIGHTGAP_REDUCED:-}" ] && [ "${LIGHTGAP_REDUCED}" != 0 ]; then return 0; fi
+  local allowed="${LIGHTGAP_ALLOW_MISSING:-}"
+  case ",${allowed// /}," in *",$1,"*|*",all,"*) return 0 ;; esac
+  return 1
+}
+missing_for_tests() {  # missing_for_tests NAME WHAT: stop a test run that needs NAME, unless it may go without
+  if [ "$purpose" = test ]; then
+    if may_miss "$1"; then
+      say "reduced test run (LIGHTGAP_ALLOW_MISSING): $2; the tests that need it will be skipped."
+    else
+      say "$2: make test needs it (the tests that need it would only be skipped)."
+      say "install it, or run a deliberately reduced suite: make test LIGHTGAP_ALLOW_MISSING=$1 (or LIGHTGAP_REDUCED=1)."
+      exit 1
+    fi
+  fi
+}
 
 # --- Python >= 3.11 -----------------------------------------------------------------------------
 python=""
@@ -62,6 +82,7 @@ if ! have_llvm; then
   fi
   if ! have_llvm; then
     say "no libLLVM >= 17: install one (Debian/Ubuntu: 'sudo apt-get install libllvm19') for the fast LLVM variant."
+    missing_for_tests llvm "no libLLVM >= 17 (Mitsuba's LLVM variant)"
     say "continuing with Mitsuba's scalar_rgb variant (much slower)."
   fi
 fi
@@ -70,9 +91,10 @@ fi
 if [ "$purpose" = test ] && [ ! -x /usr/bin/chromium ]; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
     say "installing Debian's chromium for the browser tests"
-    apt_install chromium || say "could not install chromium: the browser tests will be skipped"
-  else
-    say "no /usr/bin/chromium: the browser tests will be skipped (install Debian's 'chromium' package)"
+    apt_install chromium || say "could not install chromium"
+  fi
+  if [ ! -x /usr/bin/chromium ]; then
+    missing_for_tests chromium "no /usr/bin/chromium (Debian's 'chromium' package) for the browser tests"
   fi
 fi
 exit 0

@@ -37,6 +37,7 @@ def report_dir(tmp_path_factory):
 @pytest.fixture(scope="session")
 def browser():
     if not CHROMIUM.exists():
+        # only in a reduced run (LIGHTGAP_ALLOW_MISSING=chromium): otherwise tests/conftest.py stops the session
         pytest.skip("headless browser tests need Debian's chromium at /usr/bin/chromium (apt-get install chromium)")
     from playwright.sync_api import sync_playwright
 

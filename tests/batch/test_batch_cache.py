@@ -113,3 +113,55 @@ def test_plan_gives_each_entry_a_key_or_an_error(tmp_path):
     assert by["a"].error is None and len(by["a"].key) == 64
     assert by["broken"].error.startswith(f"{scenes / 'broken.toml'}: TOML syntax error")
     assert np.all([e.stem for e in entries])
+
+
+def _logged(log: Path, start: int) -> tuple[list[str], int]:
+    """Scene names of the renders the fake backend logged after line ``start`` (each local and reference
+    render one line), and the new line count."""
+    lines = log.read_text().splitlines() if log.exists() else []
+    return sorted(line.split()[1] + ":" + line.split()[2] for line in lines[start:]), len(lines)
+
+
+def _material_value(d):
+    d["materials"]["red"]["k_diffuse"] = 0.5
+
+
+def _camera(d):
+    d["camera"]["fov"] = 45.0
+
+
+def _render_settings(d):
+    d["render"]["spp"] = 8
+
+
+def _transform(d):
+    d["objects"][0]["transform"]["translate"] = [0.0, 1.2, 0.0]
+
+
+CHANGES = {"material": _material_value, "camera": _camera, "render": _render_settings, "transform": _transform}
+
+
+def test_each_kind_of_scene_change_rerenders_exactly_its_scene(tmp_path, monkeypatch):
+    """A material's value, the camera, the render settings, an object's transform: each is part of what a
+    result depends on, so changing it (one kind in each of four scenes) renders exactly those scenes again,
+    each once (its local and its reference render, counted by the fake backend's own log), and not the
+    fifth, unchanged scene."""
+    log = tmp_path / "renders.log"
+    monkeypatch.setenv("LIGHTGAP_FAKE_LOG", str(log))
+    names = (*CHANGES, "untouched")
+    scenes = scene_dir(tmp_path, names)
+    out = tmp_path / "out"
+    first = run_batch([scenes], out=out, backend=FAKE, report=False)
+    assert _counts(first) == (5, 0, 0), [o.reason for o in first.of("failed")]
+    seen, count = _logged(log, 0)
+    assert seen == sorted(f"{n}:{what}" for n in names for what in ("local", "reference")), seen
+    for name, change in CHANGES.items():
+        d = tiny_scene(name)
+        change(d)
+        write_scene(scenes / f"{name}.toml", d)
+    s = run_batch([scenes], out=out, backend=FAKE, report=False)
+    rendered = sorted(o.entry.id for o in s.of("rendered"))
+    assert rendered == sorted(f"{n}/{n}" for n in CHANGES), rendered
+    assert [o.entry.id for o in s.of("cached")] == ["untouched/untouched"] and s.failed == 0
+    seen, _ = _logged(log, count)
+    assert seen == sorted(f"{n}:{what}" for n in CHANGES for what in ("local", "reference")), seen

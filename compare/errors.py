@@ -1,7 +1,8 @@
 """Exceptions raised by the library.
 
-The library raises; only the command line (:mod:`compare.cli`) turns these into
-messages and exit codes.
+The library raises; the command line (:mod:`compare.cli`, and the batch runner
+:mod:`compare.batch` for ``lightgap run``) turns these into messages and exit
+codes.
 """
 
 from __future__ import annotations
@@ -64,6 +65,31 @@ class SceneError(ValueError):
 
 class MeshError(ValueError):
     """A mesh file could not be read or holds invalid geometry."""
+
+
+class InputFileError(ValueError):
+    """A file given as input cannot be read as one: missing, not a regular file, too large, ...
+
+    Attributes
+    ----------
+    path : str
+        The path as it was given.
+    reason : str
+        What is wrong with it, without the path (``"a FIFO (named pipe), not a
+        regular file"``); ``str(error)`` is ``"PATH: reason"``.
+    """
+
+    def __init__(self, path, reason: str):
+        self.path = path if isinstance(path, str) else str(path)
+        self.reason = reason
+        super().__init__(f"{self.path}: {reason}")
+
+
+class ConfigError(ValueError):
+    """A setting from the environment (such as ``LIGHTGAP_MEMORY_LIMIT``) is malformed.
+
+    The message names the variable, the value found and what is valid.
+    """
 
 
 class VariantError(RuntimeError):

@@ -13,13 +13,15 @@ seen from the side their normal points to: the face normal is
 
 from __future__ import annotations
 
+import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .errors import MeshError
+from . import limits
+from .errors import InputFileError, MeshError
 
 
 def frozen_array(a: np.ndarray) -> np.ndarray:
@@ -195,6 +197,35 @@ def any_perpendicular(d) -> np.ndarray:
 # --------------------------------------------------------------------------- built-in shapes
 
 
+def shape_counts(shape: str, *, segments: int = 0, rings: int = 0, subdivisions: int = 0) -> tuple[int, int]:
+    """(vertices, triangles) of a built-in shape, without tessellating it.
+
+    ========= ====================================== ====================
+    shape     vertices                               triangles
+    ========= ====================================== ====================
+    sphere    segments·(rings − 1) + 2               2·segments·(rings − 1)
+    rectangle (subdivisions + 1)²                    2·subdivisions²
+    cube      6·(subdivisions + 1)²                  12·subdivisions²
+    disk      segments + 1                           segments
+    ========= ====================================== ====================
+
+    Raises
+    ------
+    ValueError
+        ``shape`` is not a built-in shape (mesh files have no fixed count).
+    """
+    if shape == "sphere":
+        return segments * (rings - 1) + 2, 2 * segments * (rings - 1)
+    if shape == "rectangle":
+        return (subdivisions + 1) ** 2, 2 * subdivisions**2
+    if shape == "cube":
+        return 6 * (subdivisions + 1) ** 2, 12 * subdivisions**2
+    if shape == "disk":
+        return segments + 1, segments
+    raise ValueError(f"{shape!r} is not a built-in shape; expected sphere, rectangle, cube or disk")
+
+
+
 def sphere(segments: int = 64, rings: int = 32, smooth: bool = True) -> TriangleMesh:
     """UV sphere of radius 1: ``segments`` around the z axis, ``rings`` from pole to pole.
 
@@ -269,24 +300,45 @@ def cube(subdivisions: int = 1) -> TriangleMesh:
 # --------------------------------------------------------------------------- mesh files
 
 
-def load_mesh(path: Path, smooth: bool) -> TriangleMesh:
+def load_mesh(path: Path, smooth: bool, *, data: bytes | None = None,
+              coordinate_limit: float | None = None) -> TriangleMesh:
     """Read a Wavefront .obj or a .ply file (ASCII or binary) into a triangle mesh.
 
     Polygons are triangulated as fans. ``smooth`` keeps the file's vertex
     normals (or computes area-weighted ones if it has none); ``smooth=False``
     drops them so every renderer uses face normals.
+
+    Parameters
+    ----------
+    path : Path
+        The file; its suffix chooses the format, its name is used in messages.
+    smooth : bool
+    data : bytes, optional
+        The file's content, already read (:func:`compare.limits.read_regular_file`);
+        without it the file is read here, as a regular file of at most
+        :func:`compare.limits.mesh_file_max_bytes`.
+    coordinate_limit : float, optional
+        Largest magnitude of a vertex coordinate; a vertex beyond it is an
+        error naming it (both renderers work in 32-bit floats).
+
+    Raises
+    ------
+    MeshError
+        The file cannot be read, is malformed, or holds unusable geometry.
     """
     path = Path(path)
     suffix = path.suffix.lower()
-    try:
-        if suffix == ".obj":
-            positions, faces, normals = _read_obj(path)
-        elif suffix == ".ply":
-            positions, faces, normals = _read_ply(path)
-        else:
-            raise MeshError(f"unsupported mesh format {path.suffix!r}: expected .obj or .ply")
-    except OSError as e:
-        raise MeshError(f"cannot read {path}: {e.strerror or e}") from None
+    if suffix not in (".obj", ".ply"):
+        raise MeshError(f"unsupported mesh format {path.suffix!r}: expected .obj or .ply")
+    if data is None:
+        try:
+            data = limits.read_regular_file(path, limits.mesh_file_max_bytes(), what="a mesh file")
+        except InputFileError as e:
+            raise MeshError(f"cannot read {path}: {e.reason}") from None
+    if suffix == ".obj":
+        positions, faces, normals = _read_obj(data, path.name, coordinate_limit)
+    else:
+        positions, faces, normals = _read_ply(data, path.name, coordinate_limit)
     mesh = TriangleMesh(positions, faces, None)
     mesh.check()
     if smooth:
@@ -298,7 +350,14 @@ def load_mesh(path: Path, smooth: bool) -> TriangleMesh:
     return mesh
 
 
-def _read_obj(path: Path):
+def _beyond(xyz, limit: float | None) -> float | None:
+    """The first coordinate of ``xyz`` beyond ±``limit`` (infinite ones included), or None."""
+    if limit is None:
+        return None
+    return next((x for x in xyz if abs(x) > limit), None)
+
+
+def _read_obj(data: bytes, name: str, coordinate_limit: float | None = None):
     """Wavefront OBJ: ``v``, ``vn`` and ``f`` records; other records are ignored.
 
     Vertices that are referenced with different normals are split, so the
@@ -308,7 +367,7 @@ def _read_obj(path: Path):
     corners: list[tuple[int, int]] = []  # (position index, normal index or -1)
     polygons: list[list[int]] = []
     key_of: dict[tuple[int, int], int] = {}
-    with open(path, encoding="utf-8", errors="replace") as f:
+    with io.TextIOWrapper(io.BytesIO(data), encoding="utf-8", errors="replace") as f:
         for lineno, line in enumerate(f, 1):
             parts = line.split()
             if not parts or parts[0].startswith("#"):
@@ -319,6 +378,10 @@ def _read_obj(path: Path):
                     positions.append([float(x) for x in parts[1:4]])
                     if len(positions[-1]) != 3:
                         raise ValueError("a vertex needs 3 coordinates")
+                    x = _beyond(positions[-1], coordinate_limit)
+                    if x is not None:
+                        raise ValueError(f"vertex {len(positions)} has coordinate {x:g}, beyond "
+                                         f"±{coordinate_limit:g} (the renderers work in 32-bit floats)")
                 elif tag == "vn":
                     normals.append([float(x) for x in parts[1:4]])
                     if len(normals[-1]) != 3:
@@ -346,9 +409,9 @@ def _read_obj(path: Path):
                         poly.append(key_of[key])
                     polygons.append(poly)
             except ValueError as e:
-                raise MeshError(f"{path.name} line {lineno}: {e}") from None
+                raise MeshError(f"{name} line {lineno}: {e}") from None
     if not polygons:
-        raise MeshError(f"{path.name} has no faces")
+        raise MeshError(f"{name} has no faces")
     tris = [(p[0], p[k], p[k + 1]) for p in polygons for k in range(1, len(p) - 1)]
     pos = np.array(positions, dtype=np.float64)[[c[0] for c in corners]]
     nrm = None
@@ -357,40 +420,45 @@ def _read_obj(path: Path):
     return pos, np.array(tris, dtype=np.int64), nrm
 
 
-def _read_ply(path: Path):
+def _read_ply(data: bytes, name: str, coordinate_limit: float | None = None):
     from plyfile import PlyData
 
     try:
-        ply = PlyData.read(str(path))
-    except OSError:
-        raise
+        ply = PlyData.read(io.BytesIO(data))
     except Exception as e:  # plyfile raises several types on malformed files
-        raise MeshError(f"{path.name} is not a valid PLY file: {e}") from None
+        raise MeshError(f"{name} is not a valid PLY file: {e}") from None
     names = [el.name for el in ply.elements]
     if "vertex" not in names:
-        raise MeshError(f"{path.name} has no 'vertex' element")
+        raise MeshError(f"{name} has no 'vertex' element")
     if "face" not in names:
-        raise MeshError(f"{path.name} has no faces")
+        raise MeshError(f"{name} has no faces")
     v = ply["vertex"].data
     try:
         pos = np.stack([v["x"], v["y"], v["z"]], -1).astype(np.float64)
     except (ValueError, KeyError):
-        raise MeshError(f"{path.name}: vertices need x, y and z properties") from None
+        raise MeshError(f"{name}: vertices need x, y and z properties") from None
+    if coordinate_limit is not None:
+        bad = np.abs(pos).max(axis=1, initial=0.0) > coordinate_limit  # NaN compares False: check() reports it
+        if bad.any():
+            i = int(np.argmax(bad))
+            x = _beyond(pos[i], coordinate_limit)
+            raise MeshError(f"{name}: vertex {i} (counting from 0) has coordinate {x:g}, beyond "
+                            f"±{coordinate_limit:g} (the renderers work in 32-bit floats)")
     nrm = None
     if all(k in v.dtype.names for k in ("nx", "ny", "nz")):
         nrm = np.stack([v["nx"], v["ny"], v["nz"]], -1).astype(np.float64)
     fdata = ply["face"].data
     key = next((k for k in ("vertex_indices", "vertex_index") if k in fdata.dtype.names), None)
     if key is None:
-        raise MeshError(f"{path.name}: faces need a 'vertex_indices' list property")
+        raise MeshError(f"{name}: faces need a 'vertex_indices' list property")
     tris = []
     for poly in fdata[key]:
         poly = [int(i) for i in poly]
         if len(poly) < 3:
-            raise MeshError(f"{path.name}: a face has {len(poly)} vertices, expected at least 3")
+            raise MeshError(f"{name}: a face has {len(poly)} vertices, expected at least 3")
         tris.extend((poly[0], poly[k], poly[k + 1]) for k in range(1, len(poly) - 1))
     if not tris:
-        raise MeshError(f"{path.name} has no faces")
+        raise MeshError(f"{name} has no faces")
     return pos, np.array(tris, dtype=np.int64), nrm
 
 

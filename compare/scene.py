@@ -4,13 +4,24 @@ A scene file is read by :func:`load_scene` (or a parsed dict by
 :func:`scene_from_dict`). Every problem of a file is collected and raised at
 once as a :class:`~compare.errors.SceneError` naming the file, the key path and
 what was expected. The physical meaning of every field is in DESIGN.md §1.
+Command-line arguments become scene files through :func:`expand_scene_paths`;
+the ``[render]`` settings' bounds are :data:`RENDER_LIMITS`, checked by
+:func:`check_render_setting` for files and command-line flags alike.
+
+Scene and mesh files are read as regular files only, with a size cap
+(:data:`SCENE_FILE_MAX_BYTES`, :func:`compare.limits.mesh_file_max_bytes`),
+and the memory the objects will need is estimated from their tessellation
+parameters before any is tessellated (:mod:`compare.limits`).
 
 Notes
 -----
 ========================  =====================================================
 field                     unit / domain
 ========================  =====================================================
-camera.fov                degrees, in (0, 180), along ``fov_axis``
+camera.fov                degrees, in (0, 180), along ``fov_axis``; every pixel
+                          spans >= :data:`PIXEL_FOOTPRINT_MIN` radians
+camera.near_clip          in [:data:`NEAR_CLIP_MIN`, far_clip)
+camera.far_clip           at most :data:`FAR_CLIP_MAX`
 materials.*.k_*, color_*  reflectance, per channel in [0, 1]
 materials.*.exponent      Phong / Blinn-Phong exponent n > 0
 materials.*.emission      radiance, W·m⁻²·sr⁻¹ per channel, >= 0
@@ -27,18 +38,20 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
 import re
+import stat
 import tomllib
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Mapping
+from typing import Any, Iterable, Mapping
 
 import numpy as np
 
-from . import geometry
-from .errors import MeshError, SceneError, SceneIssue
+from . import geometry, limits
+from .errors import InputFileError, MeshError, SceneError, SceneIssue
 
 Vec3 = tuple[float, float, float]
 RGB = tuple[float, float, float]
@@ -52,6 +65,34 @@ LIGHT_TYPES = ("point", "spot", "directional", "ambient", "area")
 #: radiance): both renderers work in 32-bit floats, where the squared distance of two points 1e19 apart
 #: already overflows, and an intensity of 1e38 is infinite.
 COORDINATE_LIMIT = 1e15
+
+#: float32's machine epsilon: the spacing of float32 numbers just above 1.
+FLOAT32_EPS = 2.0**-23
+#: The far clip plane is a distance: like every coordinate, within COORDINATE_LIMIT. Mitsuba builds
+#: its perspective matrix in float32 from far/(far − near) and near·far/(far − near): a far_clip of
+#: 1e39 is infinite there and every ray is lost (measured: a black image from 1e39 on).
+FAR_CLIP_MAX = COORDINATE_LIMIT
+#: Mitsuba's camera normalises the point on the near plane it maps a sample to; that point has
+#: length ≈ near_clip, so its squared length near_clip² must be a normal float32 (≥ 2⁻¹²⁶): near_clip
+#: ≥ 2⁻⁶³ ≈ 1.1e-19 (measured: 1e-18 renders, 1e-19 gives an image of the sky alone). 1e-12 keeps
+#: seven orders of magnitude for the other products with near_clip (tan(fov/2), the pixel size).
+#: No bound on far/near is needed: Mitsuba traces rays, there is no depth buffer to quantise (near
+#: 1e-12 with far 1e15 renders exactly as the defaults do).
+NEAR_CLIP_MIN = 1e-12
+#: Smallest angle a pixel may span, in radians. Ray directions are unit float32 vectors; once rotated
+#: into world space their components are quantised in steps of up to FLOAT32_EPS (the spacing next to
+#: 1). A pixel must span well over one step, or neighbouring pixels (and the up to 32 × 32 strata of
+#: the local renderer's sub-pixel samples) get the same direction: 64 steps. This bounds fov from
+#: both sides: with half-extents t_x, t_y = tan(fov/2) of the image plane at distance 1 and the pixel
+#: pitch p = 2·t/N there, the smallest pixel (in a corner) spans about p / (1 + t_x² + t_y²) radians,
+#: which vanishes as fov → 0 (p → 0) and as fov → 180° (t → ∞). A fov of 1e-300 degrees used to give
+#: a gap of −185 %.
+PIXEL_FOOTPRINT_MIN = 64 * FLOAT32_EPS
+#: Most values a sweep may have: each is a whole scene validated (and, in a batch, rendered).
+MAX_SWEEP_POINTS = 4096
+#: Size cap of a scene file. The bundled scenes are 1-4 KiB; tomllib (pure Python) parses ~1 MiB/s of
+#: object-dense TOML, so 4 MiB (tens of thousands of objects) is read in seconds, never minutes.
+SCENE_FILE_MAX_BYTES = 4 << 20
 
 
 # --------------------------------------------------------------------------- dataclasses
@@ -154,6 +195,8 @@ class Object:
     mesh: geometry.TriangleMesh
     world_from_object: np.ndarray
     file: Path | None = None
+    #: SHA-256 of the mesh file's bytes as read (the scene's digest covers them; empty without a file)
+    file_sha256: str = field(default="", repr=False)
 
     def world_mesh(self) -> geometry.TriangleMesh:
         """The mesh in world space, normals carried by the normal matrix."""
@@ -230,8 +273,70 @@ Light = PointLight | SpotLight | DirectionalLight | AmbientLight | AreaLight
 
 
 @dataclass(frozen=True)
+class SettingRange:
+    """The valid values of one integer ``[render]`` setting: [lo, hi], less ``excluded``.
+
+    Attributes
+    ----------
+    default : int
+    lo, hi : int
+        Inclusive bounds.
+    why : str
+        What the bounds protect (for the documentation).
+    """
+
+    default: int
+    lo: int
+    hi: int
+    why: str
+
+
+#: The ``[render]`` settings: key → default and bounds. The scene file's ``[render]`` table and the
+#: command-line flags of ``lightgap render`` and ``lightgap run`` are all checked against it
+#: (:func:`check_render_setting`).
+RENDER_LIMITS: Mapping[str, SettingRange] = MappingProxyType({
+    "spp": SettingRange(64, 1, 1 << 20, "reference samples per pixel and pass; Mitsuba also caps "
+                                          "width·height·spp below 2³² per render"),
+    "passes": SettingRange(4, 2, 1024, "a standard error needs 2 passes; each pass is kept in memory"),
+    "max_depth": SettingRange(-1, -1, 1 << 16, "Mitsuba's path length; -1 = unbounded, 0 renders nothing"),
+    "bounces": SettingRange(4, 1, 64, "per-bounce images G_1..G_K, each a stack of passes in memory"),
+    "local_spp": SettingRange(16, 1, 1024, "a perfect square: stratified n × n sub-pixel samples"),
+    "seed": SettingRange(0, 0, (1 << 31) - 1, "the first pass's seed; later passes derive theirs from it"),
+})
+
+
+def check_render_setting(key: str, value: Any) -> str | None:
+    """Check one ``[render]`` setting: None if ``value`` is valid, else what is wrong with it.
+
+    The message names the value and what was valid, not the key (the caller
+    knows where it came from: ``render.spp`` in a file, ``--spp`` on the command line).
+
+    >>> check_render_setting("spp", -5)
+    '-5 is out of range; expected [1, 1048576]'
+
+    Raises
+    ------
+    KeyError
+        ``key`` is not a ``[render]`` setting.
+    """
+    if key not in RENDER_LIMITS:
+        raise KeyError(f"{key!r} is not a [render] setting; known: {', '.join(RENDER_LIMITS)}")
+    r = RENDER_LIMITS[key]
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        return f"expected an integer, found {_describe(value)}"
+    value = int(value)
+    if not r.lo <= value <= r.hi:
+        return f"{value} is out of range; expected {_range_text(r.lo, r.hi)}"
+    if key == "max_depth" and value == 0:
+        return "0 renders nothing; expected -1 (unbounded) or >= 1"
+    if key == "local_spp" and math.isqrt(value) ** 2 != value:
+        return f"{value} is not a perfect square (stratified sub-pixel samples: 1, 4, 9, 16, ...)"
+    return None
+
+
+@dataclass(frozen=True)
 class RenderSettings:
-    """Defaults for rendering a scene.
+    """Defaults for rendering a scene (bounds: :data:`RENDER_LIMITS`).
 
     Attributes
     ----------
@@ -249,12 +354,12 @@ class RenderSettings:
         Seed of the first pass.
     """
 
-    spp: int = 64
-    passes: int = 4
-    max_depth: int = -1
-    bounces: int = 4
-    local_spp: int = 16
-    seed: int = 0
+    spp: int = RENDER_LIMITS["spp"].default
+    passes: int = RENDER_LIMITS["passes"].default
+    max_depth: int = RENDER_LIMITS["max_depth"].default
+    bounces: int = RENDER_LIMITS["bounces"].default
+    local_spp: int = RENDER_LIMITS["local_spp"].default
+    seed: int = RENDER_LIMITS["seed"].default
 
 
 @dataclass(frozen=True)
@@ -365,9 +470,15 @@ class _Checker:
     def __init__(self, file: str):
         self.file = file
         self.issues: list[SceneIssue] = []
+        #: the objects would need more memory than the limit: nothing is tessellated or read
+        self.geometry_refused = False
 
     def error(self, path: str, message: str) -> None:
         self.issues.append(SceneIssue(self.file, path, message))
+
+    def issues_at(self, prefix: str) -> list[SceneIssue]:
+        """The issues recorded so far whose key path starts with ``prefix``."""
+        return [i for i in self.issues if i.path.startswith(prefix)]
 
 
 def _any_none(*values) -> bool:
@@ -567,9 +678,11 @@ def _read_camera(c: _Checker, data: Any) -> Camera | None:
             c.error("camera.resolution", f"{res} is out of range; expected [width, height] with each in [1, 16384]")
     else:
         c.error("camera.resolution", f"expected [width, height] (2 integers), found {_describe(res)}")
-    near = t.number("near_clip", default=1e-2, lo=0.0, lo_open=True)
-    far = t.number("far_clip", default=1e4, lo=0.0, lo_open=True)
+    near = t.number("near_clip", default=1e-2, lo=NEAR_CLIP_MIN, hi=FAR_CLIP_MAX)
+    far = t.number("far_clip", default=1e4, lo=0.0, lo_open=True, hi=FAR_CLIP_MAX)
     t.finish()
+    if fov is not None and fov_axis is not None and resolution is not None:
+        _check_pixel_footprint(c, fov, fov_axis, resolution)
     if origin and target:
         fwd = np.subtract(target, origin)
         if np.linalg.norm(fwd) <= 1e-12:
@@ -584,6 +697,49 @@ def _read_camera(c: _Checker, data: Any) -> Camera | None:
     if _any_none(origin, target, up, fov, fov_axis, resolution, near, far):
         return None
     return Camera(origin, target, up, fov, fov_axis, resolution, near, far)
+
+
+def pixel_footprint(fov: float, fov_axis: str, resolution: tuple[int, int]) -> float:
+    """The smallest angle, in radians, one pixel of the camera spans (in a corner of the image).
+
+    See :data:`PIXEL_FOOTPRINT_MIN`: p / (1 + t_x² + t_y²), with p = 2·tan(fov/2)/N
+    the pixel pitch on the image plane at distance 1 and t_x, t_y its half-extents.
+    """
+    width, height = resolution
+    t = math.tan(math.radians(fov) / 2)
+    pitch = 2 * t / (width if fov_axis == "x" else height)
+    tx, ty = pitch * width / 2, pitch * height / 2
+    return pitch / (1 + tx * tx + ty * ty)
+
+
+def _fov_range(fov_axis: str, resolution: tuple[int, int]) -> tuple[float, float] | None:
+    """The fov interval (degrees) whose pixels all span >= PIXEL_FOOTPRINT_MIN, by bisection; None if none."""
+    def ok(f):
+        return pixel_footprint(f, fov_axis, resolution) >= PIXEL_FOOTPRINT_MIN
+
+    best = max(range(1, 180), key=lambda f: pixel_footprint(f, fov_axis, resolution))  # the widest pixels
+    if not ok(best):
+        return None
+    ends = []
+    for bad in (0.0, 180.0):  # the footprint rises with fov, then falls: one boundary on each side
+        good = float(best)
+        for _ in range(60):
+            mid = 0.5 * (good + bad)
+            good, bad = (mid, bad) if ok(mid) else (good, mid)
+        ends.append(good)
+    return ends[0], ends[1]
+
+
+def _check_pixel_footprint(c: _Checker, fov: float, fov_axis: str, resolution: tuple[int, int]) -> None:
+    if pixel_footprint(fov, fov_axis, resolution) >= PIXEL_FOOTPRINT_MIN:
+        return
+    width, height = resolution
+    span = _fov_range(fov_axis, resolution)
+    valid = (f"at {width}x{height} pixels expected fov in [{span[0]:.4g}, {span[1]:.6g}] degrees" if span
+             else f"no fov works at {width}x{height} pixels; lower the resolution")
+    c.error("camera.fov", f"{fov:g}° makes the smallest pixel span {pixel_footprint(fov, fov_axis, resolution):.3g} rad, "
+                          f"less than {PIXEL_FOOTPRINT_MIN:.3g} (64 float32 steps of a unit ray direction): "
+                          f"neighbouring pixels would see the same ray; {valid}")
 
 
 def _read_material(c: _Checker, name: str, data: Any) -> Material | None:
@@ -684,39 +840,155 @@ _TESSELLATION = {
 }
 
 
+#: Stands in for the objects of a scene whose geometry was refused (too much memory): the rest of the
+#: file is still checked, and the scene is never built from it.
+_PLACEHOLDER = geometry.TriangleMesh([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], [[0, 1, 2]])
+
+
+def _mesh_path(base_dir: Path, fname: str) -> Path | None:
+    """Where a mesh file named in a scene lies (symbolic links resolved), or None for an impossible path."""
+    try:
+        return Path(os.path.realpath(os.path.join(base_dir, fname)))
+    except (OSError, ValueError):  # a NUL, an unencodable name
+        return None
+
+
+def _read_mesh_file(c: _Checker, t: _Table, path: str, smooth: bool, base_dir: Path):
+    """The mesh of a ``shape = "mesh"`` object: (mesh, file, sha256) or (None, None, "")."""
+    fname = t.string("file", required=True)
+    key = _join(path, "file")
+    if fname is None:
+        return None, None, ""
+    file = None if "\0" in fname else _mesh_path(base_dir, fname)
+    if file is None:
+        c.error(key, f"{_describe(fname)}: the path contains a NUL character or cannot be encoded")
+        return None, None, ""
+    if file.suffix.lower() not in (".obj", ".ply"):
+        c.error(key, f"{fname!r}: unsupported mesh format; expected a .obj or .ply file")
+        return None, None, ""
+    if c.geometry_refused:
+        return _PLACEHOLDER, file, ""
+    try:
+        data = limits.read_regular_file(file, limits.mesh_file_max_bytes(), what="a mesh file")
+    except InputFileError as e:
+        where = f" (looked for {file})" if e.reason == "file not found" else ""
+        c.error(key, f"mesh file {fname!r}: {e.reason}{where}")
+        return None, None, ""
+    try:
+        mesh = geometry.load_mesh(file, smooth, data=data, coordinate_limit=COORDINATE_LIMIT)
+    except MeshError as e:
+        c.error(key, f"{fname!r}: {e}")
+        return None, None, ""
+    return mesh, file, hashlib.sha256(data).hexdigest()
+
+
 def _build_shape(c: _Checker, t: _Table, path: str, shape: str, smooth: bool, base_dir: Path):
-    """Tessellate a built-in shape or read a mesh file; returns (mesh, file) or (None, None)."""
+    """Tessellate a built-in shape or read a mesh file; returns (mesh, file, sha256) or (None, None, "")."""
     params = {}
     for key, (default, lo, hi) in _TESSELLATION[shape].items():
         params[key] = t.integer(key, default=default, lo=lo, hi=hi)
     if any(v is None for v in params.values()):
-        return None, None
+        return None, None, ""
     if shape == "mesh":
-        fname = t.string("file", required=True)
-        if fname is None:
-            return None, None
-        file = (base_dir / fname).resolve()
-        if file.suffix.lower() not in (".obj", ".ply"):
-            c.error(_join(path, "file"), f"{fname!r}: unsupported mesh format; expected a .obj or .ply file")
-            return None, None
-        if not file.is_file():
-            c.error(_join(path, "file"), f"mesh file {fname!r} not found (looked for {file})")
-            return None, None
-        try:
-            return geometry.load_mesh(file, smooth), file
-        except MeshError as e:
-            c.error(_join(path, "file"), f"{fname!r}: {e}")
-            return None, None
+        return _read_mesh_file(c, t, path, smooth, base_dir)
     if t.has("file"):
         t.raw("file")
         c.error(_join(path, "file"), f"only shape = \"mesh\" takes a file (shape is {shape!r})")
+    if c.geometry_refused:
+        return _PLACEHOLDER, None, ""
     if shape == "sphere":
-        return geometry.sphere(params["segments"], params["rings"], smooth), None
+        return geometry.sphere(params["segments"], params["rings"], smooth), None, ""
     if shape == "rectangle":
-        return geometry.rectangle(params["subdivisions"]), None
+        return geometry.rectangle(params["subdivisions"]), None, ""
     if shape == "cube":
-        return geometry.cube(params["subdivisions"]), None
-    return geometry.disk(params["segments"]), None
+        return geometry.cube(params["subdivisions"]), None, ""
+    return geometry.disk(params["segments"]), None, ""
+
+
+def _check_world_extent(c: _Checker, path: str, t: _Table, mesh: geometry.TriangleMesh, world: np.ndarray) -> bool:
+    """False (and an issue) if a vertex lands beyond ±COORDINATE_LIMIT in world space."""
+    lo, hi = mesh.positions.min(axis=0), mesh.positions.max(axis=0)
+    corners = np.array([[(lo, hi)[(k >> i) & 1][i] for i in range(3)] for k in range(8)])
+    if np.abs(corners @ world[:3, :3].T + world[:3, 3]).max() <= COORDINATE_LIMIT:
+        return True  # the box around the mesh stays inside: so does every vertex
+    placed = mesh.positions @ world[:3, :3].T + world[:3, 3]
+    bad = np.abs(placed).max(axis=1) > COORDINATE_LIMIT
+    if not bad.any():
+        return True
+    i = int(np.argmax(bad))
+    here = ", ".join(f"{x:g}" for x in mesh.positions[i])
+    there = ", ".join(f"{x:g}" for x in placed[i])
+    if t.has("file"):
+        key, what = _join(path, "file"), f"{t.data['file']!r}: the vertex at ({here})"
+    else:
+        key, what = _join(path, "transform"), f"the {t.data.get('shape')}'s vertex at ({here})"
+    c.error(key, f"{what} lands at ({there}) in world space after the transform, beyond ±{COORDINATE_LIMIT:g} "
+                 "(the renderers work in 32-bit floats); scale or move the object less")
+    return False
+
+
+def _shape_tables(data: dict) -> list[tuple[str, dict]]:
+    """(key path, table) of every table that will be tessellated: the objects, and area lights with a shape."""
+    out = []
+    objects, lights = data.get("objects"), data.get("lights")
+    for i, o in enumerate(objects if isinstance(objects, list) else []):
+        if isinstance(o, dict):
+            out.append((f"objects[{i}]", o))
+    for i, light in enumerate(lights if isinstance(lights, list) else []):
+        if isinstance(light, dict) and light.get("type") == "area" and "object" not in light:
+            out.append((f"lights[{i}]", light))
+    return out
+
+
+def _estimate_shape(table: dict, base_dir: Path) -> tuple[str, int, str] | None:
+    """(key to blame, bytes, what it is) for one shape table, from its raw values; None if unknown.
+
+    Invalid values count as their defaults: validation reports them anyway.
+    """
+    shape = table.get("shape")
+    if shape not in SHAPES:
+        return None
+    smooth = table.get("smooth", shape in ("sphere", "mesh"))
+    smooth = smooth if isinstance(smooth, bool) else True
+    params = {}
+    for key, (default, lo, hi) in _TESSELLATION[shape].items():
+        v = table.get(key, default)
+        params[key] = v if isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi else default
+    if shape != "mesh":
+        vertices, faces = geometry.shape_counts(shape, **params)
+        settings = ", ".join(f"{k} = {v}" for k, v in params.items())
+        return next(iter(params)), limits.mesh_memory(vertices, faces, smooth), f"a {shape} of {faces:,} triangles ({settings})"
+    fname = table.get("file")
+    file = _mesh_path(base_dir, fname) if isinstance(fname, str) and "\0" not in fname else None
+    size = None if file is None else limits.regular_file_size(file)
+    if size is None:
+        return None  # reading it reports why
+    counts = None
+    if file.suffix.lower() == ".ply":
+        try:
+            counts = limits.ply_header_counts(limits.read_head(file, 1 << 16))
+        except InputFileError:
+            return None
+    what = f"mesh file {fname!r} ({limits.format_size(size)}" + (f", {counts[1]:,} faces)" if counts else ")")
+    return "file", limits.mesh_file_memory(size, smooth, counts), what
+
+
+def _check_geometry_memory(c: _Checker, data: dict, base_dir: Path) -> None:
+    """Refuse (one issue, and ``c.geometry_refused``) objects whose estimated memory exceeds the limit.
+
+    Runs before anything is tessellated or read: a sphere of 4096 × 4096
+    segments is 33 million triangles, 2.4 GB to validate and ~16 GB to render.
+    """
+    estimates = [(path, e) for path, table in _shape_tables(data) if (e := _estimate_shape(table, base_dir))]
+    total = sum(e[1] for _, e in estimates)
+    over = limits.over_limit_text(total) if estimates else None
+    if over is None:
+        return
+    path, (key, size, what) = max(estimates, key=lambda pe: pe[1][1])
+    share = "" if len(estimates) == 1 else f" ({len(estimates)} objects in all, this one {limits.format_size(size)})"
+    c.error(_join(path, key), f"{what}: to tessellate and render it, the scene's geometry would need {over}{share}; "
+                              f"use fewer triangles, or raise {limits.MEMORY_LIMIT_ENV}")
+    c.geometry_refused = True
 
 
 def _read_object(c: _Checker, path: str, data: Any, base_dir: Path, materials: dict, *, for_light: bool = False):
@@ -733,14 +1005,17 @@ def _read_object(c: _Checker, path: str, data: Any, base_dir: Path, materials: d
     smooth = t.boolean("smooth", default=(shape == "sphere" or shape == "mesh"))
     world = _read_transform(c, t.raw("transform", {}), _join(path, "transform"))
     mesh = file = None
+    digest = ""
     if shape is not None and smooth is not None:
-        mesh, file = _build_shape(c, t, path, shape, smooth, base_dir)
+        mesh, file, digest = _build_shape(c, t, path, shape, smooth, base_dir)
     t.finish(("radiance", "type") if for_light else None)
     if _any_none(shape, smooth, world, mesh) or (not for_light and (name is None or material is None)):
         return None
+    if not _check_world_extent(c, path, t, mesh, world):
+        return None
     if np.linalg.det(world[:3, :3]) < 0:
         mesh = mesh.with_flipped_winding()  # a mirroring transform would turn face normals inward
-    return Object(name or "", shape, material or "", smooth, mesh, world, file)
+    return Object(name or "", shape, material or "", smooth, mesh, world, file, digest)
 
 
 def _read_light(c: _Checker, path: str, data: Any, index: int, base_dir: Path, materials: dict, objects: list):
@@ -803,30 +1078,24 @@ def _read_light(c: _Checker, path: str, data: Any, index: int, base_dir: Path, m
         return None
     mat_name = f"light:{name}"
     materials[mat_name] = Material(mat_name, "blinn-phong", None, None, 0.0, (0.0, 0.0, 0.0), 0.0, (1.0, 1.0, 1.0), 1.0, radiance, False)
-    obj = Object(name, obj.shape, mat_name, obj.smooth, obj.mesh, obj.world_from_object, obj.file)
+    obj = Object(name, obj.shape, mat_name, obj.smooth, obj.mesh, obj.world_from_object, obj.file, obj.file_sha256)
     objects.append(obj)
     return AreaLight(name, name, radiance)
 
 
 def _read_render(c: _Checker, data: Any) -> RenderSettings | None:
     t = _Table(c, data, "render")
-    d = RenderSettings()
-    spp = t.integer("spp", default=d.spp, lo=1, hi=1 << 20)
-    passes = t.integer("passes", default=d.passes, lo=2, hi=1024)
-    max_depth = t.integer("max_depth", default=d.max_depth, lo=-1, hi=1 << 16)
-    bounces = t.integer("bounces", default=d.bounces, lo=1, hi=64)
-    local_spp = t.integer("local_spp", default=d.local_spp, lo=1, hi=1024)
-    seed = t.integer("seed", default=d.seed, lo=0, hi=(1 << 31) - 1)
+    values = {}
+    for key, r in RENDER_LIMITS.items():
+        v = t.raw(key, r.default)
+        message = check_render_setting(key, v)
+        if message is not None:
+            c.error(_join("render", key), message)
+        values[key] = v
     t.finish()
-    if max_depth == 0:
-        c.error("render.max_depth", "0 renders nothing; expected -1 (unbounded) or >= 1")
+    if len(c.issues_at("render.")) or not t.ok:
         return None
-    if local_spp is not None and math.isqrt(local_spp) ** 2 != local_spp:
-        c.error("render.local_spp", f"{local_spp} is not a perfect square (stratified sub-pixel samples: 1, 4, 9, 16, ...)")
-        return None
-    if _any_none(spp, passes, max_depth, bounces, local_spp, seed):
-        return None
-    return RenderSettings(spp, passes, max_depth, bounces, local_spp, seed)
+    return RenderSettings(**{k: int(v) for k, v in values.items()})
 
 
 # --------------------------------------------------------------------------- key paths and sweeps
@@ -901,6 +1170,10 @@ def _read_sweep(c: _Checker, data: Any) -> Sweep | None:
     if not isinstance(values, list) or not values:
         c.error("sweep.values", f"expected a non-empty array of values, found {_describe(values)}")
         return None
+    if len(values) > MAX_SWEEP_POINTS:
+        c.error("sweep.values", f"{len(values)} values; a sweep may have at most {MAX_SWEEP_POINTS} "
+                                "(each is a scene validated and rendered)")
+        return None
     if labels is None:
         labels = [_label(key, v) for v in values]
     elif not (isinstance(labels, list) and len(labels) == len(values) and all(isinstance(x, str) for x in labels)):
@@ -952,6 +1225,7 @@ def scene_from_dict(data: Any, *, source: str | Path = "<scene>", base_dir: Path
         c.error("materials", f"expected a table of materials ([materials.NAME]), found {_describe(mats_raw)}")
     known_materials = set(mats_raw) if isinstance(mats_raw, dict) else set()
 
+    _check_geometry_memory(c, data, base_dir)
     objects: list[Object | None] = []
     seen: dict[str, str] = {}
     for opath, odata in _array_of_tables(top, "objects"):
@@ -996,7 +1270,7 @@ def scene_from_dict(data: Any, *, source: str | Path = "<scene>", base_dir: Path
     h = hashlib.sha256(raw_json.encode())
     for o in objects:
         if o.file is not None:
-            h.update(o.file.read_bytes())
+            h.update(o.file_sha256.encode())  # the bytes read, not the file as it may be now
     h.update(extra_digest)
     scene = Scene(
         name=name,
@@ -1026,28 +1300,115 @@ def scene_from_dict(data: Any, *, source: str | Path = "<scene>", base_dir: Path
 
 
 def read_scene_file(path: str | Path) -> dict:
-    """Parse a TOML scene file; syntax errors become a :class:`SceneError` with the line."""
-    path = Path(path)
+    """Parse a TOML scene file; every problem becomes a :class:`SceneError` naming the file.
+
+    The file must be a regular file of at most :data:`SCENE_FILE_MAX_BYTES`
+    (:func:`compare.limits.read_regular_file`: a FIFO, a device, a directory,
+    a symlink loop or a NUL in the path is refused, never opened or read
+    without end), UTF-8, and TOML (a syntax error names its line).
+    """
     try:
-        text = path.read_bytes().decode("utf-8")
-    except FileNotFoundError:
-        raise SceneError.single(path, "", "file not found") from None
-    except OSError as e:
-        raise SceneError.single(path, "", f"cannot read the file: {e.strerror or e}") from None
+        data = limits.read_regular_file(path, SCENE_FILE_MAX_BYTES, what="a scene file")
+    except InputFileError as e:
+        raise SceneError.single(_path_text(path), "", e.reason) from None
+    try:
+        text = data.decode("utf-8")
     except UnicodeDecodeError as e:
-        raise SceneError.single(path, "", f"not UTF-8 text (byte {e.start})") from None
+        raise SceneError.single(_path_text(path), "", f"not UTF-8 text (byte {e.start})") from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
-        raise SceneError.single(path, "", f"TOML syntax error: {e}") from None
+        raise SceneError.single(_path_text(path), "", f"TOML syntax error: {e}") from None
+    except RecursionError:
+        raise SceneError.single(_path_text(path), "", "TOML syntax error: nesting too deep "
+                                                      "(arrays or tables nested hundreds of levels)") from None
+
+
+def _path_text(path: str | os.PathLike) -> str:
+    return os.fsdecode(path)
 
 
 def load_scene(path: str | Path) -> Scene:
-    """Read and validate a scene file."""
-    path = Path(path)
-    return scene_from_dict(read_scene_file(path), source=path, base_dir=path.parent)
+    """Read and validate a scene file (see :func:`read_scene_file` for what a file must be)."""
+    data = read_scene_file(path)
+    path = Path(_path_text(path))
+    return scene_from_dict(data, source=path, base_dir=path.parent)
 
 
 def scene_files(directory: str | Path) -> list[Path]:
-    """The scene files of a directory, sorted by name."""
+    """The scene files of a directory, sorted by name (see :func:`expand_scene_paths` for arguments)."""
     return sorted(Path(directory).glob("*.toml"))
+
+
+def expand_scene_paths(args: Iterable[str | os.PathLike]) -> tuple[list[Path], list[SceneIssue]]:
+    """Scene files from command-line arguments, and a :class:`SceneIssue` for each that is not one.
+
+    A directory gives its ``*.toml`` files sorted by name (not its hidden
+    ones: editors' lock files such as ``.#x.toml`` are dangling links), a
+    regular file itself. A missing path, a NUL in the path, a symlink loop,
+    a name too long, a FIFO, a device, an unreadable or empty directory becomes
+    an issue (``path`` empty, ``file`` the argument) instead of an exception;
+    the same file given twice (by another name, a link, or in a directory
+    also given) is listed once, where it first appears.
+
+    Parameters
+    ----------
+    args : iterable of str or path-like
+        What the user gave; nothing is read but directory listings.
+
+    Returns
+    -------
+    files : list of Path
+        Regular files, in the order given.
+    issues : list of SceneIssue
+        One per argument (or directory entry) that cannot be a scene file.
+    """
+    files: list[Path] = []
+    issues: list[SceneIssue] = []
+    seen: set[tuple[int, int]] = set()
+
+    def add(path: str, st: os.stat_result) -> None:
+        if (st.st_dev, st.st_ino) not in seen:
+            seen.add((st.st_dev, st.st_ino))
+            files.append(Path(path))
+
+    for arg in args:
+        text = _path_text(arg)
+        st = _stat_or_issue(text, issues)
+        if st is None:
+            continue
+        if stat.S_ISREG(st.st_mode):
+            add(text, st)
+        elif stat.S_ISDIR(st.st_mode):
+            for entry in _directory_scene_files(text, issues):
+                est = _stat_or_issue(entry, issues)
+                if est is not None and stat.S_ISREG(est.st_mode):
+                    add(entry, est)
+                elif est is not None:
+                    issues.append(SceneIssue(entry, "", f"{limits.file_kind(est.st_mode)}, not a regular file"))
+        else:
+            issues.append(SceneIssue(text, "", f"{limits.file_kind(st.st_mode)}, not a regular file"))
+    return files, issues
+
+
+def _stat_or_issue(path: str, issues: list[SceneIssue]) -> os.stat_result | None:
+    if "\0" in path:
+        issues.append(SceneIssue(path, "", "the path contains a NUL character"))
+        return None
+    try:
+        return os.stat(path)
+    except (OSError, ValueError) as e:
+        issues.append(SceneIssue(path, "", limits.describe_os_error(e)))
+        return None
+
+
+def _directory_scene_files(directory: str, issues: list[SceneIssue]) -> list[str]:
+    try:
+        with os.scandir(directory) as it:
+            names = sorted(e.name for e in it if e.name.endswith(".toml") and not e.name.startswith("."))
+    except OSError as e:
+        issues.append(SceneIssue(directory, "", f"cannot list the directory: {limits.describe_os_error(e)}"))
+        return []
+    if not names:
+        issues.append(SceneIssue(directory, "", "no scene files (*.toml) in this directory"))
+    return [os.path.join(directory, n) for n in names]

@@ -1,43 +1,145 @@
-"""The ``lightgap`` command line: the only place that prints and chooses exit codes."""
+"""The ``lightgap`` command line: parses arguments, prints, and chooses the exit codes of its commands.
+
+``validate``, ``render`` and ``variant`` are here; ``lightgap run`` is the batch
+runner's (:func:`compare.batch.run_command` prints its own progress and
+chooses its own exit codes). Exit codes of this module:
+
+====  ==================================================================
+code  meaning
+====  ==================================================================
+0     success
+1     a failure: an unwritable output, a renderer or an unexpected error
+2     invalid input: a scene file, a command-line value, an environment
+      setting (``LIGHTGAP_MEMORY_LIMIT``)
+130   interrupted (Ctrl-C)
+====  ==================================================================
+
+Without ``--debug`` (or ``LIGHTGAP_DEBUG=1``) no traceback is shown: an
+unexpected exception becomes one line ``lightgap: <what>: <reason>`` and a
+hint. Every line that can hold text from a scene file or a path goes through
+:func:`compare.text.terminal_safe`.
+"""
 
 from __future__ import annotations
 
 import argparse
+import errno
+import os
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 from . import __version__
-from .errors import SceneError, VariantError
+from .errors import ConfigError, SceneError, VariantError
+from .text import terminal_safe
 
 EXIT_OK, EXIT_FAIL, EXIT_INVALID = 0, 1, 2
+EXIT_INTERRUPTED = 130
+DEBUG_ENV = "LIGHTGAP_DEBUG"
+
+#: ``lightgap render`` flags → the ``[render]`` setting each is checked as.
+RENDER_FLAGS = {"spp": "--spp", "max_depth": "--max-depth", "seed": "--seed"}
+
+
+def _say(text: object, stream=None) -> None:
+    """Print one message made safe for a terminal (control characters escaped, unencodable ones too)."""
+    stream = stream if stream is not None else sys.stdout
+    encoding = getattr(stream, "encoding", None) or "utf-8"
+    safe = terminal_safe(str(text)).encode(encoding, "backslashreplace").decode(encoding)
+    print(safe, file=stream)
+
+
+def _err(text: object) -> None:
+    _say(text, sys.stderr)
+
+
+def _debug_from_env() -> bool:
+    return os.environ.get(DEBUG_ENV, "").strip().lower() not in ("", "0", "false", "no", "off")
+
+
+# --------------------------------------------------------------------------- validate
 
 
 def _cmd_validate(args) -> int:
-    from .scene import load_scene, scene_files
+    from .scene import expand_scene_paths, load_scene
 
-    files: list[Path] = []
-    for f in args.files:
-        p = Path(f)
-        files.extend(scene_files(p) if p.is_dir() else [p])
-    if not files:
-        print("lightgap validate: no scene files given", file=sys.stderr)
+    files, issues = expand_scene_paths(args.files)
+    for issue in issues:
+        _say(issue)
+    if not files and not issues:
+        _err("lightgap validate: no scene files given")
         return EXIT_INVALID
-    bad = 0
+    bad = {i.file for i in issues}
+    failed = False
     for f in files:
         try:
             scene = load_scene(f)
         except SceneError as e:
-            bad += 1
+            bad.add(str(f))
             for issue in e.issues:
-                print(issue)
+                _say(issue)
+        except (ConfigError, KeyboardInterrupt):
+            raise
+        except Exception as e:  # noqa: BLE001 - one broken file must not stop the others
+            if getattr(args, "debug", False):
+                raise
+            bad.add(str(f))
+            failed = True
+            _say(f"{f}: {_one_line(e)}")
         else:
             if args.verbose:
-                print(f"{f}: ok ({len(scene.objects)} objects, {len(scene.lights)} lights, "
-                      f"{sum(o.mesh.face_count for o in scene.objects)} triangles)")
+                _say(f"{f}: ok ({len(scene.objects)} objects, {len(scene.lights)} lights, "
+                     f"{sum(o.mesh.face_count for o in scene.objects)} triangles)")
     if bad:
-        print(f"{bad} of {len(files)} scene files are invalid", file=sys.stderr)
-    return EXIT_INVALID if bad else EXIT_OK
+        _err(f"{len(bad)} of {len(files) + len(set(i.file for i in issues))} scene files are invalid")
+    return EXIT_FAIL if failed else EXIT_INVALID if bad else EXIT_OK
+
+
+# --------------------------------------------------------------------------- render
+
+
+def _flag_problems(args) -> list[str]:
+    """``--spp: -5 is out of range; ...`` for each flag the [render] table refuses."""
+    from .scene import check_render_setting
+
+    out = []
+    for key, flag in RENDER_FLAGS.items():
+        value = getattr(args, key)
+        message = None if value is None else check_render_setting(key, value)
+        if message is not None:
+            out.append(f"{flag}: {message}")
+    return out
+
+
+def _render_problem(scene, spp: int, spp_source: str) -> str | None:
+    """Why this render cannot run (too many samples, too much memory), or None."""
+    from . import limits
+
+    cam = scene.camera
+    samples = cam.width * cam.height * spp
+    if samples >= 1 << 32:
+        return (f"{spp_source}: {spp} samples per pixel at {cam.width}x{cam.height} is {samples:,} samples, "
+                "more than Mitsuba's 2^32 per render; use fewer samples")
+    message = limits.check_render_memory(scene, passes=1, bounces=0, local_spp=0, local_frames=0, measure=False)
+    return None if message is None else f"{scene.source}: camera.resolution: {message}"
+
+
+def _check_writable(out: Path) -> None:
+    """Raise the OSError (naming the path) that writing ``out`` would raise, before anything is rendered."""
+    if out.is_dir():
+        raise IsADirectoryError(errno.EISDIR, "is a directory; --out names the .exr file to write", str(out))
+    parent = out.parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise NotADirectoryError(errno.ENOTDIR, "a part of the path is a file, not a directory", str(parent)) from None
+    try:  # as the EXR writer will: a temporary file next to the target (root ignores permission bits)
+        fd, probe = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".probe", dir=parent)
+    except OSError as e:
+        raise type(e)(e.errno, f"cannot write here: {e.strerror or e}", str(out)) from None
+    os.close(fd)
+    os.unlink(probe)
 
 
 def _cmd_render(args) -> int:
@@ -47,33 +149,49 @@ def _cmd_render(args) -> int:
     from .exr import write_exr
     from .scene import load_scene
 
+    problems = _flag_problems(args)
+    for p in problems:
+        _err(f"lightgap render: {p}")
+    if problems:
+        return EXIT_INVALID
     try:
         scene = load_scene(args.file)
     except SceneError as e:
-        print(e, file=sys.stderr)
+        for issue in e.issues:
+            _err(issue)
         return EXIT_INVALID
+    spp = args.spp if args.spp is not None else scene.render.spp
+    seed = args.seed if args.seed is not None else scene.render.seed
+    max_depth = args.max_depth if args.max_depth is not None else scene.render.max_depth
+    problem = _render_problem(scene, spp, "--spp" if args.spp is not None else f"{scene.source}: render.spp")
+    if problem is not None:
+        _err(f"lightgap render: {problem}")
+        return EXIT_INVALID
+    out = Path(args.out) if args.out else Path("reports") / f"{scene.name}.exr"
+    _check_writable(out)
     choice = variants.activate(args.variant)
     import mitsuba as mi
 
-    integrator = {"type": "path", "max_depth": int(args.max_depth if args.max_depth is not None else scene.render.max_depth)}
-    spp = args.spp or scene.render.spp
+    integrator = {"type": "path", "max_depth": int(max_depth)}
     start = time.perf_counter()
     mscene = bridge.load(scene, mi, integrator=integrator, spp=spp)
-    image = np.asarray(mi.render(mscene, spp=spp, seed=args.seed), dtype=np.float32)
+    image = np.asarray(mi.render(mscene, spp=spp, seed=seed), dtype=np.float32)
     seconds = time.perf_counter() - start
-    out = Path(args.out) if args.out else Path("reports") / f"{scene.name}.exr"
     attrs = {
         "lightgap.scene": scene.name,
         "lightgap.scene_hash": scene.digest,
         "lightgap.spp": str(spp),
-        "lightgap.seed": str(args.seed),
+        "lightgap.seed": str(seed),
         "lightgap.integrator": repr(integrator),
         "lightgap.seconds": repr(seconds),
     }
     attrs.update({f"lightgap.version.{k}": v for k, v in variants.versions(choice).items()})
     write_exr(out, {"": image}, attrs)
-    print(f"{out}: {scene.name}, {image.shape[1]}x{image.shape[0]}, {spp} spp, {choice.name}, {seconds:.2f} s")
+    _say(f"{out}: {scene.name}, {image.shape[1]}x{image.shape[0]}, {spp} spp, {choice.name}, {seconds:.2f} s")
     return EXIT_OK
+
+
+# --------------------------------------------------------------------------- variant
 
 
 def _cmd_variant(args) -> int:
@@ -81,15 +199,20 @@ def _cmd_variant(args) -> int:
 
     choice = variants.activate(args.variant)
     for k, v in variants.versions(choice).items():
-        print(f"{k}: {v}")
+        _say(f"{k}: {v}")
     for w in choice.warnings:
-        print(f"note: {w}")
+        _say(f"note: {w}")
     return EXIT_OK
+
+
+# --------------------------------------------------------------------------- the parser and main
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="lightgap", description="What local illumination misses, measured against Mitsuba 3.")
     p.add_argument("--version", action="version", version=f"lightgap {__version__}")
+    p.add_argument("--debug", action="store_true", default=False,
+                   help=f"show the traceback of an unexpected error (also: {DEBUG_ENV}=1)")
     sub = p.add_subparsers(dest="command", required=True)
 
     v = sub.add_parser("validate", help="check scene files; one line per problem (FILE: key.path: message)")
@@ -101,7 +224,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("file")
     r.add_argument("--spp", type=int, default=None, help="samples per pixel (default: the scene's render.spp)")
     r.add_argument("--max-depth", type=int, default=None, help="Mitsuba max_depth (-1 = unbounded)")
-    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--seed", type=int, default=None, help="seed (default: the scene's render.seed)")
     r.add_argument("--out", default=None, help="output .exr (default reports/SCENE.exr)")
     r.add_argument("--variant", default="auto", help="Mitsuba variant (default: auto)")
     r.set_defaults(func=_cmd_render)
@@ -121,16 +244,49 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _one_line(e: BaseException) -> str:
+    """``what: reason`` of an exception, on one line (an OSError with a file name: ``PATH: reason``)."""
+    if isinstance(e, OSError) and e.filename is not None:
+        reason = e.strerror or str(e)
+        if e.filename2 is not None:
+            return f"{os.fsdecode(e.filename)} -> {os.fsdecode(e.filename2)}: {reason}"
+        return f"{os.fsdecode(e.filename)}: {reason}"
+    if isinstance(e, MemoryError):
+        return ("out of memory: the scene needs more than this machine has; lower its resolution, samples "
+                "or triangles (LIGHTGAP_MEMORY_LIMIT sets what the estimates may use)")
+    text = " ".join(str(e).split())
+    if isinstance(e, OSError):
+        return text or type(e).__name__
+    return f"{type(e).__name__}: {text}" if text else type(e).__name__
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit code (see the module notes)."""
     args = build_parser().parse_args(argv)
+    args.debug = bool(args.debug or _debug_from_env())
     try:
         return int(args.func(args) or 0)
-    except VariantError as e:
-        print(f"lightgap: {e}", file=sys.stderr)
-        return EXIT_FAIL
     except KeyboardInterrupt:
-        print("lightgap: interrupted", file=sys.stderr)
-        return 130
+        _err("lightgap: interrupted")
+        return EXIT_INTERRUPTED
+    except ConfigError as e:
+        _err(f"lightgap: {e}")
+        return EXIT_INVALID
+    except VariantError as e:
+        _err(f"lightgap: {e}")
+        return EXIT_FAIL
+    except BrokenPipeError:
+        # the reader went away (``lightgap validate scenes | head``): say nothing more on a closed stdout
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_FAIL
+    except Exception as e:  # noqa: BLE001 - the last resort: one line instead of a traceback
+        if args.debug:
+            raise
+        _err(f"lightgap: {_one_line(e)}")
+        if not isinstance(e, (OSError, MemoryError)):
+            _err(f"lightgap: rerun with --debug (or {DEBUG_ENV}=1) for the traceback")
+        return EXIT_FAIL
 
 
 if __name__ == "__main__":

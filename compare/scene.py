@@ -1368,26 +1368,24 @@ def expand_scene_paths(args: Iterable[str | os.PathLike]) -> tuple[list[Path], l
     seen: set[tuple[int, int]] = set()
 
     def add(path: str, st: os.stat_result) -> None:
-        if (st.st_dev, st.st_ino) not in seen:
-            seen.add((st.st_dev, st.st_ino))
+        if (st.st_dev, st.st_ino) in seen:
+            return
+        seen.add((st.st_dev, st.st_ino))
+        if stat.S_ISREG(st.st_mode):
             files.append(Path(path))
+        else:
+            issues.append(SceneIssue(path, "", f"{limits.file_kind(st.st_mode)}, not a regular file"))
 
     for arg in args:
         text = _path_text(arg)
         st = _stat_or_issue(text, issues)
-        if st is None:
-            continue
-        if stat.S_ISREG(st.st_mode):
-            add(text, st)
-        elif stat.S_ISDIR(st.st_mode):
+        if st is not None and stat.S_ISDIR(st.st_mode):
             for entry in _directory_scene_files(text, issues):
                 est = _stat_or_issue(entry, issues)
-                if est is not None and stat.S_ISREG(est.st_mode):
-                    add(entry, est)
-                elif est is not None:
-                    issues.append(SceneIssue(entry, "", f"{limits.file_kind(est.st_mode)}, not a regular file"))
-        else:
-            issues.append(SceneIssue(text, "", f"{limits.file_kind(st.st_mode)}, not a regular file"))
+                if est is not None:
+                    add(entry, est)  # a directory named x.toml is not a scene file either
+        elif st is not None:
+            add(text, st)
     return files, issues
 
 

@@ -151,12 +151,13 @@ def memory_limit_explained() -> tuple[int, str]:
     return int(avail * MEMORY_FRACTION), f"{MEMORY_FRACTION:.0%} of the available memory ({where}); set {MEMORY_LIMIT_ENV} to change it"
 
 
-def over_limit_text(need: int) -> str | None:
-    """None if ``need`` bytes fit the limit, else ``"about X, more than the memory limit of Y (how chosen)"``."""
+def over_limit_text(need: int, doing: str = "") -> str | None:
+    """None if ``need`` bytes fit the limit, else ``"about X [doing], more than the memory limit of Y (how chosen)"``."""
     limit, how = memory_limit_explained()
     if need <= limit:
         return None
-    return f"about {format_size(need)}, more than the memory limit of {format_size(limit)} ({how})"
+    doing = f" {doing}" if doing else ""
+    return f"about {format_size(need)}{doing}, more than the memory limit of {format_size(limit)} ({how})"
 
 
 # --------------------------------------------------------------------------- reading files
@@ -200,8 +201,11 @@ def _open_regular(path) -> tuple[int, os.stat_result]:
         raise InputFileError(path, "the path contains a NUL character")
     try:
         st = os.stat(path)  # follows symbolic links; never opens anything
-        if not stat.S_ISREG(st.st_mode):
-            raise InputFileError(path, f"{file_kind(st.st_mode)}, not a regular file")
+    except (OSError, ValueError) as e:
+        raise InputFileError(path, describe_os_error(e)) from None
+    if not stat.S_ISREG(st.st_mode):
+        raise InputFileError(path, f"{file_kind(st.st_mode)}, not a regular file")
+    try:
         # O_NONBLOCK: should a FIFO be swapped in after the stat, opening it does not wait for a writer
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_NOCTTY", 0))
     except (OSError, ValueError) as e:

@@ -627,6 +627,7 @@ class _Table:
 
 
 def _range_text(lo, hi, lo_open=False, hi_open=False) -> str:
+    lo, hi = (f"{x:g}" if isinstance(x, float) else x for x in (lo, hi))
     if lo is not None and hi is not None:
         return f"{'(' if lo_open else '['}{lo}, {hi}{')' if hi_open else ']'}"
     if lo is not None:
@@ -863,7 +864,8 @@ def _read_mesh_file(c: _Checker, t: _Table, path: str, smooth: bool, base_dir: P
     if file is None:
         c.error(key, f"{_describe(fname)}: the path contains a NUL character or cannot be encoded")
         return None, None, ""
-    if file.suffix.lower() not in (".obj", ".ply"):
+    named = Path(base_dir) / fname  # the format is the name's, even through a symbolic link
+    if named.suffix.lower() not in (".obj", ".ply"):
         c.error(key, f"{fname!r}: unsupported mesh format; expected a .obj or .ply file")
         return None, None, ""
     if c.geometry_refused:
@@ -875,7 +877,7 @@ def _read_mesh_file(c: _Checker, t: _Table, path: str, smooth: bool, base_dir: P
         c.error(key, f"mesh file {fname!r}: {e.reason}{where}")
         return None, None, ""
     try:
-        mesh = geometry.load_mesh(file, smooth, data=data, coordinate_limit=COORDINATE_LIMIT)
+        mesh = geometry.load_mesh(named, smooth, data=data, coordinate_limit=COORDINATE_LIMIT)
     except MeshError as e:
         c.error(key, f"{fname!r}: {e}")
         return None, None, ""
@@ -964,7 +966,7 @@ def _estimate_shape(table: dict, base_dir: Path) -> tuple[str, int, str] | None:
     if size is None:
         return None  # reading it reports why
     counts = None
-    if file.suffix.lower() == ".ply":
+    if fname.lower().endswith(".ply"):
         try:
             counts = limits.ply_header_counts(limits.read_head(file, 1 << 16))
         except InputFileError:
@@ -981,13 +983,14 @@ def _check_geometry_memory(c: _Checker, data: dict, base_dir: Path) -> None:
     """
     estimates = [(path, e) for path, table in _shape_tables(data) if (e := _estimate_shape(table, base_dir))]
     total = sum(e[1] for _, e in estimates)
-    over = limits.over_limit_text(total) if estimates else None
+    over = limits.over_limit_text(total, "to tessellate and render") if estimates else None
     if over is None:
         return
     path, (key, size, what) = max(estimates, key=lambda pe: pe[1][1])
-    share = "" if len(estimates) == 1 else f" ({len(estimates)} objects in all, this one {limits.format_size(size)})"
-    c.error(_join(path, key), f"{what}: to tessellate and render it, the scene's geometry would need {over}{share}; "
-                              f"use fewer triangles, or raise {limits.MEMORY_LIMIT_ENV}")
+    if len(estimates) > 1:
+        what = (f"{what}, the largest ({limits.format_size(size)}) of the scene's {len(estimates)} objects: "
+                "together they")
+    c.error(_join(path, key), f"{what} would need {over}; use fewer triangles, or raise {limits.MEMORY_LIMIT_ENV}")
     c.geometry_refused = True
 
 

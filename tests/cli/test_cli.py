@@ -31,7 +31,7 @@ def test_validate_reports_every_error_of_every_file(tmp_path, capsys):
     code = main(["validate", str(good), str(bad), str(broken)])
     out = capsys.readouterr().out.splitlines()
     assert code == 2
-    assert f"{bad}: camera.fov: 200 is out of range; expected (0.0, 180.0)" in out
+    assert f"{bad}: camera.fov: 200 is out of range; expected (0, 180)" in out
     assert any(line.startswith(f"{bad}: lights[0].intensity: ") for line in out)
     assert any(line.startswith(f"{broken}: TOML syntax error") for line in out)
     assert not any(line.startswith(str(good)) for line in out)

@@ -104,6 +104,19 @@ MALFORMED = [
     ("render.spp", 0, "render.spp", "range"),
     ("render.passes", 1.5, "render.passes", "integer"),
     ("objects", {"name": "x"}, "objects", "array of tables"),
+    ("camera.near_clip", 1e-30, "camera.near_clip", "range"),
+    ("camera.near_clip", 0.0, "camera.near_clip", "range"),
+    ("camera.far_clip", 1e300, "camera.far_clip", "range"),
+    ("camera.far_clip", 1e39, "camera.far_clip", "range"),
+    ("camera.fov", 1e-300, "camera.fov", "same ray"),
+    ("camera.fov", 0.001, "camera.fov", "expected fov in ["),
+    ("camera.fov", 179.9999, "camera.fov", "same ray"),
+    ("render.seed", -1, "render.seed", "range"),
+    ("render.bounces", 0, "render.bounces", "range"),
+    ("render.passes", 1, "render.passes", "range"),
+    ("render.max_depth", -2, "render.max_depth", "range"),
+    ("render.local_spp", 4096, "render.local_spp", "range"),
+    ("sweep", {"key": "camera.fov", "values": [40.0] * 5000}, "sweep.values", "at most 4096"),
 ]
 
 
@@ -308,3 +321,52 @@ print("survived")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     assert "survived" in r.stdout
+
+
+# ----------------------------------------------------------------------------- bounds derived from float32
+
+
+def test_camera_bounds_keep_what_renders():
+    """The edges of the bounds still validate: near 1e-12 with far 1e15, a narrow and a wide fov at 32 px."""
+    d = base_scene()
+    d["camera"].update(near_clip=1e-12, far_clip=1e15)
+    scene_from_dict(d)
+    for fov in (0.05, 179.9):
+        d = base_scene()
+        d["camera"]["fov"] = fov
+        scene_from_dict(d)
+
+
+def test_fov_bound_depends_on_the_resolution():
+    from compare.scene import PIXEL_FOOTPRINT_MIN, pixel_footprint
+
+    d = base_scene()
+    d["camera"].update(fov=5.0, resolution=[16384, 16384])
+    with pytest.raises(SceneError) as info:
+        scene_from_dict(d)
+    assert "camera.fov" in info.value.paths
+    assert pixel_footprint(5.0, "x", (16384, 16384)) < PIXEL_FOOTPRINT_MIN <= pixel_footprint(5.0, "x", (256, 256))
+
+
+def test_render_limits_table_is_what_validation_and_defaults_use():
+    from compare.scene import RENDER_LIMITS, RenderSettings, check_render_setting
+
+    defaults = RenderSettings()
+    for key, r in RENDER_LIMITS.items():
+        assert getattr(defaults, key) == r.default
+        assert check_render_setting(key, r.default) is None
+        assert check_render_setting(key, r.lo) is None
+        assert "out of range" in check_render_setting(key, r.hi + 1)
+        assert "out of range" in check_render_setting(key, r.lo - 1)
+        assert "integer" in check_render_setting(key, 2.0)
+        assert "integer" in check_render_setting(key, True)
+        d = base_scene()
+        d["render"][key] = r.hi + 1
+        with pytest.raises(SceneError) as info:
+            scene_from_dict(d)
+        assert info.value.issues[0].message == check_render_setting(key, r.hi + 1)
+    assert check_render_setting("spp", -5) == "-5 is out of range; expected [1, 1048576]"
+    assert "renders nothing" in check_render_setting("max_depth", 0)
+    assert "perfect square" in check_render_setting("local_spp", 8)
+    with pytest.raises(KeyError, match="spp"):
+        check_render_setting("samples", 4)

@@ -1,0 +1,184 @@
+"""Resource limits: the memory limit, the estimates, and scenes refused before they are built."""
+
+from __future__ import annotations
+
+import pytest
+
+from compare import geometry, limits
+from compare.errors import ConfigError, SceneError
+from compare.scene import scene_from_dict
+
+from .helpers import base_scene
+
+
+@pytest.fixture
+def no_cgroup(monkeypatch, tmp_path):
+    """Memory as /proc/meminfo-like files in tmp_path say (no cgroup limit unless a test writes one)."""
+    meminfo = tmp_path / "meminfo"
+    meminfo.write_text("MemTotal:       16000000 kB\nMemFree:         1000000 kB\nMemAvailable:    8000000 kB\n")
+    monkeypatch.setattr(limits, "MEMINFO", str(meminfo))
+    monkeypatch.setattr(limits, "CGROUP_FILES", ((str(tmp_path / "memory.max"), str(tmp_path / "memory.current")),))
+    monkeypatch.delenv(limits.MEMORY_LIMIT_ENV, raising=False)
+    return tmp_path
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("8G", 8 << 30), ("512M", 512 << 20), ("1000000", 1000000), ("1.5GiB", 3 << 29), ("64k", 64 << 10),
+    (" 2 T ", 2 << 40), ("100B", 100),
+])
+def test_parse_size(text, expected):
+    assert limits.parse_size(text) == expected
+
+
+@pytest.mark.parametrize("text", ["", "lots", "8X", "-1G", "0", "1e9", "G"])
+def test_parse_size_rejects_malformed(text):
+    with pytest.raises(ValueError, match="size"):
+        limits.parse_size(text)
+
+
+def test_memory_limit_is_a_fraction_of_available_memory(no_cgroup):
+    assert limits.memory_limit() == int(8000000 * 1024 * limits.MEMORY_FRACTION)
+
+
+def test_memory_limit_respects_the_cgroup(no_cgroup):
+    (no_cgroup / "memory.max").write_text("2147483648\n")
+    (no_cgroup / "memory.current").write_text("1073741824\n")
+    assert limits.memory_limit() == int((1 << 30) * limits.MEMORY_FRACTION)
+    (no_cgroup / "memory.max").write_text("max\n")  # no limit
+    assert limits.memory_limit() == int(8000000 * 1024 * limits.MEMORY_FRACTION)
+
+
+def test_memory_limit_env_overrides(no_cgroup, monkeypatch):
+    monkeypatch.setenv(limits.MEMORY_LIMIT_ENV, "512M")
+    assert limits.memory_limit() == 512 << 20
+    monkeypatch.setenv(limits.MEMORY_LIMIT_ENV, "a lot")
+    with pytest.raises(ConfigError, match=f"{limits.MEMORY_LIMIT_ENV}: 'a lot' is not a size"):
+        limits.memory_limit()
+
+
+@pytest.mark.parametrize("shape, params", [
+    ("sphere", {"segments": 7, "rings": 5}), ("sphere", {"segments": 3, "rings": 2}),
+    ("rectangle", {"subdivisions": 3}), ("cube", {"subdivisions": 2}), ("disk", {"segments": 9}),
+])
+def test_shape_counts_match_the_tessellation(shape, params):
+    mesh = {"sphere": lambda: geometry.sphere(params.get("segments"), params.get("rings")),
+            "rectangle": lambda: geometry.rectangle(params.get("subdivisions")),
+            "cube": lambda: geometry.cube(params.get("subdivisions")),
+            "disk": lambda: geometry.disk(params.get("segments"))}[shape]()
+    assert geometry.shape_counts(shape, **params) == (mesh.vertex_count, mesh.face_count)
+
+
+# ----------------------------------------------------------------------------- geometry refused before it is built
+
+
+def _huge_sphere() -> dict:
+    d = base_scene()
+    d["objects"][0].update(segments=4096, rings=4096)
+    return d
+
+
+def test_huge_sphere_is_refused_without_tessellating(monkeypatch):
+    def never(*args, **kwargs):
+        raise AssertionError("geometry.sphere was called")
+
+    monkeypatch.setattr(geometry, "sphere", never)
+    monkeypatch.setenv(limits.MEMORY_LIMIT_ENV, "1G")
+    with pytest.raises(SceneError) as info:
+        scene_from_dict(_huge_sphere(), source="huge.toml")
+    issues = [i for i in info.value.issues if i.path == "objects[0].segments"]
+    assert issues, str(info.value)
+    message = issues[0].message
+    assert "33,546,240 triangles" in message and "1.0 GiB" in message and limits.MEMORY_LIMIT_ENV in message
+    assert all(i.file == "huge.toml" for i in info.value.issues)
+
+
+def test_other_problems_are_still_reported_when_geometry_is_refused(monkeypatch):
+    monkeypatch.setattr(geometry, "sphere", lambda *a, **k: pytest.fail("tessellated"))
+    monkeypatch.setenv(limits.MEMORY_LIMIT_ENV, "1G")
+    d = _huge_sphere()
+    d["camera"]["fov"] = -3.0
+    d["lights"].append({"type": "area", "object": "ball"})  # ball is not emissive: a real error, not a spurious one
+    with pytest.raises(SceneError) as info:
+        scene_from_dict(d, source="huge.toml")
+    assert {"objects[0].segments", "camera.fov", "lights[2].object"} <= set(info.value.paths)
+
+
+def test_memory_limit_override_works_both_ways(monkeypatch):
+    d = base_scene()
+    d["objects"][0].update(segments=256, rings=256)  # 130 560 triangles, ~64 MiB estimated
+    monkeypatch.setenv(limits.MEMORY_LIMIT_ENV, "16M")
+    with pytest.raises(SceneError) as info:
+        scene_from_dict(d, source="s.toml")
+    assert "objects[0].segments" in info.value.paths
+    monkeypatch.setenv(limits.MEMORY_LIMIT_ENV, "1G")
+    assert scene_from_dict(d, source="s.toml").objects[0].mesh.face_count == 130560
+
+
+def test_the_sum_over_objects_counts(monkeypatch):
+    d = base_scene()
+    d["objects"][0].update(segments=128, rings=128)
+    one = limits.mesh_memory(*geometry.shape_counts("sphere", segments=128, rings=128), True)
+    monkeypatch.setenv(limits.MEMORY_LIMIT_ENV, str(int(one * 2.5)))
+    scene_from_dict(d)  # one sphere fits
+    d["objects"] += [dict(d["objects"][0], name=f"ball{i}") for i in range(2)]
+    with pytest.raises(SceneError, match=r"of the scene's 4 objects: together they would need") as info:
+        scene_from_dict(d)
+    assert info.value.paths[0].endswith(".segments")
+
+
+def test_ply_header_counts_refuse_before_reading(tmp_path, monkeypatch):
+    import tomli_w
+
+    (tmp_path / "m.ply").write_text("ply\nformat binary_little_endian 1.0\nelement vertex 500000000\n"
+                                    "property float x\nproperty float y\nproperty float z\nelement face 1000000000\n"
+                                    "property list uchar int vertex_indices\nend_header\n")
+    d = base_scene()
+    d["objects"][1] = {"name": "floor", "shape": "mesh", "file": "m.ply", "material": "white"}
+    (tmp_path / "s.toml").write_bytes(tomli_w.dumps(d).encode())
+    monkeypatch.setattr(geometry, "load_mesh", lambda *a, **k: pytest.fail("the mesh file was read"))
+    monkeypatch.setenv(limits.MEMORY_LIMIT_ENV, "64G")
+    from compare.scene import load_scene
+
+    with pytest.raises(SceneError) as info:
+        load_scene(tmp_path / "s.toml")
+    message = [i for i in info.value.issues if i.path == "objects[1].file"][0].message
+    assert "1,000,000,000 faces" in message
+
+
+def test_mesh_file_size_cap_follows_the_memory_limit(monkeypatch):
+    monkeypatch.setenv(limits.MEMORY_LIMIT_ENV, "1G")
+    assert limits.mesh_file_max_bytes() == (1 << 30) // limits.PARSE_BYTES_PER_FILE_BYTE
+
+
+# ----------------------------------------------------------------------------- rendering
+
+
+def test_final_quality_at_16384_squared_is_refused_naming_the_resolution(monkeypatch):
+    monkeypatch.setenv(limits.MEMORY_LIMIT_ENV, "64G")
+    d = base_scene()
+    d["camera"]["resolution"] = [16384, 16384]
+    d["render"] = {"spp": 64, "passes": 4, "bounces": 4, "local_spp": 16}
+    scene = scene_from_dict(d, source="big.toml")  # valid: preview quality would render it at 160 px
+    message = limits.check_render_memory(scene)
+    assert message is not None and "16384x16384" in message and "64.0 GiB" in message
+    with pytest.raises(SceneError) as info:
+        limits.require_render_memory(scene)
+    assert info.value.paths == ("camera.resolution",) and info.value.file == "big.toml"
+
+
+def test_a_small_render_passes_and_the_override_works_both_ways(monkeypatch):
+    scene = scene_from_dict(base_scene())  # 32 x 24
+    monkeypatch.setenv(limits.MEMORY_LIMIT_ENV, "2G")
+    assert limits.check_render_memory(scene) is None
+    monkeypatch.setenv(limits.MEMORY_LIMIT_ENV, "100M")  # below Mitsuba's own overhead alone
+    message = limits.check_render_memory(scene)
+    assert message is not None and "32x24" in message and "100M" in message
+
+
+def test_render_memory_counts_the_reference_stacks():
+    """P·(K+1)·H·W·3·4 bytes of passes: doubling the passes adds at least that much."""
+    kw = dict(bounces=4, local_spp=16)
+    a = limits.render_memory(512, 512, passes=4, **kw)
+    b = limits.render_memory(512, 512, passes=8, **kw)
+    assert b - a >= 4 * 5 * 512 * 512 * 12
+    assert limits.render_memory(512, 512, passes=1, bounces=0, local_spp=0, local_frames=0, measure=False) < a

@@ -28,14 +28,16 @@ def test_integrating_sphere_indirect_fraction_is_albedo(sims, albedo):
 
 
 def test_integrating_sphere_interval_covers_albedo_at_its_confidence(sims):
-    """Over 150 independent simulations the 95 % interval of the indirect fraction holds ρ ~95 % of the time."""
-    albedo, trials = 0.6, 150
+    """Two-sided coverage over 700 independent simulations: the 95 % interval of the indirect fraction (a
+    ratio of sums linear in the passes: the jackknife-t interval's coverage taken to lie in [0.93, 0.97])
+    holds ρ in [0.90, 0.99] of them (±3 binomial sd: 0.96 %, 0.64 %); an interval twice too wide covers
+    ≈ 99.8 %."""
+    albedo, trials = 0.6, 700
     hits = sum(
         metrics.decompose(**sims.integrating_sphere(albedo=albedo, size=4, sigma=0.3, seed=s))
         .indirect.energy_fraction.contains(albedo)
         for s in range(trials))
-    # binomial(150, 0.95): mean 142.5, sd 2.7
-    assert 0.88 * trials <= hits <= trials, hits
+    assert 0.90 * trials <= hits <= 0.99 * trials, hits / trials
 
 
 def test_integrating_sphere_bounces_add_powers_of_albedo(sims):

@@ -36,20 +36,38 @@ def test_noise_corrected_mse_contains_true_mse_and_uncorrected_does_not(sims):
     assert corrected.explained_by_noise is False  # a real 5 % error, well above the noise
 
 
-def test_noise_corrected_mse_interval_covers_the_truth_at_its_confidence(sims):
-    """Over 120 independent noisy references the 95 % jackknife interval holds the true MSE ~95 % of the time."""
+def _mse_coverage(sims, trials: int, sigma: float, seed: int = 1) -> float:
+    """Fraction of ``trials`` noisy references (8 passes, relative noise σ per pass) whose 95 % jackknife
+    interval of the noise-corrected MSE holds the true MSE of a test 10 % too bright."""
     truth = sims.smooth_image(16, seed=12)
     test = 1.1 * truth
     true_mse = float(np.mean((test - truth) ** 2))
-    rng = np.random.default_rng(1)
+    rng = np.random.default_rng(seed)
     hits = 0
-    trials = 120
     for _ in range(trials):
-        passes = truth[None] * (1.0 + 0.3 * rng.standard_normal((8,) + truth.shape))
+        passes = truth[None] * (1.0 + sigma * rng.standard_normal((8,) + truth.shape))
         r = metrics.noise_corrected_mse(np.abs(passes), test)
         hits += r.ci_low <= true_mse <= r.ci_high
-    # binomial(120, 0.95): mean 114, sd 2.4
-    assert 0.87 * trials <= hits <= trials, hits
+    return hits / trials
+
+
+def test_noise_corrected_mse_interval_covers_the_truth_at_its_confidence(sims):
+    """Two-sided coverage over 700 noisy references at 10 % noise per pass (the noise term s² ≈ 1/8 of the
+    MSE: the interval's linear part dominates, so its coverage is the nominal 95 %, taken to lie in
+    [0.93, 0.97]).  ±3 binomial sd over 700 trials (0.96 %, 0.64 %): [0.90, 0.99]; an interval twice
+    too wide covers ≈ 99.8 %, one twice too narrow ≈ 72 %."""
+    rate = _mse_coverage(sims, 700, 0.1)
+    assert 0.90 <= rate <= 0.99, rate
+
+
+@pytest.mark.slow
+def test_noise_corrected_mse_interval_at_high_noise_over_covers_only_a_little(sims):
+    """At 30 % noise per pass the noise term is as large as the MSE itself: the statistic is then mostly
+    quadratic in the noise, and the delete-one jackknife's variance of a quadratic statistic is biased
+    upward (Efron–Stein), so the interval over-covers: taken to lie in [0.93, 0.985].  ±3 sd over 3000
+    trials (0.47 %, 0.22 %): [0.916, 0.992]."""
+    rate = _mse_coverage(sims, 3000, 0.3, seed=2)
+    assert 0.916 <= rate <= 0.992, rate
 
 
 def test_unoccluded_truth_is_explained_by_noise(sims):
@@ -235,25 +253,49 @@ def test_a_test_given_as_noiseless_passes_is_the_deterministic_test(sims):
     np.testing.assert_array_equal(sa.significant, sb.significant)
 
 
-def test_noisy_test_corrected_mse_covers_the_true_mse(sims):
-    """Both images noisy (e.g. direct against global illumination): subtracting the variance of x̄ − r̄ from
-    the paired passes makes the MSE unbiased; its 95 % interval holds the truth ≈ 95 % of the time."""
+def _noisy_test_trials(sims, trials: int, sigma: float, seed: int = 5) -> tuple[float, float, np.ndarray, np.ndarray]:
+    """Both images noisy (8 passes each, relative noise σ): the fraction of trials whose 95 % interval of
+    the noise-corrected MSE holds the true MSE, the fraction whose uncorrected MSE exceeds it, and the
+    last trial's reference passes and truth."""
     truth = sims.smooth_image(16, seed=23)
     other = truth * 0.85
     true_mse = float(np.mean((other - truth) ** 2))
-    rng = np.random.default_rng(5)
+    rng = np.random.default_rng(seed)
     hits, biased = 0, 0
-    trials = 100
     for _ in range(trials):
-        ref = np.abs(truth[None] * (1.0 + 0.3 * rng.standard_normal((8,) + truth.shape)))
-        tst = np.abs(other[None] * (1.0 + 0.3 * rng.standard_normal((8,) + truth.shape)))
+        ref = np.abs(truth[None] * (1.0 + sigma * rng.standard_normal((8,) + truth.shape)))
+        tst = np.abs(other[None] * (1.0 + sigma * rng.standard_normal((8,) + truth.shape)))
         r = metrics.compute_with_noise("mse", ref, test_passes=tst)
         hits += r.ci_low <= true_mse <= r.ci_high
         biased += r.parameters["uncorrected_value"] > true_mse
-    assert 0.85 * trials <= hits, hits
-    assert biased > 0.95 * trials  # without the correction both noises add to the error
+    return hits / trials, biased / trials, ref, truth
+
+
+def test_noisy_test_corrected_mse_covers_the_true_mse(sims):
+    """Both images noisy (e.g. direct against global illumination): subtracting the variance of x̄ − r̄ from
+    the paired passes makes the MSE unbiased; at 10 % noise per pass (the linear regime, coverage taken to
+    lie in [0.93, 0.97]) its 95 % interval holds the truth in [0.90, 0.99] of 700 trials (±3 binomial sd)."""
+    rate, _, _, _ = _noisy_test_trials(sims, 700, 0.1)
+    assert 0.90 <= rate <= 0.99, rate
+
+
+def test_noisy_test_uncorrected_mse_is_biased_and_equal_images_are_not_flagged(sims):
+    """At 30 % noise per pass both noises add ≈ 0.9 of the true MSE to the uncorrected one, far beyond its
+    spread: it exceeds the truth in nearly every trial (> 95 of 100); the significance map of two noisy
+    images of the same truth flags < 1 % of the pixels."""
+    _, biased, ref, truth = _noisy_test_trials(sims, 100, 0.3)
+    assert biased > 0.95, biased  # without the correction both noises add to the error
+    rng = np.random.default_rng(6)
     same = metrics.significance_map(ref, test_passes=np.abs(truth[None] * (1.0 + 0.3 * rng.standard_normal(ref.shape))))
     assert same.fraction < 0.01
+
+
+@pytest.mark.slow
+def test_noisy_test_corrected_mse_at_high_noise_over_covers_only_a_little(sims):
+    """At 30 % noise the statistic is mostly quadratic in the noise and the jackknife over-covers
+    (Efron–Stein): taken to lie in [0.93, 0.985]; ±3 sd over 3000 trials: [0.916, 0.992]."""
+    rate, _, _, _ = _noisy_test_trials(sims, 3000, 0.3, seed=7)
+    assert 0.916 <= rate <= 0.992, rate
 
 
 def test_noisy_test_needs_the_same_number_of_passes(sims):

@@ -106,21 +106,21 @@ def available_memory() -> tuple[int, str]:
         with open(MEMINFO, encoding="ascii") as f:
             for line in f:
                 if line.startswith("MemAvailable:"):
-                    found, where = int(line.split()[1]) * 1024, "MemAvailable"
+                    found, where = int(line.split()[1]) * 1024, "as /proc/meminfo says"
                     break
     except (OSError, ValueError, IndexError):
         pass
     if found is None:
         try:
-            found, where = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"), "free memory"
+            found, where = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"), "its free pages"
         except (OSError, ValueError, AttributeError):
-            found, where = 4 << 30, "an assumed 4 GiB (the machine's memory is unknown)"
+            found, where = 4 << 30, "assumed to be 4 GiB (the machine's is unknown)"
     for limit_file, usage_file in CGROUP_FILES:
         limit = _read_int_file(limit_file)
         if limit is not None and limit < (1 << 60):  # v1 writes a huge number for no limit
             left = max(0, limit - (_read_int_file(usage_file) or 0))
             if left < found:
-                found, where = left, f"the cgroup's limit {format_size(limit)}"
+                found, where = left, f"what the cgroup's limit of {format_size(limit)} leaves"
             break
     return found, where
 
@@ -148,7 +148,7 @@ def memory_limit_explained() -> tuple[int, str]:
         except ValueError as e:
             raise ConfigError(f"{MEMORY_LIMIT_ENV}: {e}") from None
     avail, where = available_memory()
-    return int(avail * MEMORY_FRACTION), f"{MEMORY_FRACTION:.0%} of the available memory ({where}); set {MEMORY_LIMIT_ENV} to change it"
+    return int(avail * MEMORY_FRACTION), f"{MEMORY_FRACTION:.0%} of the available memory, {where}"
 
 
 def over_limit_text(need: int, doing: str = "") -> str | None:
@@ -391,17 +391,17 @@ def render_memory_parts(width: int, height: int, *, passes: int, bounces: int, l
                       + local_spp * (LOCAL_BYTES_PER_SAMPLE + shadow_lights * LOCAL_BYTES_PER_SAMPLE_AND_LIGHT))
     # the pipeline keeps each local frame's total, and ρ_a, depth and ids, while the reference runs
     kept = px * (local_frames * RGB32 + RGB32 + 12) if local_frames else 0
-    parts = {"local renderer": local, "reference passes": kept + reference}
+    parts = {"local rendering": local, "the reference passes": kept + reference}
     if measure:
         # layers: local frames, direct, global, 2 stderr, 2 per bounce, 4 gaps, 1 stderr gap, normal (RGB);
         # depth, object id, 5 metric maps, 3 significance maps (one float32 channel)
         layers = px * ((local_frames + 10 + 2 * bounces) * RGB32 + 10 * 4)
         # assembling the layers: the bounce stacks as float64 (K·P) and float64 differences, copies and
         # variance temporaries of one stack (4·P), next to everything above
-        parts["layers"] = kept + stacks + layers + passes * (bounces + 4) * px * 2 * RGB32
-        parts["metrics"] = kept + stacks + layers + px * METRICS_BYTES_PER_PIXEL
+        parts["the assembly of the layers"] = kept + stacks + layers + passes * (bounces + 4) * px * 2 * RGB32
+        parts["the metrics"] = kept + stacks + layers + px * METRICS_BYTES_PER_PIXEL
     else:
-        parts["output"] = reference + 2 * px * RGB32  # NumPy's copy of the image and the EXR writer's channels
+        parts["writing the image"] = reference + 2 * px * RGB32  # NumPy's copy of the image and the EXR writer's channels
     return parts
 
 
@@ -487,11 +487,13 @@ def check_render_memory(scene, *, passes: int | None = None, bounces: int | None
     if over is None:
         return None
     phase = max(parts, key=parts.get)
-    what = (f"{passes} passes, {bounces} bounces and {local_spp} local samples per pixel" if measure
-            else "one image")
-    return (f"{cam.width}x{cam.height} pixels with {what} need {over}; the largest part is the {phase} "
-            f"({format_size(parts[phase])}). Lower the resolution (or the passes, bounces and samples), "
-            f"or raise {MEMORY_LIMIT_ENV}")
+    if measure:
+        what = f"{passes} passes, {bounces} bounces and {local_spp} local samples per pixel"
+        lower = "the resolution, the passes, the bounces or the local samples"
+    else:
+        what, lower = "one image", "the resolution"
+    return (f"{cam.width}x{cam.height} pixels with {what} need {over}, at the peak during {phase}; "
+            f"lower {lower}, or raise {MEMORY_LIMIT_ENV}")
 
 
 def require_render_memory(scene, **kwargs) -> None:

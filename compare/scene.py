@@ -491,6 +491,12 @@ def _join(path: str, key: str | int) -> str:
     return f"{path}.{key}" if path else key
 
 
+def _quote(text: Any, limit: int = 80) -> str:
+    """``repr(text)``, shortened to about ``limit`` characters (a hostile file may hold megabyte-long names)."""
+    r = repr(text)
+    return r if len(r) <= limit else r[: limit - 4] + "..." + r[-1]
+
+
 def _describe(value: Any) -> str:
     text = repr(value)
     if len(text) > 60:
@@ -538,10 +544,10 @@ class _Table:
             self.c.error(p, f"expected a string, found {_describe(v)}")
             return None
         if choices is not None and v not in choices:
-            self.c.error(p, f"{v!r} is not one of: {', '.join(choices)}")
+            self.c.error(p, f"{_quote(v)} is not one of: {', '.join(choices)}")
             return None
         if pattern is not None and not pattern.match(v):
-            self.c.error(p, f"{v!r} is not a valid {what or 'name'}")
+            self.c.error(p, f"{_quote(v)} is not a valid {what or 'name'}")
             return None
         return v
 
@@ -746,7 +752,7 @@ def _check_pixel_footprint(c: _Checker, fov: float, fov_axis: str, resolution: t
 def _read_material(c: _Checker, name: str, data: Any) -> Material | None:
     path = _join("materials", name)
     if not IDENT_RE.match(name):
-        c.error(path, f"{name!r} is not a valid material name (letters, digits, '_', '-')")
+        c.error(path, f"{_quote(name)} is not a valid material name (letters, digits, '_', '-')")
     t = _Table(c, data, path)
     model = t.string("model", default="blinn-phong", choices=MODELS)
     k_a = t.number("k_ambient", default=None, lo=0.0, hi=1.0) if t.has("k_ambient") else None
@@ -866,7 +872,7 @@ def _read_mesh_file(c: _Checker, t: _Table, path: str, smooth: bool, base_dir: P
         return None, None, ""
     named = Path(base_dir) / fname  # the format is the name's, even through a symbolic link
     if named.suffix.lower() not in (".obj", ".ply"):
-        c.error(key, f"{fname!r}: unsupported mesh format; expected a .obj or .ply file")
+        c.error(key, f"{_quote(fname)}: unsupported mesh format; expected a .obj or .ply file")
         return None, None, ""
     if c.geometry_refused:
         return _PLACEHOLDER, file, ""
@@ -874,12 +880,12 @@ def _read_mesh_file(c: _Checker, t: _Table, path: str, smooth: bool, base_dir: P
         data = limits.read_regular_file(file, limits.mesh_file_max_bytes(), what="a mesh file")
     except InputFileError as e:
         where = f" (looked for {file})" if e.reason == "file not found" else ""
-        c.error(key, f"mesh file {fname!r}: {e.reason}{where}")
+        c.error(key, f"mesh file {_quote(fname)}: {e.reason}{where}")
         return None, None, ""
     try:
         mesh = geometry.load_mesh(named, smooth, data=data, coordinate_limit=COORDINATE_LIMIT)
     except MeshError as e:
-        c.error(key, f"{fname!r}: {e}")
+        c.error(key, f"{_quote(fname)}: {e}")
         return None, None, ""
     return mesh, file, hashlib.sha256(data).hexdigest()
 
@@ -921,7 +927,7 @@ def _check_world_extent(c: _Checker, path: str, t: _Table, mesh: geometry.Triang
     here = ", ".join(f"{x:g}" for x in mesh.positions[i])
     there = ", ".join(f"{x:g}" for x in placed[i])
     if t.has("file"):
-        key, what = _join(path, "file"), f"{t.data['file']!r}: the vertex at ({here})"
+        key, what = _join(path, "file"), f"{_quote(t.data['file'])}: the vertex at ({here})"
     else:
         key, what = _join(path, "transform"), f"the {t.data.get('shape')}'s vertex at ({here})"
     c.error(key, f"{what} lands at ({there}) in world space after the transform, beyond ±{COORDINATE_LIMIT:g} "
@@ -971,7 +977,7 @@ def _estimate_shape(table: dict, base_dir: Path) -> tuple[str, int, str] | None:
             counts = limits.ply_header_counts(limits.read_head(file, 1 << 16))
         except InputFileError:
             return None
-    what = f"mesh file {fname!r} ({limits.format_size(size)}" + (f", {counts[1]:,} faces)" if counts else ")")
+    what = f"mesh file {_quote(fname)} ({limits.format_size(size)}" + (f", {counts[1]:,} faces)" if counts else ")")
     return "file", limits.mesh_file_memory(size, smooth, counts), what
 
 
@@ -1003,7 +1009,7 @@ def _read_object(c: _Checker, path: str, data: Any, base_dir: Path, materials: d
     if not for_light:
         material = t.string("material", required=True)
         if material is not None and material not in materials:
-            c.error(_join(path, "material"), f"unknown material {material!r}; defined: {', '.join(sorted(materials)) or 'none'}")
+            c.error(_join(path, "material"), f"unknown material {_quote(material)}; defined: {', '.join(sorted(materials)) or 'none'}")
             material = None
     smooth = t.boolean("smooth", default=(shape == "sphere" or shape == "mesh"))
     world = _read_transform(c, t.raw("transform", {}), _join(path, "transform"))
@@ -1066,11 +1072,11 @@ def _read_light(c: _Checker, path: str, data: Any, index: int, base_dir: Path, m
             return None
         match = [o for o in objects if o is not None and o.name == oname]
         if not match:
-            c.error(_join(path, "object"), f"unknown object {oname!r}")
+            c.error(_join(path, "object"), f"unknown object {_quote(oname)}")
             return None
         mat = materials.get(match[0].material)
         if mat is None or not mat.is_emissive:
-            c.error(_join(path, "object"), f"object {oname!r} has no emission (its material {match[0].material!r} needs emission > 0)")
+            c.error(_join(path, "object"), f"object {_quote(oname)} has no emission (its material {match[0].material!r} needs emission > 0)")
             return None
         return AreaLight(name, oname, mat.emission)
     radiance = t.color("radiance", required=True, what="radiance")
@@ -1110,7 +1116,7 @@ _TOKEN_RE = re.compile(r"([A-Za-z0-9_-]+)|\[(\d+)\]")
 def parse_key_path(path: str) -> list[str | int]:
     """``"lights[0].position"`` → ``["lights", 0, "position"]``; ValueError if malformed."""
     if not isinstance(path, str) or not _KEY_PATH_RE.match(path):
-        raise ValueError(f"malformed key path {path!r}; expected e.g. 'lights[0].position'")
+        raise ValueError(f"malformed key path {_quote(path)}; expected e.g. 'lights[0].position'")
     return [m.group(1) if m.group(1) is not None else int(m.group(2)) for m in _TOKEN_RE.finditer(path)]
 
 
@@ -1168,7 +1174,7 @@ def _read_sweep(c: _Checker, data: Any) -> Sweep | None:
         c.error("sweep.key", str(e))
         return None
     if tokens[0] in ("name", "sweep"):
-        c.error("sweep.key", f"{key!r} cannot be swept")
+        c.error("sweep.key", f"{_quote(key)} cannot be swept")
         return None
     if not isinstance(values, list) or not values:
         c.error("sweep.values", f"expected a non-empty array of values, found {_describe(values)}")

@@ -31,7 +31,7 @@ import time
 from pathlib import Path
 
 from . import __version__
-from .errors import ConfigError, SceneError, VariantError
+from .errors import ConfigError, InputFileError, SceneError, VariantError
 from .text import terminal_safe
 
 EXIT_OK, EXIT_FAIL, EXIT_INVALID = 0, 1, 2
@@ -270,6 +270,13 @@ def main(argv: list[str] | None = None) -> int:
         _err("lightgap: interrupted")
         return EXIT_INTERRUPTED
     except ConfigError as e:
+        _err(f"lightgap: {e}")
+        return EXIT_INVALID
+    except SceneError as e:  # a command that did not report its own
+        for issue in e.issues:
+            _err(issue)
+        return EXIT_INVALID
+    except InputFileError as e:
         _err(f"lightgap: {e}")
         return EXIT_INVALID
     except VariantError as e:

@@ -117,6 +117,17 @@ def test_os_error_names_the_path(tmp_path, capsys, monkeypatch):
     assert capsys.readouterr().err.strip() == "lightgap: /some/where.exr: Permission denied"
 
 
+def test_scene_error_from_any_command_is_reported_as_issues(tmp_path, capsys, monkeypatch):
+    from compare.errors import SceneError
+
+    def invalid(*args, **kwargs):
+        raise SceneError.single("x.toml", "camera.fov", "bad")
+
+    monkeypatch.setattr("compare.scene.expand_scene_paths", invalid)
+    assert main(["validate", "x.toml"]) == 2
+    assert capsys.readouterr().err.strip() == "x.toml: camera.fov: bad"
+
+
 def test_interrupt_exits_130(tmp_path, capsys, monkeypatch):
     def interrupt(*args, **kwargs):
         raise KeyboardInterrupt

@@ -1223,17 +1223,7 @@ def scene_from_dict(data: Any, *, source: str | Path = "<scene>", base_dir: Path
     camera_raw = top.raw("camera", required=True)
     camera = None if camera_raw is _MISSING else _read_camera(c, camera_raw)
 
-    materials: dict[str, Material] = {}
-    mats_raw = top.raw("materials", {})
-    if isinstance(mats_raw, dict):
-        for mname, mdata in mats_raw.items():
-            m = _read_material(c, str(mname), mdata)
-            if m is not None:
-                materials[str(mname)] = m
-    else:
-        c.error("materials", f"expected a table of materials ([materials.NAME]), found {_describe(mats_raw)}")
-    known_materials = set(mats_raw) if isinstance(mats_raw, dict) else set()
-
+    materials, known_materials = _read_materials(c, top)
     _check_geometry_memory(c, data, base_dir)
     objects: list[Object | None] = []
     seen: dict[str, str] = {}
@@ -1296,16 +1286,35 @@ def scene_from_dict(data: Any, *, source: str | Path = "<scene>", base_dir: Path
         base_dir=base_dir,
     )
     if sweep is not None:
-        # every sweep point must be a valid scene too: report the first problem of each
-        issues = []
-        for i, value in enumerate(sweep.values):
-            try:
-                with_value(scene, sweep.key, value)
-            except SceneError as e:
-                issues.append(SceneIssue(source, f"sweep.values[{i}]", f"makes the scene invalid: {e.issues[0].path}: {e.issues[0].message}"))
-        if issues:
-            raise SceneError(issues)
+        _check_sweep_points(scene, sweep)
     return scene
+
+
+def _read_materials(c: _Checker, top: _Table) -> tuple[dict[str, Material], set[str]]:
+    """The valid materials, and the names of all (an object naming an invalid one is not reported twice)."""
+    materials: dict[str, Material] = {}
+    mats_raw = top.raw("materials", {})
+    if not isinstance(mats_raw, dict):
+        c.error("materials", f"expected a table of materials ([materials.NAME]), found {_describe(mats_raw)}")
+        return materials, set()
+    for mname, mdata in mats_raw.items():
+        m = _read_material(c, str(mname), mdata)
+        if m is not None:
+            materials[str(mname)] = m
+    return materials, set(mats_raw)
+
+
+def _check_sweep_points(scene: Scene, sweep: Sweep) -> None:
+    """Every sweep point must be a valid scene too: a SceneError with the first problem of each that is not."""
+    issues = []
+    for i, value in enumerate(sweep.values):
+        try:
+            with_value(scene, sweep.key, value)
+        except SceneError as e:
+            issues.append(SceneIssue(scene.source, f"sweep.values[{i}]",
+                                     f"makes the scene invalid: {e.issues[0].path}: {e.issues[0].message}"))
+    if issues:
+        raise SceneError(issues)
 
 
 def read_scene_file(path: str | Path) -> dict:

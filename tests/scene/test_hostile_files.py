@@ -233,6 +233,14 @@ def test_builtin_shape_beyond_the_limit_in_world_space_names_the_transform():
     assert "world space" in _issue(info, "objects[0].transform").message
 
 
+def test_binary_ply_is_read_from_the_bytes_read(tmp_path):
+    from compare import geometry
+
+    geometry.write_ply(tmp_path / "m.ply", geometry.sphere(8, 5))
+    scene = load_scene(_mesh_scene(tmp_path, "m.ply"))
+    assert scene.objects[1].mesh.face_count == 2 * 8 * 4
+
+
 def test_mesh_file_digest_is_that_of_the_bytes_read(tmp_path):
     (tmp_path / "m.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
     scene = load_scene(_mesh_scene(tmp_path, "m.obj"))

@@ -109,6 +109,8 @@ def _flag_problems(args) -> list[str]:
         message = None if value is None else check_render_setting(key, value)
         if message is not None:
             out.append(f"{flag}: {message}")
+    if args.out is not None and "\0" in args.out:
+        out.append("--out: the path contains a NUL character")
     return out
 
 

@@ -49,6 +49,11 @@ def test_render_flags_are_checked_like_the_scene_file(tmp_path, flag, value, wor
     assert not out.exists()
 
 
+def test_render_out_with_a_nul_is_refused(tmp_path, capsys):
+    assert main(["render", str(_write(tmp_path / "s.toml")), "--out", "x\0.exr"]) == 2
+    assert "lightgap render: --out: the path contains a NUL character" in capsys.readouterr().err
+
+
 def test_render_too_many_samples_for_mitsuba_is_refused(tmp_path, capsys):
     d = base_scene()
     d["camera"]["resolution"] = [4096, 4096]

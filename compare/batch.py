@@ -69,12 +69,14 @@ import sys
 import time
 import tomllib
 from dataclasses import dataclass, field
+from enum import StrEnum
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence, TextIO
 
 from . import __version__
 from .errors import SceneError, SceneIssue
 from .exr import atomic_file, read_exr, remove_stale_temporaries, write_exr, write_text_atomic
+from .text import csv_safe, terminal_safe
 from .workers import WorkerInitError, WorkerPool
 from .pipeline import (KEY_METRICS, PipelineError, RenderOptions, SceneResult, load_backend, render_scene,
                        to_json)
@@ -82,7 +84,7 @@ from .pipeline import (KEY_METRICS, PipelineError, RenderOptions, SceneResult, l
 log = logging.getLogger("compare.batch")
 
 #: Bumped whenever the stored results change meaning; part of every cache key.
-CACHE_FORMAT = 1
+CACHE_FORMAT = 2
 DEFAULT_OUT = Path("reports") / "latest"
 DEFAULT_SCENES = Path("scenes")
 MANIFEST = "batch.json"
@@ -91,7 +93,22 @@ EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 
 class BatchError(RuntimeError):
-    """The batch cannot run at all (bad arguments, output folder locked by another run)."""
+    """The batch cannot run at all (bad arguments, output folder locked by another run or not lightgap's)."""
+
+
+class OutputError(BatchError):
+    """The output folder cannot be written: a file of that name, no permission, read-only, full.
+
+    The message is ``PATH: reason``.
+    """
+
+
+#: The file that marks a folder as a lightgap output folder (lightgap writes and deletes only its own files
+#: in a folder it marked, and refuses to write into a non-empty folder it did not mark).
+MARKER = ".lightgap"
+LOCK = ".lightgap.lock"
+#: Suffixes of the files lightgap writes into an output folder (its temporaries end in one of these + .tmp).
+OUTPUT_SUFFIXES = (".exr", ".json", ".csv", ".html", ".js", ".png")
 
 
 # --------------------------------------------------------------------------- sweeps
@@ -249,15 +266,30 @@ class Entry:
                 "label": self.label}
 
 
-_SAFE = re.compile(r"[^A-Za-z0-9._=,+-]+")
+_SAFE = re.compile(r"[^a-z0-9._=,+-]+")
+#: Longest sweep-label part of an output stem (the file names stay well under every file system's limit).
+_STEM_LABEL_MAX = 80
 
 
 def safe_stem(name: str, label: str) -> str:
-    """The output stem of a sweep point: ``NAME@LABEL`` with unsafe characters replaced by ``_``."""
+    """The output stem of a sweep point: ``NAME@LABEL``, unique by construction.
+
+    A label that is already file-name safe (lowercase letters, digits and
+    ``. _ = , + -``, at most 80 characters, not starting with a dot) is used
+    as it is; any other has its unsafe characters replaced, is shortened, and
+    gets ``~`` and the first 8 hex digits of the SHA-256 of the exact label,
+    so two different labels never share a stem (``~`` never appears in a
+    label used as it is), on case-insensitive file systems too.
+
+    >>> safe_stem("s", "n=16"), safe_stem("s", "a "), safe_stem("s", "a"), safe_stem("s", "A")
+    ('s@n=16', 's@a~6583dcd6', 's@a', 's@a~559aead0')
+    """
     if not label:
         return name
-    text = _SAFE.sub("_", re.sub(r"[\[\]{}\"' ]", "", label)).strip("._") or "point"
-    return f"{name}@{text[:80]}"
+    text = _SAFE.sub("_", label.lower()).strip("._")[:_STEM_LABEL_MAX] or "point"
+    if text != label:
+        text += "~" + hashlib.sha256(label.encode("utf-8")).hexdigest()[:8]
+    return f"{name}@{text}"
 
 
 def _load_base(source: str):
@@ -364,12 +396,8 @@ def plan(files: Sequence[str | Path], options: RenderOptions, *, sweeps: Sequenc
             for combo in itertools.product(*[list(zip(s.labels, s.values)) for s in specs]):
                 label = ",".join(lab for lab, _ in combo)
                 points.append((label, tuple((s.key, v) for s, (_, v) in zip(specs, combo))))
-        stems: set[str] = set()
         for label, assignments in points:
-            stem = safe_stem(base.name, label)
-            if stem in stems:
-                stem = f"{stem}-{len(stems)}"
-            stems.add(stem)
+            stem = safe_stem(base.name, label)  # distinct labels give distinct stems
             try:
                 scene = point_scene(source, assignments, label, base=base) if assignments else base
             except SceneError as e:
@@ -393,20 +421,36 @@ def entry_paths(out: Path, entry: Entry) -> tuple[Path, Path]:
     return folder / f"{entry.stem}.exr", folder / f"{entry.stem}.json"
 
 
+def file_digest(path: Path) -> str:
+    """SHA-256 of a file's bytes (hex)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
 def is_cached(out: Path, entry: Entry) -> bool:
-    """Whether the finished result of ``entry`` with its current key is on disk."""
+    """Whether the finished result of ``entry`` with its current key is on disk, intact.
+
+    The ``.json`` must name the entry's key and the ``.exr`` must have the size
+    and SHA-256 recorded when it was written: a truncated, corrupt or replaced
+    EXR is rendered again.
+    """
     exr, js = entry_paths(out, entry)
     if not (exr.is_file() and js.is_file()):
         return False
     try:
         data = json.loads(js.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        recorded = data["files"]["exr"]
+        return (data.get("cache_key") == entry.key and exr.stat().st_size == recorded["bytes"]
+                and file_digest(exr) == recorded["sha256"])
+    except (OSError, ValueError, KeyError, TypeError):
         return False
-    return data.get("cache_key") == entry.key
 
 
 def write_result(out: Path, entry: Entry, result: SceneResult) -> None:
-    """Write the EXR, then the JSON that marks the entry finished (both atomically)."""
+    """Write the EXR, then the JSON that marks the entry finished and records the EXR's hash (both atomically)."""
     exr, js = entry_paths(out, entry)
     attrs = result.exr_attributes()
     attrs["lightgap.cache_key"] = entry.key
@@ -415,6 +459,7 @@ def write_result(out: Path, entry: Entry, result: SceneResult) -> None:
     summary["cache_key"] = entry.key
     summary["source"] = entry.source
     summary["stem"] = entry.stem
+    summary["files"] = {"exr": {"name": exr.name, "bytes": exr.stat().st_size, "sha256": file_digest(exr)}}
     write_text_atomic(js, json.dumps(summary, indent=1, sort_keys=True) + "\n")
 
 
@@ -429,12 +474,25 @@ def read_result(out: Path, entry: Entry, *, with_layers: bool = True) -> SceneRe
 # --------------------------------------------------------------------------- rendering
 
 
+class Status(StrEnum):
+    """What happened to a scene point in a run (its ``status`` in ``batch.json``, the tables and the report)."""
+
+    RENDERED = "rendered"  # rendered and measured in this run
+    CACHED = "cached"      # its result on disk is current (same cache key, intact files): not rendered again
+    KEPT = "kept"          # an earlier run's result of a scene this run was not given: kept, not checked again
+    FAILED = "failed"      # invalid, or its render failed (the reason says which and why)
+
+
+#: The statuses whose result files are on disk and shown.
+FINISHED = (Status.RENDERED, Status.CACHED, Status.KEPT)
+
+
 @dataclass
 class Outcome:
     """What happened to one entry in this run."""
 
     entry: Entry
-    status: str                    # "rendered", "cached", "failed"
+    status: Status
     seconds: float = 0.0           # render (+ measure) time, as the pipeline reports it
     wall: float = 0.0              # wall time of the whole entry, writing included
     reason: str = ""
@@ -450,6 +508,9 @@ class BatchSummary:
         One per entry, in plan order (entries not reached when interrupted are absent).
     interrupted : bool
         Stopped by Ctrl-C / SIGTERM.
+    report_error : str
+        ``PATH: reason`` when the tables or the report could not be written
+        (the results themselves are kept).
     wall_seconds : float
         Wall time of the whole run, planning and report included.
     phases : dict of str to float
@@ -459,32 +520,37 @@ class BatchSummary:
 
     outcomes: list[Outcome] = field(default_factory=list)
     interrupted: bool = False
+    report_error: str = ""
     wall_seconds: float = 0.0
     out: Path = DEFAULT_OUT
     phases: dict[str, float] = field(default_factory=dict)
 
-    def of(self, status: str) -> list[Outcome]:
+    def of(self, status: Status) -> list[Outcome]:
         return [o for o in self.outcomes if o.status == status]
 
     @property
     def rendered(self) -> int:
-        return len(self.of("rendered"))
+        return len(self.of(Status.RENDERED))
 
     @property
     def cached(self) -> int:
-        return len(self.of("cached"))
+        return len(self.of(Status.CACHED))
+
+    @property
+    def kept(self) -> int:
+        return len(self.of(Status.KEPT))
 
     @property
     def failed(self) -> int:
-        return len(self.of("failed"))
+        return len(self.of(Status.FAILED))
 
     @property
     def render_seconds(self) -> float:
-        return sum(o.seconds for o in self.of("rendered"))
+        return sum(o.seconds for o in self.of(Status.RENDERED))
 
     @property
     def ok(self) -> bool:
-        return not self.interrupted and self.failed == 0
+        return not self.interrupted and self.failed == 0 and not self.report_error
 
 
 class _Worker:
@@ -501,7 +567,7 @@ class _Worker:
             self.versions = self.backend.activate(self.options.variant)
         return self.versions
 
-    def render(self, entry: Entry) -> tuple[str, float, str]:
+    def render(self, entry: Entry) -> tuple[Status, float, str]:
         """Render and write one entry; returns (status, seconds, reason)."""
         versions = self.activate()
         try:
@@ -510,23 +576,23 @@ class _Worker:
             result = render_scene(scene, self.options, backend=self.backend, label=entry.label,
                                   sweep=entry.sweep, versions=versions, fixed_keys=fixed)
         except SceneError as e:
-            return "failed", 0.0, str(e)
+            return Status.FAILED, 0.0, str(e)
         except PipelineError as e:
             log.debug("%s failed", entry.id, exc_info=True)
-            return "failed", 0.0, str(e)
+            return Status.FAILED, 0.0, str(e)
         except (KeyboardInterrupt, SystemExit):
             raise
         except Exception as e:  # noqa: BLE001 - one failing scene must not stop the others
             log.debug("%s failed", entry.id, exc_info=True)
-            return "failed", 0.0, f"{type(e).__name__}: {e}"
+            return Status.FAILED, 0.0, f"{type(e).__name__}: {e}"
         # the key of what was rendered: the planned one, unless the file changed since the batch was planned
         key = entry.key if scene.digest == entry.digest else cache_key(
             scene, self.options, entry.label, versions.get("variant", self.options.variant), self.backend.name)
         try:
             write_result(self.out, dataclasses.replace(entry, key=key), result)
         except OSError as e:
-            return "failed", result.render_seconds, f"cannot write its results: {e}"
-        return "rendered", result.render_seconds, ""
+            return Status.FAILED, result.render_seconds, f"cannot write its results: {e}"
+        return Status.RENDERED, result.render_seconds, ""
 
 
 def _worker_init(backend_spec: str | None, options: RenderOptions, out: str, threads: int) -> _Worker:
@@ -538,7 +604,7 @@ def _worker_init(backend_spec: str | None, options: RenderOptions, out: str, thr
     return worker
 
 
-def _worker_render(worker: _Worker, entry: Entry) -> tuple[str, float, str]:
+def _worker_render(worker: _Worker, entry: Entry) -> tuple[Status, float, str]:
     """Render and write one entry in a worker process: (status, seconds, reason)."""
     return worker.render(entry)
 
@@ -562,16 +628,16 @@ class _Progress:
         else:
             log.info("rendering %s (%s)", entry.stem, entry.source)
 
-    def finished(self, entry: Entry, status: str, seconds: float, reason: str) -> None:
+    def finished(self, entry: Entry, status: Status, seconds: float, reason: str) -> None:
         self.done += 1
         elapsed = time.perf_counter() - self.start
         eta = elapsed / self.done * (self.total - self.done)
         if self.bar is not None:
             self.bar.update(1)
-            if status == "failed":
-                self.bar.write(f"failed: {entry.stem}: {reason.splitlines()[0] if reason else ''}")
+            if status == Status.FAILED:
+                self.bar.write(terminal_safe(f"failed: {entry.stem}: {reason.splitlines()[0] if reason else ''}"))
         else:
-            what = f"rendered in {seconds:.1f} s" if status == "rendered" else status
+            what = f"rendered in {seconds:.1f} s" if status == Status.RENDERED else str(status)
             log.info("[%d/%d] %s: %s (ETA %s)", self.done, self.total, entry.stem, what, _duration(eta))
 
     def close(self) -> None:
@@ -586,10 +652,73 @@ def _duration(seconds: float) -> str:
     return f"{seconds // 60} min {seconds % 60:02d} s" if seconds >= 60 else f"{seconds} s"
 
 
+def _os_reason(e: OSError) -> str:
+    return e.strerror or str(e)
+
+
+def prepare_output(out: Path) -> None:
+    """Make ``out`` a lightgap output folder, or refuse: it must be new, empty, or marked as lightgap's.
+
+    A folder written by an earlier lightgap (it has a ``batch.json`` manifest
+    but no marker yet) is adopted.
+
+    Raises
+    ------
+    OutputError
+        ``out`` is a file, or cannot be created or written.
+    BatchError
+        ``out`` is a non-empty folder that lightgap did not write.
+    """
+    try:
+        if out.exists() and not out.is_dir():
+            raise OutputError(f"{out}: not a folder (a file of that name exists)")
+        existed = out.is_dir()
+        out.mkdir(parents=True, exist_ok=True)
+        if (out / MARKER).is_file():
+            return
+        if existed:
+            foreign = sorted(p.name for p in out.iterdir() if p.name != LOCK)
+            if foreign and not _written_by_lightgap(out):
+                raise BatchError(f"{out}: not a lightgap output folder: it holds {len(foreign)} file(s) or folder(s) "
+                                 f"lightgap did not write (e.g. {foreign[0]!r}); give --out a new or empty folder")
+        write_text_atomic(out / MARKER, json.dumps({
+            "lightgap": __version__,
+            "note": "a lightgap output folder: lightgap writes, replaces and deletes only its own files here"}) + "\n")
+    except OSError as e:
+        raise OutputError(f"{e.filename or out}: {_os_reason(e)}") from None
+
+
+def _written_by_lightgap(out: Path) -> bool:
+    """Whether ``out`` holds the manifest of an earlier lightgap run (a folder from before the marker)."""
+    try:
+        doc = json.loads((out / MANIFEST).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(doc, dict) and isinstance(doc.get("entries"), dict) and isinstance(doc.get("runs"), list)
+
+
+def _own_folders(out: Path, names: Sequence[str]) -> list[Path]:
+    """The folders of ``out`` that lightgap writes: the root, and per scene its folder, data/ and thumbs/*."""
+    folders = [out]
+    for name in sorted(set(names)):
+        scene = out / name
+        folders += [scene, scene / "data", scene / "thumbs"]
+        with contextlib.suppress(OSError):
+            folders += [p for p in (scene / "thumbs").iterdir() if p.is_dir() and not p.is_symlink()]
+    return folders
+
+
+def _clean_temporaries(out: Path, names: Sequence[str]) -> list[Path]:
+    """Remove the temporaries of lightgap's own files that an interrupted run left in its own folders."""
+    return remove_stale_temporaries(_own_folders(out, names), targets=OUTPUT_SUFFIXES)
+
+
 @contextlib.contextmanager
 def _locked(out: Path):
-    out.mkdir(parents=True, exist_ok=True)
-    lock = open(out / ".lightgap.lock", "w")  # noqa: SIM115 - held for the whole run
+    try:
+        lock = open(out / LOCK, "w")  # noqa: SIM115 - held for the whole run
+    except OSError as e:
+        raise OutputError(f"{out / LOCK}: {_os_reason(e)}") from None
     try:
         try:
             fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -661,8 +790,11 @@ def run_batch(files: Sequence[str | Path], *, out: str | Path = DEFAULT_OUT, opt
     if jobs < 1:
         raise BatchError(f"--jobs must be at least 1, got {jobs}")
     summary = BatchSummary(out=out)
+    prepare_output(out)
     with _locked(out), _sigterm_as_interrupt():
-        stale = remove_stale_temporaries(out)
+        manifest = read_manifest(out)
+        earlier_names = [str(k).partition("/")[0] for k in manifest.get("entries", {}) or {}]
+        stale = _clean_temporaries(out, earlier_names)
         if stale:
             log.info("removed %d temporary file(s) left by an interrupted run", len(stale))
         t = time.perf_counter()
@@ -679,10 +811,22 @@ def run_batch(files: Sequence[str | Path], *, out: str | Path = DEFAULT_OUT, opt
             entries = plan(files, options, sweeps=sweeps, variant=versions.get("variant", options.variant),
                            backend=parent.backend.name)
             summary.phases["plan"] = time.perf_counter() - t
+            _warn_replaced(entries, manifest)
             todo, outcomes = _triage(out, entries, files)
+            kept = kept_entries(out, entries, manifest)
+            if kept:
+                log.info("%d scene point(s) of earlier runs kept (their scenes are not in this run)", len(kept))
+            entries = entries + kept
+            outcomes.update({e.id: Outcome(e, Status.KEPT) for e in kept})
             t_loop = time.perf_counter()
-            _render_all(pool, todo, outcomes, stream, progress,
-                        lambda: _write_manifest(out, entries, outcomes, summary, t0, partial=True), summary)
+
+            def checkpoint() -> None:  # batch.json after every point: a killed run's log shows how far it got
+                try:
+                    _write_manifest(out, entries, outcomes, summary, t0, partial=True)
+                except OSError as e:
+                    log.warning("batch.json could not be updated: %s: %s", e.filename or out, _os_reason(e))
+
+            _render_all(pool, todo, outcomes, stream, progress, checkpoint, summary)
             summary.phases["render"] = time.perf_counter() - t_loop
         finally:
             pool.close(now=summary.interrupted)
@@ -697,10 +841,17 @@ def run_batch(files: Sequence[str | Path], *, out: str | Path = DEFAULT_OUT, opt
                 _report.write_report(out, entries, outcomes, options=options, read=read_result)
         except KeyboardInterrupt:
             summary.interrupted = True
+        except OSError as e:  # a full or read-only disk: the finished results stay as they are
+            summary.report_error = f"{e.filename or out}: {_os_reason(e)}"
+            log.error("the report could not be written: %s", summary.report_error)
         summary.phases["report"] = time.perf_counter() - t
         summary.wall_seconds = time.perf_counter() - t0
-        _write_manifest(out, entries, outcomes, summary, t0, partial=False)
-        remove_stale_temporaries(out)
+        try:
+            _write_manifest(out, entries, outcomes, summary, t0, partial=False)
+        except OSError as e:
+            summary.report_error = summary.report_error or f"{e.filename or out}: {_os_reason(e)}"
+            log.error("the manifest could not be written: %s", summary.report_error)
+        _clean_temporaries(out, [e.name for e in entries] + earlier_names)
     return summary
 
 
@@ -712,16 +863,16 @@ def _triage(out: Path, entries: Sequence[Entry], files: Sequence[str | Path]) ->
     outcomes: dict[str, Outcome] = {}
     for e in entries:
         if e.error is not None:
-            outcomes[e.id] = Outcome(e, "failed", reason=e.error)
+            outcomes[e.id] = Outcome(e, Status.FAILED, reason=e.error)
         elif is_cached(out, e):
-            outcomes[e.id] = Outcome(e, "cached")
+            outcomes[e.id] = Outcome(e, Status.CACHED)
         else:
             todo.append(e)
     log.info("%d scene point(s): %d to render, %d cached, %d invalid", len(entries), len(todo),
-             sum(o.status == "cached" for o in outcomes.values()),
-             sum(o.status == "failed" for o in outcomes.values()))
+             sum(o.status == Status.CACHED for o in outcomes.values()),
+             sum(o.status == Status.FAILED for o in outcomes.values()))
     for o in outcomes.values():
-        if o.status == "failed":
+        if o.status == Status.FAILED:
             log.error("invalid: %s", o.reason)
     return todo, outcomes
 
@@ -736,7 +887,7 @@ def _render_all(pool: WorkerPool, todo: Sequence[Entry], outcomes: dict, stream,
         started[e.id] = time.perf_counter()
         bar.starting(e)
 
-    def finish(e: Entry, status: str, seconds: float, reason: str) -> None:
+    def finish(e: Entry, status: Status, seconds: float, reason: str) -> None:
         outcomes[e.id] = Outcome(e, status, seconds, time.perf_counter() - started.get(e.id, time.perf_counter()),
                                  reason)
         bar.finished(e, status, seconds, reason)
@@ -750,7 +901,7 @@ def _render_all(pool: WorkerPool, todo: Sequence[Entry], outcomes: dict, stream,
 
     try:
         pool.run(todo, on_start=on_start, on_done=lambda e, r: finish(e, *r),
-                 on_crash=lambda e, reason: finish(e, "failed", 0.0, reason), on_output=on_output)
+                 on_crash=lambda e, reason: finish(e, Status.FAILED, 0.0, reason), on_output=on_output)
     except WorkerInitError as e:
         log.error("%s", e)
     except KeyboardInterrupt:
@@ -761,8 +912,65 @@ def _render_all(pool: WorkerPool, todo: Sequence[Entry], outcomes: dict, stream,
 
 
 def _after_entry(outcome: Outcome) -> None:
-    if outcome.status == "failed":
+    if outcome.status == Status.FAILED:
         log.error("failed: %s: %s", outcome.entry.stem, outcome.reason)
+
+
+def read_manifest(out: Path) -> dict:
+    """``DIR/batch.json`` as a dict (empty when missing or unreadable)."""
+    try:
+        doc = json.loads((out / MANIFEST).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    return doc if isinstance(doc, dict) else {}
+
+
+def kept_entries(out: Path, entries: Sequence[Entry], manifest: Mapping[str, Any]) -> list[Entry]:
+    """Earlier runs' finished points of the scenes this run was not given, whose files are intact.
+
+    A run given a subset of the scenes keeps the others' results in the folder
+    and in the index (as ``kept``: not checked against their scene files in
+    this run); a scene this run renders replaces all of its earlier points.
+    """
+    current = {e.name for e in entries}
+    records = manifest.get("entries") if isinstance(manifest.get("entries"), dict) else {}
+    kept = []
+    for eid, rec in records.items():
+        name, _, stem = str(eid).partition("/")
+        if not isinstance(rec, dict) or rec.get("status") not in FINISHED or not stem or name in current:
+            continue
+        try:
+            assignments = tuple((str(k), v) for k, v in rec.get("assignments") or ())
+            e = Entry(name, str(rec["source"]), str(rec.get("label", "")), stem, assignments, key=str(rec["key"]),
+                      description=str(rec.get("description", "")))
+        except (KeyError, TypeError, ValueError):
+            continue
+        if is_cached(out, e):
+            kept.append(e)
+    return kept
+
+
+def _warn_replaced(entries: Sequence[Entry], manifest: Mapping[str, Any]) -> None:
+    """Say so when a scene replaces the results of another file's scene of the same name in this folder."""
+    records = manifest.get("entries") if isinstance(manifest.get("entries"), dict) else {}
+    earlier: dict[str, str] = {}
+    for eid, rec in records.items():
+        if isinstance(rec, dict) and "/" in str(eid) and isinstance(rec.get("source"), str):
+            earlier.setdefault(str(eid).partition("/")[0], rec["source"])
+    warned = set()
+    for e in entries:
+        old = earlier.get(e.name)
+        if e.error is None and old is not None and e.name not in warned and not _same_file(old, e.source):
+            log.warning("scene %r from %s replaces the results of scene %r from %s in this folder",
+                        e.name, e.source, e.name, old)
+            warned.add(e.name)
+
+
+def _same_file(a: str, b: str) -> bool:
+    try:
+        return Path(a).resolve() == Path(b).resolve()
+    except (OSError, ValueError, RuntimeError):
+        return a == b
 
 
 def _write_manifest(out: Path, entries, outcomes: Mapping[str, Outcome], summary: BatchSummary, t0: float,
@@ -774,16 +982,20 @@ def _write_manifest(out: Path, entries, outcomes: Mapping[str, Outcome], summary
     except (OSError, ValueError):
         old = {}
     runs = [r for r in old.get("runs", []) if not r.get("in_progress")] if isinstance(old.get("runs"), list) else []
-    rendered = [o.entry.id for o in outcomes.values() if o.status == "rendered"]
+    def ids(status: Status) -> list[str]:
+        return [o.entry.id for o in outcomes.values() if o.status == status]
+
+    rendered = ids(Status.RENDERED)
     run = {
         "in_progress": partial,
         "interrupted": summary.interrupted,
         "rendered": rendered,
-        "cached": [o.entry.id for o in outcomes.values() if o.status == "cached"],
-        "failed": {o.entry.id: o.reason for o in outcomes.values() if o.status == "failed"},
-        "render_seconds": sum(o.seconds for o in outcomes.values() if o.status == "rendered"),
+        "cached": ids(Status.CACHED),
+        "kept": ids(Status.KEPT),
+        "failed": {o.entry.id: o.reason for o in outcomes.values() if o.status == Status.FAILED},
+        "render_seconds": sum(o.seconds for o in outcomes.values() if o.status == Status.RENDERED),
         "entry_seconds": {o.entry.id: {"render": o.seconds, "wall": o.wall} for o in outcomes.values()
-                          if o.status == "rendered"},
+                          if o.status == Status.RENDERED},
         "phases": dict(summary.phases),
         "wall_seconds": time.perf_counter() - t0,
         "lightgap": __version__,
@@ -794,7 +1006,8 @@ def _write_manifest(out: Path, entries, outcomes: Mapping[str, Outcome], summary
         for eid in rendered:
             counts[eid] = int(counts.get(eid, 0)) + 1
     doc = {
-        "entries": {e.id: {"source": e.source, "label": e.label, "key": e.key,
+        "entries": {e.id: {"source": e.source, "label": e.label, "stem": e.stem, "key": e.key,
+                           "assignments": [list(a) for a in e.assignments], "description": e.description,
                            "status": outcomes[e.id].status if e.id in outcomes else "pending"} for e in entries},
         "render_counts": counts,
         "runs": (runs + [run])[-50:],
@@ -813,7 +1026,7 @@ def _rows(out: Path, entries: Sequence[Entry], outcomes: Mapping[str, Outcome]) 
                                "sweep": e.sweep, "description": e.description}
         if o is None:
             row["status"] = "pending"
-        elif o.status == "failed":
+        elif o.status == Status.FAILED:
             row["status"], row["reason"] = "failed", o.reason
         else:
             exr, js = entry_paths(out, e)
@@ -823,7 +1036,8 @@ def _rows(out: Path, entries: Sequence[Entry], outcomes: Mapping[str, Outcome]) 
                 row["status"], row["reason"] = "failed", f"cannot read {js}: {err}"
                 rows.append(row)
                 continue
-            row.update(status="ok", exr=str(exr.relative_to(out)), json=str(js.relative_to(out)),
+            row.update(status="ok", kept=o.status == Status.KEPT, exr=str(exr.relative_to(out)),
+                       json=str(js.relative_to(out)),
                        page=f"{e.name}/index.html", metrics=summary.get("metrics", {}),
                        objects=summary.get("objects", []),
                        render_seconds=summary.get("metadata", {}).get("timings", {}).get("total"),
@@ -878,7 +1092,8 @@ def write_tables(out: Path, entries: Sequence[Entry], outcomes: Mapping[str, Out
     columns = _metric_columns(done)
     cells = []
     for r in rows:
-        c: dict[str, Any] = {"scene": r["scene"], "label": r["label"], "status": r["status"],
+        c: dict[str, Any] = {"scene": r["scene"], "label": r["label"],
+                             "status": "kept" if r.get("kept") else r["status"],
                              "sweep_key": "", "sweep_value": "", "source": r["source"],
                              "render_seconds": r.get("render_seconds", ""), "reason": r.get("reason", "")}
         if r.get("sweep"):
@@ -897,8 +1112,8 @@ def write_tables(out: Path, entries: Sequence[Entry], outcomes: Mapping[str, Out
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=header, lineterminator="\n", restval="")
     w.writeheader()
-    for c in cells:
-        w.writerow({k: ("" if v is None else v) for k, v in c.items()})
+    for c in cells:  # text from scene files (names, labels, reasons) must not run as a spreadsheet formula
+        w.writerow({k: ("" if v is None else csv_safe(v)) for k, v in c.items()})
     with atomic_file(out / "metrics.csv", "w") as f:
         f.write(buf.getvalue())
     return rows
@@ -932,6 +1147,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--backend", default=None, help=argparse.SUPPRESS)  # module:factory, for tests
 
 
+class _TerminalFormatter(logging.Formatter):
+    """Log lines with every control character of scene text (names, paths, reasons) made visible."""
+
+    def format(self, record: logging.LogRecord) -> str:
+        return terminal_safe(super().format(record))
+
+
 def run_command(args: argparse.Namespace, *, stream: TextIO | None = None) -> int:
     """Run ``lightgap run`` with parsed ``args``; returns the exit code.
 
@@ -941,7 +1163,7 @@ def run_command(args: argparse.Namespace, *, stream: TextIO | None = None) -> in
     """
     stream = stream if stream is not None else sys.stderr
     handler = logging.StreamHandler(stream)
-    handler.setFormatter(logging.Formatter("lightgap: %(message)s"))
+    handler.setFormatter(_TerminalFormatter("lightgap: %(message)s"))
     root = logging.getLogger("compare")
     old_level = root.level
     root.addHandler(handler)
@@ -964,14 +1186,18 @@ def run_command(args: argparse.Namespace, *, stream: TextIO | None = None) -> in
             summary = run_batch([f for f in files if f not in missing], out=args.out,
                                 options=options, sweeps=sweeps, jobs=args.jobs, backend=args.backend,
                                 stream=stream, report=not args.no_report)
-        except (BatchError, ValueError) as e:
+        except OutputError as e:
+            log.error("%s", e)
+            return EXIT_FAILED
+        except BatchError as e:
             log.error("%s", e)
             return EXIT_USAGE
         if not summary.outcomes and not summary.interrupted:
             log.error("no scene files to render%s", "" if files else f" (looked in {DEFAULT_SCENES}/)")
             return EXIT_USAGE
-        log.info("%d rendered, %d cached, %d failed in %s (render time %s); report: %s",
-                 summary.rendered, summary.cached, summary.failed, _duration(summary.wall_seconds),
+        kept = f", {summary.kept} kept from earlier runs" if summary.kept else ""
+        log.info("%d rendered, %d cached%s, %d failed in %s (render time %s); report: %s",
+                 summary.rendered, summary.cached, kept, summary.failed, _duration(summary.wall_seconds),
                  _duration(summary.render_seconds), Path(args.out) / "index.html")
         if summary.interrupted:
             return EXIT_INTERRUPTED

@@ -31,9 +31,10 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import tempfile
 from pathlib import Path
-from typing import Iterator, Mapping
+from typing import Iterable, Iterator, Mapping
 
 import numpy as np
 
@@ -128,21 +129,43 @@ def write_text_atomic(path: str | Path, text: str, *, durable: bool = True) -> N
     write_bytes_atomic(path, text.encode("utf-8"), durable=durable)
 
 
-def remove_stale_temporaries(directory: str | Path) -> list[Path]:
+#: The name :func:`atomic_file` gives its temporary file: ``.`` + the target's name + ``.`` + mkstemp's
+#: 8 random characters + ``.tmp``.
+TMP_PATTERN = re.compile(r"^\.(?P<target>.+)\.[A-Za-z0-9_]{8}" + re.escape(TMP_SUFFIX) + "$")
+
+
+def remove_stale_temporaries(folders: Iterable[str | Path], *, targets: tuple[str, ...] | None = None) -> list[Path]:
     """Delete the temporary files :func:`atomic_file` left behind (a process killed mid-write).
 
-    Only names of the form ``.NAME.<random>.tmp`` directly in ``directory``
-    and its subfolders are removed. Returns the removed paths.
+    Parameters
+    ----------
+    folders : iterable of path
+        The folders to clean, each on its own (not their subfolders): only
+        the caller knows which folders are its own, and other programs'
+        files must survive.
+    targets : tuple of str, optional
+        Suffixes of the target names the caller writes (e.g. ``(".exr",
+        ".json")``): a temporary of any other target is left alone.
+
+    Returns
+    -------
+    list of Path
+        The removed files: regular files named ``.NAME.<8 random>.tmp``.
     """
-    directory = Path(directory)
     removed = []
-    if not directory.is_dir():
-        return removed
-    for p in directory.rglob(f".*{TMP_SUFFIX}"):
-        if p.is_file():
+    for folder in folders:
+        try:
+            candidates = list(Path(folder).iterdir())
+        except OSError:
+            continue
+        for p in candidates:
+            m = TMP_PATTERN.match(p.name)
+            if m is None or (targets is not None and not m.group("target").endswith(targets)):
+                continue
             with contextlib.suppress(OSError):
-                p.unlink()
-                removed.append(p)
+                if p.is_file() and not p.is_symlink():
+                    p.unlink()
+                    removed.append(p)
     return removed
 
 

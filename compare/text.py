@@ -10,8 +10,9 @@ a terminal      C0/C1 control characters (ESC sequences that    :func:`terminal_
                 move the cursor, recolour, retitle, clear)      visible ``\\x1b``-style escape
 a spreadsheet   a cell starting with ``= + - @`` (or TAB/CR)    :func:`csv_safe`: a leading ``'`` (OWASP's
                 is run as a formula                             advice); numbers are left as they are
-a web page      bidirectional overrides and isolates that       :func:`bidi_visible`: each becomes a
-                reorder what the reader sees                    visible ``⟨U+202E⟩`` marker
+a web page      bidirectional overrides and isolates that       :func:`page_safe`: each becomes a visible
+                reorder what the reader sees; control           ``⟨U+202E⟩`` marker, each control
+                characters a page would not show                character a ``\x1b``-style escape
 ==============  ==============================================  ==========================================
 
 HTML escaping itself is Jinja2's autoescape (:mod:`compare.report`).
@@ -71,3 +72,18 @@ def bidi_visible(text: str) -> str:
     'abc⟨U+202E⟩def'
     """
     return _BIDI.sub(lambda m: f"⟨U+{ord(m.group(0)):04X}⟩", str(text))
+
+
+_PAGE_UNSAFE = re.compile("[\x00-\x08\x0b-\x1f\x7f-\x9f]")
+
+
+def page_safe(text: str) -> str:
+    """``text`` for a web page: bidi controls as visible ``⟨U+XXXX⟩`` markers, control characters escaped.
+
+    HTML escaping is the template engine's job; this makes visible what it
+    would pass through unseen or reordering.
+
+    >>> page_safe("a\x1bb\u202ec")
+    'a\\\\x1bb⟨U+202E⟩c'
+    """
+    return _PAGE_UNSAFE.sub(_escape, bidi_visible(text))

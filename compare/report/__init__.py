@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 from ..exr import write_bytes_atomic, write_text_atomic
+from ..text import page_safe
 from ..pipeline import GAP_COMPONENTS, KEY_METRICS, METRIC_MAP_RANGES, SceneResult, layer_order
 from .charts import _fmt, _pct, convergence_plot, gap_chart, line_plot
 from .pictures import (_PALETTE, TONE_MAPPERS, _colour_tables, data_script, display_ranges, encode_png,
@@ -70,6 +71,10 @@ def _templates():
     env = jinja2.Environment(loader=jinja2.PackageLoader("compare.report", "templates"),
                              autoescape=True, trim_blocks=True, lstrip_blocks=True,
                              undefined=jinja2.StrictUndefined)
+    # every value a template prints: bidi and control characters of scene text made visible (then autoescaped)
+    # (Markup — the inlined CSS and JavaScript, the SVG charts — is ours, or made safe where it was built)
+    env.finalize = lambda value: page_safe(value) if isinstance(value, str) and not hasattr(value, "__html__") \
+        else value
     env.filters["fmt"] = _fmt
     env.filters["pct"] = _pct
     env.filters["script_json"] = lambda v: __import__("markupsafe").Markup(script_json(v))
@@ -268,7 +273,7 @@ def write_report(out: Path, entries: Sequence[Any], outcomes: Mapping[str, Any],
         by_scene.setdefault(e.name, []).append(e)
     rows = []
     for name, group in by_scene.items():
-        done = [e for e in group if e.id in outcomes and outcomes[e.id].status in ("rendered", "cached")]
+        done = [e for e in group if e.id in outcomes and outcomes[e.id].status in ("rendered", "cached", "kept")]
         failed = [(e, outcomes[e.id].reason) for e in group if e.id in outcomes and outcomes[e.id].status == "failed"]
         page_key = hashlib.sha256(json.dumps({"src": source_digest, "done": [(e.stem, e.key) for e in done],
                                               "failed": [(e.stem, r) for e, r in failed],
@@ -307,7 +312,7 @@ def write_report(out: Path, entries: Sequence[Any], outcomes: Mapping[str, Any],
                            thumb_local=f"{e.name}/thumbs/{e.stem}/local.png",
                            render_seconds=s.get("metadata", {}).get("timings", {}).get("total"),
                            resolution=s.get("metadata", {}).get("render", {}).get("resolution"),
-                           cached=o.status == "cached")
+                           cached=o.status == "cached", kept=o.status == "kept")
             rows.append(row)
     return write_index(out, rows, settings=settings)
 

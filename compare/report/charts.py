@@ -1,6 +1,7 @@
 """Inline SVG charts of the report: the stacked gap decomposition, line plots, convergence.
 
-Every text that reaches the SVG goes through :func:`html.escape`.
+Every text that reaches the SVG goes through :func:`_text`: :func:`compare.text.page_safe`, then
+:func:`html.escape`.
 """
 
 from __future__ import annotations
@@ -12,6 +13,12 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from ..pipeline import GAP_COMPONENTS
+from ..text import page_safe
+
+
+def _text(value: Any) -> str:
+    """Text for the SVG: bidi and control characters made visible, then HTML-escaped."""
+    return html.escape(page_safe(str(value)))
 
 def _fmt(v: Any, digits: int = 3) -> str:
     if v is None or (isinstance(v, float) and not math.isfinite(v)):
@@ -65,10 +72,10 @@ def gap_chart(metrics: Mapping[str, Any], objects: Sequence[Mapping[str, Any]]) 
     parts.append(f'<line x1="{x(0):.1f}" y1="20" x2="{x(0):.1f}" y2="{height - 30}" stroke="#888"/>')
     for t in (-lim / 1.1, -lim / 2.2, lim / 2.2, lim / 1.1):
         parts.append(f'<line x1="{x(t):.1f}" y1="20" x2="{x(t):.1f}" y2="{height - 30}" stroke="#ddd"/>'
-                     f'<text x="{x(t):.1f}" y="{height - 15}" text-anchor="middle" class="tick">{html.escape(_pct(t))}</text>')
+                     f'<text x="{x(t):.1f}" y="{height - 15}" text-anchor="middle" class="tick">{_text(_pct(t))}</text>')
     for i, (name, m) in enumerate(rows):
         y = 30 + i * (bar + gap_y)
-        parts.append(f'<text x="{left - 8}" y="{y + bar * 0.7:.1f}" text-anchor="end" class="label">{html.escape(name[:24])}</text>')
+        parts.append(f'<text x="{left - 8}" y="{y + bar * 0.7:.1f}" text-anchor="end" class="label">{_text(name[:24])}</text>')
         pos_at, neg_at = 0.0, 0.0
         for k in GAP_COMPONENTS:
             v = (m.get(k) or {}).get("value")
@@ -82,7 +89,7 @@ def gap_chart(metrics: Mapping[str, Any], objects: Sequence[Mapping[str, Any]]) 
                 neg_at += v
             tip = f"{name}: {k} = {_pct(v)}"
             parts.append(f'<rect x="{x0:.1f}" y="{y}" width="{max(x1 - x0, 0.5):.1f}" height="{bar}" '
-                         f'fill="{_GAP_COLOURS[k]}"><title>{html.escape(tip)}</title></rect>')
+                         f'fill="{_GAP_COLOURS[k]}"><title>{_text(tip)}</title></rect>')
         t = m.get("gap.total") or {}
         if isinstance(t.get("value"), (int, float)):
             tx = x(t["value"])
@@ -91,11 +98,11 @@ def gap_chart(metrics: Mapping[str, Any], objects: Sequence[Mapping[str, Any]]) 
                 parts.append(f'<line x1="{x(lo):.1f}" y1="{y + bar / 2}" x2="{x(hi):.1f}" y2="{y + bar / 2}" stroke="#000"/>')
             tip = f"{name}: total gap {_pct(t['value'])} [{_pct(lo)}, {_pct(hi)}]"
             parts.append(f'<rect x="{tx - 1.5:.1f}" y="{y - 3}" width="3" height="{bar + 6}" fill="#000">'
-                         f'<title>{html.escape(tip)}</title></rect>')
+                         f'<title>{_text(tip)}</title></rect>')
     lx = left
     for k, c in list(_GAP_COLOURS.items()) + [("gap.total (CI)", "#000")]:
         parts.append(f'<rect x="{lx}" y="4" width="10" height="10" fill="{c}"/><text x="{lx + 14}" y="13" class="tick">'
-                     f'{html.escape(k)}</text>')
+                     f'{_text(k)}</text>')
         lx += 120
     parts.append("</svg>")
     return "".join(parts)
@@ -129,7 +136,7 @@ def line_plot(title: str, xs: Sequence[Any], labels: Sequence[str], ys: Sequence
     l, r, t, b = 52, 10, 22, 38
     parts = [f'<svg class="chart" viewBox="0 0 {width} {height}" width="{width}" '
              f'height="{height}" role="img"><text x="{width / 2}" y="14" text-anchor="middle" class="title">'
-             f'{html.escape(title)}</text>']
+             f'{_text(title)}</text>']
     if not pts or not yvals:
         parts.append(f'<text x="{width / 2}" y="{height / 2}" text-anchor="middle" class="tick">no data</text></svg>')
         return "".join(parts)
@@ -153,7 +160,7 @@ def line_plot(title: str, xs: Sequence[Any], labels: Sequence[str], ys: Sequence
     for frac in (0.0, 0.5, 1.0):
         v = y0 + frac * (y1 - y0)
         real = 10 ** v if log_y else v
-        parts.append(f'<text x="{l - 4}" y="{py(real) + 4:.1f}" text-anchor="end" class="tick">{html.escape(_fmt(real))}</text>')
+        parts.append(f'<text x="{l - 4}" y="{py(real) + 4:.1f}" text-anchor="end" class="tick">{_text(_fmt(real))}</text>')
     if numeric:
         ticks = sorted(set(xt))
         if len(ticks) > 6:
@@ -161,14 +168,14 @@ def line_plot(title: str, xs: Sequence[Any], labels: Sequence[str], ys: Sequence
         for v in ticks:
             real = 10 ** v if log_x else v
             parts.append(f'<text x="{px(v):.1f}" y="{height - b + 14}" text-anchor="middle" class="tick">'
-                         f'{html.escape(_fmt(real))}</text>')
+                         f'{_text(_fmt(real))}</text>')
     else:
         for i, lab in enumerate(labels):
             parts.append(f'<text x="{px(i):.1f}" y="{height - b + 14}" text-anchor="middle" class="tick">'
-                         f'{html.escape(str(lab)[:14])}</text>')
+                         f'{_text(str(lab)[:14])}</text>')
     if xlabel:
         parts.append(f'<text x="{(l + width - r) / 2}" y="{height - 6}" text-anchor="middle" class="tick">'
-                     f'{html.escape(xlabel)}{" (log)" if log_x else ""}</text>')
+                     f'{_text(xlabel)}{" (log)" if log_x else ""}</text>')
     if guide is not None:
         gx = np.linspace(x0, x1, 32)
         g = [(a, guide(10 ** a if log_x else a)) for a in gx]
@@ -184,7 +191,7 @@ def line_plot(title: str, xs: Sequence[Any], labels: Sequence[str], ys: Sequence
                 and (not log_y or (lo > 0 and hi > 0)):
             parts.append(f'<line x1="{px(a):.1f}" y1="{py(lo):.1f}" x2="{px(a):.1f}" y2="{py(hi):.1f}" stroke="#1f5fa8"/>')
         tip = f"{_fmt(10 ** a if log_x else a) if numeric else ''} {_fmt(v, 6)}"
-        parts.append(f'<circle cx="{px(a):.1f}" cy="{py(v):.1f}" r="3" fill="#1f5fa8"><title>{html.escape(tip)}</title></circle>')
+        parts.append(f'<circle cx="{px(a):.1f}" cy="{py(v):.1f}" r="3" fill="#1f5fa8"><title>{_text(tip)}</title></circle>')
     parts.append("</svg>")
     return "".join(parts)
 

@@ -19,6 +19,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..pipeline import SceneResult, layer_kind, layer_order, stderr_layer_of, to_json
+from ..text import page_safe
 
 #: The tone mappers of the viewer (those of :class:`compare.metrics.DisplayModel`).
 TONE_MAPPERS = ("aces", "reinhard", "clip")
@@ -29,7 +30,8 @@ REC709 = np.array([0.2126, 0.7152, 0.0722])
 
 def script_json(value: Any) -> str:
     """JSON safe to put inside ``<script>``: ``<``, ``>``, ``&``, U+2028/9 as ``\\u`` escapes."""
-    text = json.dumps(to_json(value), ensure_ascii=False, separators=(",", ":"), allow_nan=False)
+    # bidi and control characters of scene text shown visibly wherever the page puts the data
+    text = page_safe(json.dumps(to_json(value), ensure_ascii=False, separators=(",", ":"), allow_nan=False))
     return (text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
             .replace("\u2028", "\\u2028").replace("\u2029", "\\u2029"))
 

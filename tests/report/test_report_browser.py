@@ -86,7 +86,9 @@ def test_texts_from_the_scene_show_as_text_and_run_nothing(page, report_dir):
         assert page.locator("img[src='x']").count() == 0
     # switch to the other sweep point (its label is a closing script tag)
     other = page.eval_on_selector("#point", "s => s.options[1].value")
-    assert other == "hostile@script_bright"
+    from compare.batch import safe_stem
+
+    assert other == safe_stem("hostile", "</script>bright")  # the label made file-name safe (and unique)
     _set(page, "#point", other)
     page.wait_for_function(f"() => document.body.dataset.ready === '{other}'")
     assert page.log.dialogs == [] and page.log.errors == []

@@ -28,6 +28,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import logging
 from importlib import resources
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
@@ -38,6 +39,8 @@ from ..pipeline import GAP_COMPONENTS, KEY_METRICS, METRIC_MAP_RANGES, SceneResu
 from .charts import _fmt, _pct, convergence_plot, gap_chart, line_plot
 from .pictures import (_PALETTE, TONE_MAPPERS, _colour_tables, data_script, display_ranges, encode_png,
                        layer_picture, script_json, viewer_data)
+
+log = logging.getLogger("compare.report")
 
 __all__ = ["write_report", "write_scene_page", "write_index", "report_source_digest", "script_json", "encode_png",
            "gap_chart", "line_plot", "convergence_plot", "layer_picture", "viewer_data", "display_ranges"]
@@ -295,16 +298,26 @@ def write_report(out: Path, entries: Sequence[Any], outcomes: Mapping[str, Any],
             files = [folder / "index.html"] + [folder / "data" / f"{e.stem}.js" for e in done] + \
                 [folder / "thumbs" / e.stem / "global.png" for e in done]
             if current != page_key or not all(f.is_file() for f in files):
-                items = [(e, read(out, e)) for e in done]
-                write_scene_page(out, name, items, failures=[_Failure(e, r) for e, r in failed], settings=settings)
-                write_text_atomic(marker, json.dumps({"key": page_key}) + "\n")
+                try:
+                    items = [(e, read(out, e)) for e in done]
+                    write_scene_page(out, name, items, failures=[_Failure(e, r) for e, r in failed],
+                                     settings=settings)
+                    write_text_atomic(marker, json.dumps({"key": page_key}) + "\n")
+                except OSError:
+                    raise  # the folder cannot be written: the caller says so
+                except Exception as err:  # noqa: BLE001 - one scene's page must not take down the index
+                    log.error("the page of scene %s could not be written: %s: %s", name, type(err).__name__, err)
+                    broken = f"its page could not be written: {type(err).__name__}: {err}"
+                    failed += [(e, broken) for e in done]
+                    done, summaries = [], {}
+        reasons = dict((e.id, r) for e, r in failed)
         for e in group:
             o = outcomes.get(e.id)
             row: dict[str, Any] = {"scene": e.name, "label": e.label, "stem": e.stem, "source": e.source,
                                    "description": e.description,
-                                   "status": "pending" if o is None else ("failed" if o.status == "failed" else "ok")}
-            if o is not None and o.status == "failed":
-                row["reason"] = o.reason
+                                   "status": "pending" if o is None else ("failed" if e.id in reasons else "ok")}
+            if e.id in reasons:
+                row["reason"] = reasons[e.id]
             elif o is not None:
                 s = summaries.get(e.stem, {})
                 row.update(metrics=s.get("metrics", {}), page=f"{e.name}/index.html#{e.stem}",

@@ -36,6 +36,19 @@ def hand_phong(k_a, l_a, k_d, k_s, n_exp, light, point, eye, model):
 
 light_value = 3.0  # the point light's intensity, used as the lecture's L_light
 
+#: float32 machine epsilon (2⁻²³): the renderer's arithmetic.
+EPS32 = float(np.finfo(np.float32).eps)
+
+#: How far a float32 dot product of unit vectors (and the normalisations before it) may round, in ε,
+#: on either of two machines' JIT code (FMA or not): see tests/local/test_scalar.py (K_DOT).
+K_DOT = 10.0
+
+
+def lobe_rtol(exponent: float) -> float:
+    """Relative tolerance of a float32 shading against a float64 hand computation: the dot products round
+    by ≤ K_DOT·ε, and (·)ⁿ multiplies that by n in the specular term (≤ the total): K_DOT·(1 + n)·ε."""
+    return K_DOT * (1.0 + exponent) * EPS32
+
 
 @pytest.mark.parametrize("model", ["phong", "blinn-phong"])
 def test_classic_reproduces_the_lecture_formula_on_hand_computed_pixels(mi, model):
@@ -51,16 +64,16 @@ def test_classic_reproduces_the_lecture_formula_on_hand_computed_pixels(mi, mode
               {"type": "ambient", "radiance": 0.5}]
     scene = load(quad_scene(lights, material=mat))
     img = LocalRenderer(scene, mi=mi).render(units="classic")
-    assert img.total[4, 4, 0] == pytest.approx(2.8, rel=1e-6)
+    assert img.total[4, 4, 0] == pytest.approx(2.8, rel=lobe_rtol(10.0))
     eye = (0.0, 0.0, 5.0)
     for (row, col), x in {(4, 3): (-5 / 9, 0.0), (4, 5): (5 / 9, 0.0), (2, 6): (10 / 9, 10 / 9), (8, 0): (-20 / 9, -20 / 9)}.items():
         expected = hand_phong(0.2, 0.5, 0.6, 0.3, 10.0, (0.0, 0.0, 2.0), np.array([x[0], x[1], 0.0]), eye, model)
-        assert img.total[row, col, 0] == pytest.approx(expected, rel=1e-5), (row, col)
-    if model == "phong":  # the worked number of the docstring
+        assert img.total[row, col, 0] == pytest.approx(expected, rel=lobe_rtol(10.0)), (row, col)
+    if model == "phong":  # the worked numbers of the docstring, printed to 5 decimals: within half a unit of the last
         l = np.array([5 / 9, 0, 2]) / math.hypot(5 / 9, 2)
-        assert l[2] == pytest.approx(0.96352, abs=1e-5)
+        assert l[2] == pytest.approx(0.96352, abs=5e-6)
         v = np.array([5 / 9, 0, 5]) / math.hypot(5 / 9, 5)
-        assert (2 * l[2] * np.array([0, 0, 1.0]) - l) @ v == pytest.approx(0.92807, abs=1e-5)
+        assert (2 * l[2] * np.array([0, 0, 1.0]) - l) @ v == pytest.approx(0.92807, abs=5e-6)
 
 
 def test_classic_has_no_distance_falloff(mi):
@@ -69,14 +82,16 @@ def test_classic_has_no_distance_falloff(mi):
     for h in (1.0, 2.0, 8.0):
         scene = load(quad_scene([{"type": "point", "position": [0.0, 0.0, h], "intensity": 2.0}]))
         values.append(LocalRenderer(scene, mi=mi).render(units="classic").total[4, 4, 0])
-    np.testing.assert_allclose(values, 0.8 * 2.0, rtol=1e-6)
+    np.testing.assert_allclose(values, 0.8 * 2.0, rtol=lobe_rtol(0.0))  # k_d (l·n) L with l·n = 1 up to rounding
 
 
 def test_classic_diffuse_is_physical_times_pi(mi):
     """For a directional light (no falloff on either side) classic k_d(l·n)E = π × physical ρ/π·E·cos θ."""
     scene = load(quad_scene([{"type": "directional", "direction": [-0.3, 0.2, -1.0], "irradiance": 1.5}]))
     r = LocalRenderer(scene, mi=mi)
-    np.testing.assert_allclose(r.render(units="classic").total, math.pi * r.render().total, rtol=1e-6)
+    # the same l·n on both sides; they differ in the diffuse factor (1/π rounded to float32, and at most 4
+    # rounded products on each side): 8 half-ulps, 4ε
+    np.testing.assert_allclose(r.render(units="classic").total, math.pi * r.render().total, rtol=4 * EPS32)
 
 
 def test_classic_spot_keeps_its_cone(mi):

@@ -113,7 +113,7 @@ def test_specular_peak_in_mirror_direction(mi, model, k_s, norm):
         h = unit(l + v)
         factor = np.maximum(h[..., 2], 0.0) ** n_exp
     expected = k_s * norm(n_exp) * factor * intensity * cos_i / r**2
-    assert factor[4, 5] == pytest.approx(1.0, abs=1e-12)
+    assert factor[4, 5] == pytest.approx(1.0, abs=1e-12)  # float64 here: (1 − few ε₆₄)ⁿ, n·4ε₆₄ ≈ 4e-14 at most
     assert spec[4, 5] == pytest.approx(expected[4, 5], rel=RTOL)
     visible = expected > 1e-3 * expected.max()
     assert_close(spec[visible], expected[visible], rtol=5e-4 * n_exp / 50.0, what="lobe")  # (·)ⁿ amplifies float32 rounding n-fold

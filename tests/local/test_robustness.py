@@ -51,7 +51,10 @@ def test_output_is_frozen_float32_linear_images(mi):
     for name in ("depth", "alpha"):
         assert getattr(img, name).shape == (h, w) and getattr(img, name).dtype == np.float32
     assert img.object_id.shape == (h, w) and img.object_id.dtype == np.int32
-    np.testing.assert_allclose(img.total, img.ambient + img.diffuse + img.specular + img.emission, rtol=1e-6)
+    # every term ≥ 0: the renderer's sum of the 4 terms and its mean over the 4 samples, the layers' own means,
+    # and this float32 sum each round by ≤ 1 half-ulp per operation of the total: 3 + 4 + 4 + 3 ≤ 16 of them, 8ε
+    np.testing.assert_allclose(img.total, img.ambient + img.diffuse + img.specular + img.emission,
+                               rtol=8 * float(np.finfo(np.float32).eps))
     with pytest.raises(dataclasses.FrozenInstanceError):
         img.total = None
     assert set(img.layers()) >= {"total", "object_id", "depth", "normal", "rho_a"}

@@ -11,6 +11,7 @@ from compare import geometry
 from compare.local import LocalRenderer
 
 from .helpers import lambert, load, quad_scene, sphere_scene, unit
+from .test_scalar import shade_tolerance
 
 
 def test_flat_constant_per_triangle_and_evaluated_at_centroid(mi):
@@ -92,8 +93,11 @@ def test_vertex_and_pixel_shading_agree_at_the_vertices(mi):
     lam = np.tile(np.eye(3), (nf, 1))
     g = r.shade_fragments(faces, lam, shading="gouraud")
     p = r.shade_fragments(faces, lam, shading="phong")
+    # two kernels (vertex and fragment stage) evaluate the same model: they differ by their rounding, bounded
+    # as for the scalar path (shade_tolerance: the dot products' K_DOT·ε times n for the lobe, and the spot's ramp)
     for k in ("ambient", "diffuse", "specular", "rho_a"):
-        np.testing.assert_allclose(g[k], p[k], rtol=1e-5, atol=1e-7, err_msg=k)
+        atol = shade_tolerance(scene, k) * max(float(np.abs(p[k]).max()), 1e-30)
+        np.testing.assert_allclose(g[k], p[k], rtol=0, atol=atol, err_msg=f"{k} (atol {atol:.3g})")
     assert p["specular"].max() > 0.01
     # inside: Gouraud is the barycentric mix of the corner colours, Phong is not
     rng = np.random.default_rng(3)
@@ -101,7 +105,9 @@ def test_vertex_and_pixel_shading_agree_at_the_vertices(mi):
     g_in = r.shade_fragments(np.arange(nf), lam_in, shading="gouraud")
     p_in = r.shade_fragments(np.arange(nf), lam_in, shading="phong")
     mix = (p["diffuse"].reshape(nf, 3, 3) * lam_in[:, :, None]).sum(1)
-    np.testing.assert_allclose(g_in["diffuse"], mix, rtol=1e-5, atol=1e-7)
+    # the corners' colours as above, then a float32 mix of 3 non-negative terms (≤ 5 half-ulps, inside the bound)
+    atol = shade_tolerance(scene, "diffuse") * float(np.abs(mix).max())
+    np.testing.assert_allclose(g_in["diffuse"], mix, rtol=0, atol=atol)
     assert np.abs(p_in["specular"] - g_in["specular"]).max() > 1e-3
 
 
@@ -137,4 +143,7 @@ def test_interpolated_position_is_perspective_correct(mi):
     assert np.abs(hit[..., 2]).max() < 2e-5 * img.depth.max()
     # and the depth is the analytic distance to the plane along each ray
     t = -cam.origin[2] / dirs[..., 2]
-    np.testing.assert_allclose(img.depth, t, rtol=2e-6)
+    # the float32 ray direction's components round by ≤ 4ε (camera matrix and normalisation), and t = −o_z/d_z
+    # turns that into a relative error 4ε/|d_z|: the condition of grazing rays
+    rtol = 4 * float(np.finfo(np.float32).eps) * float((1.0 / np.abs(dirs[..., 2])).max())
+    np.testing.assert_allclose(img.depth, t, rtol=rtol)

@@ -11,6 +11,13 @@ from compare.local import LocalRenderer
 
 from .helpers import lambert, load, mitsuba_render, quad_hits, quad_scene
 
+#: float32 machine epsilon (2⁻²³): both renderers' arithmetic.
+EPS32 = float(np.finfo(np.float32).eps)
+
+#: A float32 dot product of unit vectors (with the normalisations before it) rounds by ≤ K_DOT·ε on one
+#: machine's code (FMA or not; tests/local/test_scalar.py): two independent evaluations differ by ≤ 2·K_DOT·ε.
+K_DOT = 10.0
+
 
 def test_one_sided_material_is_black_from_behind_ambient_included(mi):
     """Seen from below, a one-sided quad reflects nothing, not even the ambient term (Mitsuba's
@@ -27,7 +34,9 @@ def test_one_sided_material_is_black_from_behind_ambient_included(mi):
     assert np.all(img.rho_a == 0.0) and np.all(img.ambient == 0.0)
     np.testing.assert_allclose(img.emission[img.alpha == 0], 0.3)
     ref = mitsuba_render(scene, mi, {"type": "direct"}, spp=4)[..., :3]
-    np.testing.assert_allclose(img.total, ref, atol=1e-6)
+    # black on the quad in both; the sky's L_a everywhere else, each renderer's mean of 4 equal samples
+    # (3 additions and a scale: ≤ 4 half-ulps each)
+    np.testing.assert_allclose(img.total, ref, rtol=0, atol=4 * EPS32 * 0.3)
 
 
 @pytest.mark.parametrize("model", ["phong", "blinn-phong"])
@@ -41,7 +50,9 @@ def test_two_sided_material_flips_the_normal_toward_the_viewer(mi, model):
     a = LocalRenderer(top, mi=mi).render()
     b = LocalRenderer(bottom, mi=mi).render()
     assert a.specular.max() > 0.05
-    np.testing.assert_allclose(b.total, a.total[:, ::-1], rtol=1e-5, atol=1e-7)
+    # mirrored coordinates round differently: the dot products' K_DOT·ε, times (1 + n) through the lobe, per render
+    atol = 2 * K_DOT * (1 + mat["exponent"]) * EPS32 * float(a.total.max())
+    np.testing.assert_allclose(b.total, a.total[:, ::-1], rtol=0, atol=atol)
     one_sided = load(quad_scene([{"type": "point", "position": [0.7, 0.3, -2.0], "intensity": 10.0}],
                                 material=dict(mat, two_sided=False), origin=(0.0, 0.0, -5.0)))
     assert np.all(LocalRenderer(one_sided, mi=mi).render().total == 0.0)
@@ -54,7 +65,9 @@ def test_two_sided_back_face_equals_mitsuba_twosided(mi):
                             origin=(0.0, 0.0, -5.0), spp=4))
     img = LocalRenderer(scene, mi=mi).render()
     ref = mitsuba_render(scene, mi, {"type": "direct"}, spp=4)[..., :3]
-    np.testing.assert_allclose(img.total, ref, rtol=1e-5, atol=1e-7)
+    # a Lambertian term evaluated by two renderers at the same samples: 2·K_DOT·ε relative, and the cosine's
+    # absolute rounding (K_DOT·ε of the largest value) where it is small
+    np.testing.assert_allclose(img.total, ref, rtol=2 * K_DOT * EPS32, atol=K_DOT * EPS32 * float(ref.max()))
 
 
 def test_emission_is_seen_from_the_front_only(mi):
@@ -64,12 +77,13 @@ def test_emission_is_seen_from_the_front_only(mi):
     back = load(quad_scene([], material=mat, origin=(0.0, 0.0, -5.0), spp=4))
     f = LocalRenderer(front, mi=mi).render()
     b = LocalRenderer(back, mi=mi).render()
-    np.testing.assert_allclose(f.emission, np.broadcast_to([2.0, 1.0, 0.5], f.emission.shape), rtol=1e-6)
+    # 2, 1 and 0.5 are exact in float32, and so is the mean of 4 equal samples of them: ≤ 4 half-ulps at most
+    np.testing.assert_allclose(f.emission, np.broadcast_to([2.0, 1.0, 0.5], f.emission.shape), rtol=2 * EPS32)
     np.testing.assert_array_equal(f.total, f.emission)
     assert np.all(b.total == 0.0)
     for scene, img in ((front, f), (back, b)):
         ref = mitsuba_render(scene, mi, {"type": "direct"}, spp=4)[..., :3]
-        np.testing.assert_allclose(img.total, ref, rtol=1e-6, atol=1e-7)
+        np.testing.assert_allclose(img.total, ref, rtol=4 * EPS32, atol=0)  # each side's mean of 4 samples, as above
 
 
 def test_area_light_is_a_point_light_at_its_centre(mi):
@@ -159,7 +173,8 @@ def test_shadow_rays_leave_the_ambient_term_alone(mi):
     scene = load(scene_d)
     r = LocalRenderer(scene, mi=mi)
     a, b = r.render(), r.render(shadows=True)
-    np.testing.assert_allclose(a.ambient, 0.8 * 0.2, rtol=1e-6)  # ρ_a = ρ_d by default
+    # ρ_a = ρ_d by default; ρ_a and L_a rounded to float32 and their product: 3 half-ulps
+    np.testing.assert_allclose(a.ambient, 0.8 * 0.2, rtol=2 * EPS32)
     np.testing.assert_array_equal(b.ambient, a.ambient)
     assert np.all(b.diffuse == 0.0) and a.diffuse.min() > 0.0
-    np.testing.assert_allclose(a.ambient, a.rho_a * 0.2, rtol=1e-6)
+    np.testing.assert_allclose(a.ambient, a.rho_a * 0.2, rtol=2 * EPS32)  # L_a rounded, and the product: 2 half-ulps

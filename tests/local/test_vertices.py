@@ -44,6 +44,8 @@ def test_vertex_stage_is_the_model_view_transform():
     vb = VertexBuffer.from_scene(scene)
     world = scene.objects[0].world_mesh()
     cw = camera_from_world(scene.camera)
+    # float64 products of a few 4×4 matrices with coordinates ≤ 5: ≤ γ₁₂·5 ≈ 7e-15 each, and a matrix inverse
+    # of condition ≈ 3: 1e-12 is far above any machine's rounding, far below any wrong transform
     np.testing.assert_allclose(vb.positions, world.positions @ cw[:3, :3].T + cw[:3, 3], atol=1e-12)
     np.testing.assert_allclose(vb.normals, world.normals @ cw[:3, :3].T, atol=1e-12)
     np.testing.assert_allclose(cw @ scene.camera.world_from_camera, np.eye(4), atol=1e-12)
@@ -56,7 +58,7 @@ def test_normal_matrix_gives_the_analytic_ellipsoid_normals():
     wc = scene.camera.world_from_camera
     world_normals = vb.normals @ wc[:3, :3].T
     world_positions = vb.positions @ wc[:3, :3].T + wc[:3, 3]
-    np.testing.assert_allclose(world_normals, analytic_normals(scene, world_positions), atol=1e-12)
+    np.testing.assert_allclose(world_normals, analytic_normals(scene, world_positions), atol=1e-12)  # float64, as above
 
 
 def test_model_matrix_for_normals_fails_the_ellipsoid():
@@ -109,5 +111,8 @@ def test_faceted_mesh_shades_flat_in_every_frequency(mi):
     r = LocalRenderer(scene, mi=mi)
     flat, gouraud, phong = (r.render(shading=s).total for s in ("flat", "gouraud", "phong"))
     assert phong.max() > 0.1
-    np.testing.assert_allclose(gouraud, flat, rtol=1e-5, atol=1e-7)
-    np.testing.assert_allclose(phong, flat, rtol=1e-5, atol=1e-7)
+    # one normal per face in every frequency: float32 rounding only (Phong renormalises the interpolated normal):
+    # the cosine's K_DOT·ε per evaluation (tests/local/test_scalar.py), twice, of the largest value
+    eps = float(np.finfo(np.float32).eps)
+    np.testing.assert_allclose(gouraud, flat, rtol=0, atol=2 * 10.0 * eps * float(flat.max()))
+    np.testing.assert_allclose(phong, flat, rtol=0, atol=2 * 10.0 * eps * float(flat.max()))

@@ -152,7 +152,9 @@ def test_direct_image_of_a_quad_matches_the_brdf_closed_form(mi, variant_choice,
     assert (res.aov.object_id == 1).all()
     eye = np.asarray(scene.camera.origin, dtype=np.float64)
     normal = np.array([math.sin(math.radians(tilt)), 0.0, math.cos(math.radians(tilt))])  # +z turned about y
-    np.testing.assert_allclose(res.aov.normal, np.broadcast_to(normal, res.aov.normal.shape), atol=1e-6)
+    # the mesh normal rounded to float32, interpolated and renormalised by Mitsuba: ≤ 8 half-ulps per component
+    np.testing.assert_allclose(res.aov.normal, np.broadcast_to(normal, res.aov.normal.shape),
+                               atol=4 * float(np.finfo(np.float32).eps))
     t_axis = np.array([0.0, 1.0, 0.0])
     b_axis = np.cross(normal, t_axis)
     local = lambda v: np.stack([v @ t_axis, v @ b_axis, v @ normal], -1)  # noqa: E731  (normal = +z)

@@ -172,9 +172,12 @@ def test_result_records_what_produced_it(ball_renderer, ball):
     assert all(isinstance(s, ConvergenceStep) for s in res.history)
     assert res.error_measure == "image-mean" and res.target_error is None and res.converged is None
     np.testing.assert_array_equal(res.direct, res.bounce(1)[0])
-    np.testing.assert_allclose(res.global_, res.global_passes.mean(axis=0), rtol=1e-6)
-    np.testing.assert_allclose(res.global_stderr, res.global_passes.std(axis=0, ddof=1) / math.sqrt(3), rtol=1e-5,
-                               atol=1e-9)
+    # the same float64 mean and std of the float32 passes, the result rounded once to float32: half an ulp
+    # (ε relative), and the float64 sums' rounding (≤ 16 ε₆₄ of the largest pass value) for a tiny std
+    eps, floor = float(np.finfo(np.float32).eps), 16 * float(np.finfo(np.float64).eps) * float(res.global_passes.max())
+    np.testing.assert_allclose(res.global_, res.global_passes.mean(axis=0, dtype=np.float64), rtol=eps, atol=floor)
+    np.testing.assert_allclose(res.global_stderr, res.global_passes.std(axis=0, ddof=1, dtype=np.float64) / math.sqrt(3),
+                               rtol=eps, atol=floor)
     with pytest.raises(ValueError):
         res.global_passes[0, 0, 0, 0] = 1.0  # read-only
 
@@ -189,11 +192,14 @@ def test_bounce_image_equal_to_global_depth_is_the_global_image(ball_renderer):
 def test_bounce_increment_and_difference_stderr_use_per_pass_differences(ball_renderer):
     res = ball_renderer.render(spp=2, passes=4, bounces=3, seed=8)
     inc, inc_se = res.bounce_increment(3)
-    diffs = res.bounce_passes[2] - res.bounce_passes[1]
-    np.testing.assert_allclose(inc, diffs.mean(axis=0), rtol=1e-5, atol=1e-7)
-    np.testing.assert_allclose(inc_se, diffs.std(axis=0, ddof=1) / 2, rtol=1e-4, atol=1e-8)
+    diffs = res.bounce_passes[2] - res.bounce_passes[1]  # float32 per-pass differences, as the renderer takes them
+    # their float64 mean and std, rounded once to float32 (ε relative), and the float64 sums' rounding
+    eps, floor = float(np.finfo(np.float32).eps), 16 * float(np.finfo(np.float64).eps) * float(np.abs(diffs).max())
+    np.testing.assert_allclose(inc, diffs.mean(axis=0, dtype=np.float64), rtol=eps, atol=floor)
+    np.testing.assert_allclose(inc_se, diffs.std(axis=0, ddof=1, dtype=np.float64) / 2, rtol=eps, atol=floor)
     d, d_se = res.difference("global", "bounce2")
-    np.testing.assert_allclose(d, (res.global_passes - res.bounce_passes[1]).mean(axis=0), rtol=1e-5, atol=1e-7)
+    np.testing.assert_allclose(d, (res.global_passes - res.bounce_passes[1]).mean(axis=0, dtype=np.float64),
+                               rtol=eps, atol=floor)
 
 
 # --------------------------------------------------------------------------- convergence control
@@ -271,8 +277,11 @@ def test_aov_depth_normal_and_id_of_a_facing_quad(make_scene, variant_choice):
     """A quad 5 m in front of the eye: depth at the centre pixel is 5 (from the eye, not the near plane)."""
     scene = make_scene(quad_scene(distance=5.0, resolution=17, fov=30.0))
     aov = ReferenceRenderer(scene, variant_choice=variant_choice).aov
-    assert aov.depth[8, 8] == pytest.approx(5.0, abs=1e-5)
-    np.testing.assert_allclose(aov.normal[8, 8], [0.0, 0.0, 1.0], atol=1e-6)
+    # Mitsuba's float32 ray–quad intersection and the near-plane offset: a few ε of 5 each, 16 ε in all;
+    # the mesh's exact normal interpolated and renormalised in float32: ≤ 8 half-ulps per component
+    eps = float(np.finfo(np.float32).eps)
+    assert aov.depth[8, 8] == pytest.approx(5.0, abs=16 * eps * 5.0)
+    np.testing.assert_allclose(aov.normal[8, 8], [0.0, 0.0, 1.0], atol=4 * eps)
     assert aov.object_id[8, 8] == 1
     # the quad is 2 m wide and the view 2·5·tan 15° ≈ 2.68 m: the border is background
     assert aov.object_id[0, 0] == 0 and aov.depth[0, 0] == 0 and np.all(aov.normal[0, 0] == 0)
@@ -295,6 +304,10 @@ def test_aovs_are_identical_on_scalar_and_vector_variants(make_scene, variant_ch
     a = ReferenceRenderer(scene, variant_choice=variant_choice).aov
     b = ReferenceRenderer(scene, variant_choice="scalar_rgb").aov
     assert np.array_equal(a.object_id, b.object_id)
+    # The scalar sensor's ray directions differ from the vector kernel's in the last bit (≤ 3e-7, see
+    # tests/local/test_scalar.py): the hits move by that times the depth over the cosine of incidence, and the
+    # interpolated normals with them. Not a bound at grazing incidence: measured 2.6 ε (depth) and 9.5 ε (normal)
+    # on this scene, 1e-5 ≈ 84 ε leaves a 9-fold margin.
     np.testing.assert_allclose(a.depth, b.depth, rtol=1e-5, atol=1e-6)
     np.testing.assert_allclose(a.normal, b.normal, atol=1e-5)
 

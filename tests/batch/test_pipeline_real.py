@@ -37,13 +37,17 @@ def test_real_batch_writes_consistent_layers_and_reruns_identically(tmp_path, mi
     L, Lv, D, G = (layers[k].astype(np.float64) for k in ("local", "local_shadowed", "direct", "global"))
     for name in ("local", "local_flat", "local_gouraud", "local_shadowed", "direct", "global", "bounce1", "bounce2"):
         assert layers[name].shape == (16, 24, 3) and np.isfinite(layers[name]).all() and (layers[name] >= 0).all(), name
-    assert np.all(Lv <= L + 1e-6)  # shadow rays only remove light
-    # the gap images are the differences they are named after (DESIGN.md §4)
-    np.testing.assert_allclose(layers["gap_total"], G - L, atol=1e-6)
-    np.testing.assert_allclose(layers["gap_shadowing"], Lv - L, atol=1e-6)
-    np.testing.assert_allclose(layers["gap_light_shape"], D - Lv, atol=1e-6)
-    np.testing.assert_allclose(layers["gap_indirect"], G - D, atol=1e-6)
-    np.testing.assert_allclose(layers["bounce1"], D, atol=1e-6)  # G_1 is the direct image
+    # shadow rays only remove light; the two kernels round the lit samples differently by at most the dot
+    # products' K_DOT·ε (10 ε) times (1 + n) through the specular lobe (n = 20), of the largest value
+    eps = float(np.finfo(np.float32).eps)
+    assert np.all(Lv <= L + 10.0 * (1 + 20.0) * eps * L.max())
+    # the gap images are the differences they are named after (DESIGN.md §4): float64 differences of the float32
+    # layers, rounded once to float32 (half an ulp of the difference)
+    np.testing.assert_allclose(layers["gap_total"], G - L, rtol=eps, atol=0)
+    np.testing.assert_allclose(layers["gap_shadowing"], Lv - L, rtol=eps, atol=0)
+    np.testing.assert_allclose(layers["gap_light_shape"], D - Lv, rtol=eps, atol=0)
+    np.testing.assert_allclose(layers["gap_indirect"], G - D, rtol=eps, atol=0)
+    np.testing.assert_array_equal(layers["bounce1"], layers["direct"])  # G_1 is the direct image: the same passes
     assert set(np.unique(layers["object_id"])) <= {0, 1, 2}
     assert attrs["lightgap.variant"] == mi.variant()
     doc = json.loads((out / "metrics.json").read_text())
@@ -52,6 +56,7 @@ def test_real_batch_writes_consistent_layers_and_reruns_identically(tmp_path, mi
         assert {"value", "ci_low", "ci_high"} <= set(m[k]) and m[k]["ci_low"] <= m[k]["value"] <= m[k]["ci_high"], k
     assert isinstance(m["gap.bounces"], list)
     total = m["gap.shadowing"]["value"] + m["gap.light_shape"]["value"] + m["gap.indirect"]["value"]
+    # float64 ratios of sums over 384 pixels: rounding ~ γ₁₁₅₂·(Σ|Y| / Σ Y(G)) ≈ 4e-13, far below 1e-9
     assert abs(total - m["gap.total"]["value"]) < 1e-9
     assert [o["name"] for o in doc["scenes"][0]["objects"]] == ["ball", "floor"]
 

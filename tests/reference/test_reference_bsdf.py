@@ -175,8 +175,11 @@ def test_back_side_is_black_one_sided_and_mirrored_two_sided(mi, lobe):
     assert np.all(v1 == 0) and np.all(p1 == 0)
     v2, p2 = plugin_eval_pdf(mi, two, wi, wo)
     front, pf = plugin_eval_pdf(mi, two, wi * [1, 1, -1], wo * [1, 1, -1])
-    np.testing.assert_allclose(v2, front, rtol=1e-6, atol=1e-7)
-    np.testing.assert_allclose(p2, pf, rtol=1e-6, atol=1e-7)
+    # mirrored inputs: at most the dot products' float32 rounding (K_DOT = 10 ε) times (1 + n) through the lobe
+    # (exponent 10); measured bit-identical (the plugin negates z)
+    rtol = 10.0 * (1 + 10.0) * float(np.finfo(np.float32).eps)
+    np.testing.assert_allclose(v2, front, rtol=rtol, atol=0)
+    np.testing.assert_allclose(p2, pf, rtol=rtol, atol=0)
     assert np.all(v2 > 0)
 
 
@@ -323,6 +326,8 @@ def test_sample_weight_equals_eval_over_pdf(mi, lobe, exponent, theta):
     value, pdf = plugin_eval_pdf(mi, b, np.tile(wi, (len(s["pdf"]), 1)), s["wo"])
     ok = s["pdf"] > 0
     assert ok.mean() > 0.5
+    # the same expression of the same sampled wo in both kernels (measured bit-identical); 1e-5 is headroom, not a
+    # rounding bound: a pdf computed another way would differ by n·K_DOT·ε (≈ 1e-3 at n = 1000) and fail here
     np.testing.assert_allclose(s["pdf"][ok], pdf[ok], rtol=1e-5)
     np.testing.assert_allclose(s["weight"][ok], value[ok] / pdf[ok][:, None], rtol=1e-4, atol=1e-7)
     assert np.all(s["weight"][~ok] == 0)

@@ -350,17 +350,13 @@ def cache_key(scene, options: RenderOptions, label: str, variant: str, backend: 
     return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()
 
 
-def expand_files(files: Sequence[str | Path]) -> list[Path]:
-    """Scene files from the arguments (directories give their ``*.toml``); default ``scenes/``."""
-    from .scene import scene_files
+def expand_files(files: Sequence[str | Path]) -> tuple[list[Path], list[SceneIssue]]:
+    """Scene files from the arguments (directories give their ``*.toml``; default ``scenes/``), and the
+    arguments that are none (missing, unreadable, not a regular file: see
+    :func:`compare.scene.expand_scene_paths`); a file given twice is listed once."""
+    from .scene import expand_scene_paths
 
-    if not files:
-        return scene_files(DEFAULT_SCENES)
-    out: list[Path] = []
-    for f in files:
-        p = Path(f)
-        out.extend(scene_files(p) if p.is_dir() else [p])
-    return out
+    return expand_scene_paths(list(files) if files else [DEFAULT_SCENES])
 
 
 def plan(files: Sequence[str | Path], options: RenderOptions, *, sweeps: Sequence[SweepSpec] = (),
@@ -372,7 +368,11 @@ def plan(files: Sequence[str | Path], options: RenderOptions, *, sweeps: Sequenc
     """
     entries: list[Entry] = []
     names: dict[str, str] = {}
-    for path in expand_files(files):
+    paths, issues = expand_files(files)
+    for issue in issues:
+        entries.append(Entry(name=Path(issue.file).stem or "?", source=issue.file, stem=Path(issue.file).stem,
+                             error=str(issue)))
+    for path in paths:
         source = str(path)
         try:
             base = _load_base(source)
@@ -1177,13 +1177,14 @@ def run_command(args: argparse.Namespace, *, stream: TextIO | None = None) -> in
             log.error("%s", e)
             return EXIT_USAGE
         files = list(args.files)
-        missing = [f for f in files if not Path(f).exists()]
-        for f in missing:
-            log.error("%s: no such file or directory", f)
-        if files and len(missing) == len(files):
+        found, issues = expand_files(files)
+        if not found:  # nothing to render at all: a usage error, and no output folder is made
+            for issue in issues:
+                log.error("%s", issue)
+            log.error("no scene files to render%s", "" if files else f" (looked in {DEFAULT_SCENES}/)")
             return EXIT_USAGE
         try:
-            summary = run_batch([f for f in files if f not in missing], out=args.out,
+            summary = run_batch(files, out=args.out,
                                 options=options, sweeps=sweeps, jobs=args.jobs, backend=args.backend,
                                 stream=stream, report=not args.no_report)
         except OutputError as e:
@@ -1201,7 +1202,7 @@ def run_command(args: argparse.Namespace, *, stream: TextIO | None = None) -> in
                  _duration(summary.render_seconds), Path(args.out) / "index.html")
         if summary.interrupted:
             return EXIT_INTERRUPTED
-        return EXIT_OK if summary.ok and not missing else EXIT_FAILED
+        return EXIT_OK if summary.ok else EXIT_FAILED
     finally:
         root.removeHandler(handler)
         root.setLevel(old_level)

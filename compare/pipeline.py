@@ -67,7 +67,8 @@ from typing import Any, Mapping, Protocol
 import numpy as np
 
 from .errors import SceneError
-from .scene import Scene, set_key_path, scene_from_dict
+from .limits import check_render_memory, require_render_memory
+from .scene import Scene, check_render_setting, set_key_path, scene_from_dict
 
 #: Quality presets of a batch.
 QUALITIES = ("preview", "final")
@@ -147,8 +148,10 @@ class RenderOptions:
     def __post_init__(self) -> None:
         if self.quality not in QUALITIES:
             raise ValueError(f"unknown quality {self.quality!r}; valid: {', '.join(QUALITIES)}")
-        if self.spp is not None and (isinstance(self.spp, bool) or not isinstance(self.spp, int) or self.spp < 1):
-            raise ValueError(f"spp must be a positive integer, got {self.spp!r}")
+        if self.spp is not None:  # the same limits as a scene file's render.spp
+            problem = check_render_setting("spp", self.spp)
+            if problem is not None:
+                raise ValueError(f"--spp: {problem}")
         if self.target_error is not None:
             if not (isinstance(self.target_error, (int, float)) and math.isfinite(self.target_error)
                     and self.target_error > 0):
@@ -203,6 +206,28 @@ def prepare_scene(scene: Scene, options: RenderOptions, *, fixed_keys: tuple[str
     for key, value in changes.items():
         data = set_key_path(data, key, value)
     return scene_from_dict(data, source=scene.source, base_dir=scene.base_dir)
+
+
+#: Fewest passes of a reference rendered to a target error (the jackknife of noise-corrected metrics needs 3).
+MIN_ADAPTIVE_PASSES = 3
+#: Most passes a reference rendered to a target error may take (every pass is kept in memory).
+MAX_ADAPTIVE_PASSES = 256
+
+
+def max_reference_passes(scene: Scene) -> int:
+    """The most reference passes (≤ :data:`MAX_ADAPTIVE_PASSES`) whose buffers fit the memory limit.
+
+    Every pass is kept (the intervals resample them), so a target error on a
+    large image stops adding passes where memory ends rather than where the
+    machine does (:func:`compare.limits.check_render_memory`).
+    """
+    lo, hi = MIN_ADAPTIVE_PASSES, MAX_ADAPTIVE_PASSES
+    if check_render_memory(scene, passes=hi) is None:
+        return hi
+    while hi - lo > 1:  # the estimate grows with the passes: bisect for the last that fits
+        mid = (lo + hi) // 2
+        lo, hi = (mid, hi) if check_render_memory(scene, passes=mid) is None else (lo, mid)
+    return lo
 
 
 # --------------------------------------------------------------------------- result
@@ -418,7 +443,8 @@ class MitsubaBackend:
         kwargs: dict[str, Any] = {"spp": r.spp}
         if target_error is not None:
             # at least 3 passes: the jackknife intervals of the noise-corrected metrics need them
-            kwargs.update(target_error=target_error, min_passes=3)
+            kwargs.update(target_error=target_error, min_passes=MIN_ADAPTIVE_PASSES,
+                          max_passes=max_reference_passes(scene))
         else:
             kwargs["passes"] = r.passes
         result = ReferenceRenderer(scene, variant_choice=self.choice).render(**kwargs)
@@ -505,6 +531,9 @@ def render_scene(scene: Scene, options: RenderOptions | None = None, *, backend:
         versions = backend.activate(options.variant)
     t0 = time.perf_counter()
     effective = prepare_scene(scene, options, fixed_keys=fixed_keys)
+    # refuse what would not fit in memory before allocating any of it (with a target error: the fewest
+    # passes it may stop at; the reference then adds passes only while they fit, see max_reference_passes)
+    require_render_memory(effective, passes=MIN_ADAPTIVE_PASSES if options.target_error is not None else None)
 
     timings: dict[str, float] = {}
     t = time.perf_counter()

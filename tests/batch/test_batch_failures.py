@@ -59,7 +59,7 @@ def test_missing_files_and_empty_folders_are_usage_errors(tmp_path):
     scenes = scene_dir(tmp_path, ("a",))
     out = tmp_path / "out"
     r = run(tmp_path / "nowhere.toml", out)
-    assert r.returncode == 2 and "no such file or directory" in r.stderr and not out.exists()
+    assert r.returncode == 2 and f"{tmp_path / 'nowhere.toml'}: file not found" in r.stderr and not out.exists()
     (tmp_path / "empty").mkdir()
     r = run(tmp_path / "empty", out)
     assert r.returncode == 2 and "no scene files to render" in r.stderr

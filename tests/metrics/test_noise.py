@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -121,6 +123,9 @@ def test_display_metrics_get_intervals_from_recomputing_every_replicate(sims):
                          for q in range(P)])
         expected = np.sqrt((P - 1) / P * np.sum((reps - reps.mean()) ** 2))
         r = results[name]
+        # the library's leave-one-out means (a tensordot) differ from np.delete's by a few ε₆₄; the metrics by
+        # that times their condition (≲ 10), the standard error (4e-4 … 8e-3 of the values) by ≲ 1e4 times more
+        # relative: ≲ 1e-11 (measured ≤ 6e-14); 1e-9 is headroom.  The full-sample value: the same mean, ≲ 1e-15.
         assert r.parameters["standard_error"] == pytest.approx(expected, rel=1e-9), name
         assert r.value == pytest.approx(metrics.compute(name, passes.mean(axis=0), test).value, rel=1e-12)
         assert r.ci_low < r.value < r.ci_high and r.explained_by_noise is None
@@ -185,6 +190,7 @@ def test_significance_per_test_rate_is_alpha_under_t_null(sims):
     expected = 1.0 - (1.0 - alpha) ** 3
     assert abs(t_null.fraction - expected) < 0.02, t_null.fraction
     assert z_null.fraction > expected + 0.1, z_null.fraction
+    # two double-precision implementations of Student's t tail (relative accuracy ~1e-14): 1e-10 is headroom
     np.testing.assert_allclose(t_null.p_value, 2.0 * _t_sf(t_null.z, 3), rtol=1e-10)
 
 
@@ -245,9 +251,12 @@ def test_a_test_given_as_noiseless_passes_is_the_deterministic_test(sims):
     same = np.broadcast_to(test, passes.shape)
     a = metrics.compute_all_with_noise(passes, test, peak=2.0)
     b = metrics.compute_all_with_noise(passes, test_passes=same, peak=2.0)
+    # the paths differ in x̄ = mean of P equal values (≤ P·u₆₄ relative) and in deviations of x of that size:
+    # through d = x̄ − r̄ (condition |x|/|d| = 11 here) a few 1e-14 relative on the values, and the standard
+    # error's spread ~1e4 times smaller than the values multiplies that for the bounds; no value is near 0
     for name in a:
-        assert b[name].value == pytest.approx(a[name].value, rel=1e-12, abs=1e-15), name
-        assert b[name].ci_low == pytest.approx(a[name].ci_low, rel=1e-9, abs=1e-15), name
+        assert b[name].value == pytest.approx(a[name].value, rel=1e-12, abs=0), name
+        assert b[name].ci_low == pytest.approx(a[name].ci_low, rel=1e-9, abs=0), name
     assert b["mse"].parameters["test"] == "passes" and a["mse"].parameters["test"] == "deterministic"
     sa, sb = metrics.significance_map(passes, test), metrics.significance_map(passes, test_passes=same)
     np.testing.assert_array_equal(sa.significant, sb.significant)
@@ -332,6 +341,7 @@ def test_benjamini_hochberg_without_p_values_equals_the_textbook_procedure(sims,
     expected = _benjamini_hochberg(p.ravel(), 0.05).reshape(shape).any(axis=-1)
     np.testing.assert_array_equal(result.significant, expected)
     if expected.any():
+        # the same p-value from two double-precision t tails (scipy's and the library's): ~1e-14 relative
         assert result.threshold == pytest.approx(p.ravel()[_benjamini_hochberg(p.ravel(), 0.05)].max(), rel=1e-9)
     else:
         assert result.threshold == -1.0
@@ -343,11 +353,23 @@ def test_float32_inputs_give_the_float64_values_within_rounding(sims):
     p32, t32 = passes.astype(np.float32), test.astype(np.float32)
     a = metrics.compute_all_with_noise(p32.astype(np.float64), t32.astype(np.float64), peak=2.0)
     b = metrics.compute_all_with_noise(p32, t32, peak=2.0)
+    raw = metrics.compute_all_with_noise(p32.astype(np.float64), t32.astype(np.float64), peak=2.0,
+                                         noise_corrected=False)
+    # The same float32 inputs; b computes each block in float32.  Each term rounds by ≤ 6u (u = ε₃₂/2: the
+    # difference, its square, the weight and the product), and a float32 sum of N terms, in whatever order a
+    # BLAS kernel takes them, by λ√N·u·Σ|terms| but with probability < 2·exp(−λ²/2) (Higham & Mary 2019,
+    # probabilistic rounding error analysis; λ = 6: < 3e-8).  Relative to the value, times its condition
+    # κ = (|uncorrected| + |correction|)/|value| (the noise correction subtracts a term up to 30× the value).
+    u, n_terms = float(np.finfo(np.float32).eps) / 2, 3 * test.shape[0] * test.shape[1]
     for name in a:
-        assert b[name].value == pytest.approx(a[name].value, rel=1e-5), name
+        kappa = max(2.0, (abs(raw[name].value) + abs(raw[name].value - a[name].value)) / abs(a[name].value))  # ratios: 2
+        rtol = (6 + 6 * math.sqrt(n_terms)) * u * kappa
+        assert b[name].value == pytest.approx(a[name].value, rel=rtol), (name, b[name].value, a[name].value, rtol)
         for bound in ("ci_low", "ci_high"):  # the interval's half-widths themselves agree
             wa, wb = getattr(a[name], bound) - a[name].value, getattr(b[name], bound) - b[name].value
             if np.isfinite(wa):
+                # the standard error comes from sums of signed deviations, whose partial sums grow as √N:
+                # their rounding is ~λ·3√N·u relative to them (≈ 1.2e-4 for λ = 6); 1e-3 is that times 8
                 assert wb == pytest.approx(wa, rel=1e-3), (name, bound)
     np.testing.assert_array_equal(metrics.significance_map(p32, t32).significant,
                                   metrics.significance_map(p32.astype(np.float64), t32.astype(np.float64)).significant)

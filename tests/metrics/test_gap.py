@@ -11,6 +11,8 @@ import pytest
 from compare import metrics
 from compare.metrics import ImageValueError
 
+from .test_parallel import decomposition_magnitudes, gamma
+
 
 @pytest.mark.parametrize("albedo", [0.3, 0.5, 0.8])
 def test_integrating_sphere_indirect_fraction_is_albedo(sims, albedo):
@@ -56,13 +58,21 @@ def test_total_gap_is_the_sum_of_its_components(sims):
     scene = sims.sphere_above_plane()
     scene.pop("shadow")
     d = metrics.decompose(**scene)
+    # float64 images: (Lv − L) + (D − Lv) + (G − D) against G − L, 6 roundings of values ≤ the largest input
+    images = (d.reference, scene["direct_passes"].mean(axis=0), scene["local"], scene["local_shadowed"])
+    atol = 8 * np.finfo(np.float64).eps * max(float(np.abs(x).max()) for x in images)
     np.testing.assert_allclose(d.total.image, d.shadowing.image + d.light_shape.image + d.indirect.image,
-                               rtol=0, atol=1e-12)
+                               rtol=0, atol=atol)
+    # every fraction and share: sums of N = 3·48² float64 terms, each within 2γ_N of its terms' magnitude M
+    # (tests/metrics/test_parallel.py: decomposition_magnitudes), and three of them summed
+    bound = 2 * gamma(3 * 48 * 48)
+    m = decomposition_magnitudes(scene, d)
     parts = sum(c.energy_fraction.value for c in (d.shadowing, d.light_shape, d.indirect))
-    assert parts == pytest.approx(d.total.energy_fraction.value, abs=1e-12)
+    assert parts == pytest.approx(d.total.energy_fraction.value, abs=4 * bound * m["gap.total"]["energy"])
     shares = sum(c.relmse_share for c in (d.shadowing, d.light_shape, d.indirect))
-    assert shares == pytest.approx(1.0, abs=1e-9)
-    assert d.total.relmse_share == pytest.approx(1.0, abs=1e-12)
+    share_m = sum(m[c.name]["share"] for c in (d.shadowing, d.light_shape, d.indirect))
+    assert shares == pytest.approx(1.0, abs=2 * bound * share_m)
+    assert d.total.relmse_share == 1.0  # the same noise-corrected sum divided by itself
 
 
 def test_unoccluded_scene_total_gap_is_not_significant(sims):
@@ -111,7 +121,9 @@ def test_ambient_fit_recovers_a_constant_ambient(sims):
     assert np.all(fit.radiance_ci_low <= c) and np.all(c <= fit.radiance_ci_high), fit
     # With ρ constant per channel on its support, the least-squares fit makes Σ ρ·R = 0, hence
     # Σ Y(R) = 0: the residual's energy fraction vanishes to rounding in every replicate.
-    assert abs(fit.residual.energy_fraction.value) < 1e-9
+    # 0 up to the rounding of its sums: 2γ_N times their terms' magnitude (tests/metrics/test_parallel.py)
+    zero = 2 * gamma(scene["local"].size) * decomposition_magnitudes(scene, d, rho)["ambient_fit.residual"]["energy"]
+    assert abs(fit.residual.energy_fraction.value) <= zero, (fit.residual.energy_fraction.value, zero)
     # What is left is noise: its noise-corrected share of the relMSE is 0 within its interval.
     assert fit.residual.relmse_share_interval.contains(0.0), fit.residual.relmse_share_interval
     assert fit.error_remaining < 0.05
@@ -286,6 +298,11 @@ def test_share_intervals_equal_brute_force_replicates(sims, resampling):
 
     counts = Resampling(resampling, 0.95, 50, 3).counts(5)
     reps = _brute_force_shares(scene, rho, counts)
+    # the same replicates by other float64 sums: each within 2γ_N·M of the other (N = 3·20², M its terms'
+    # magnitude), their standard errors within 2√(r − 1) (jackknife) or 2√(R/(R − 1)) (bootstrap) times that
+    r = len(counts)
+    amp = 2 * math.sqrt(r - 1) if resampling == "jackknife" else 2 * math.sqrt(r / (r - 1))
+    magnitude = decomposition_magnitudes(scene, d, rho)
     for c in d.components():
         name = c.name
         values = np.array([r[name] for r in reps])
@@ -293,7 +310,9 @@ def test_share_intervals_equal_brute_force_replicates(sims, resampling):
             expected = np.sqrt((len(values) - 1) / len(values) * np.sum((values - values.mean()) ** 2))
         else:
             expected = np.std(values, ddof=1)
-        assert c.relmse_share_interval.standard_error == pytest.approx(expected, rel=1e-8, abs=1e-12), name
+        bound = 2 * 2 * gamma(3 * 20 * 20) * magnitude[name]["share"] * amp  # both sides' rounding
+        assert abs(c.relmse_share_interval.standard_error - expected) <= bound, (
+            name, c.relmse_share_interval.standard_error, expected, bound)
         assert c.relmse_share_interval.value == c.relmse_share
 
 
@@ -316,6 +335,11 @@ def test_float32_passes_are_reduced_to_the_float64_results_within_rounding(sims)
                                    if isinstance(v, np.ndarray) and v.dtype == np.float64 else v)
                                for k, v in scene.items()}, ambient_reflectance=rho)
     d32 = metrics.decompose(**single, ambient_reflectance=rho)
+    # Not rounding-level: float32 blocks against float64, the same float32 inputs.  The energy sums take float32
+    # luminance terms (≤ 4 half-ulps each) summed in float64: ≤ 4u·M ≈ 7e-7 with M ≈ 3 (abs 1e-6); the
+    # share sums are float32 BLAS dots of 3·64² terms (rel 1e-4 ≈ 1.7·√N·u), the standard errors spreads
+    # of those (rel 1e-3, 1e-2 for the shares' second-order replicates); the images' float32 means of 6
+    # passes (≤ 7 half-ulps of |G|, rtol 1e-5) and their differences near 0 (atol 1e-6 ≈ 8u·max|G|).
     for a, b in zip(d64.components(), d32.components()):
         assert b.energy_fraction.value == pytest.approx(a.energy_fraction.value, abs=1e-6), a.name
         assert b.energy_fraction.standard_error == pytest.approx(a.energy_fraction.standard_error, rel=1e-3,

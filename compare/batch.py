@@ -165,6 +165,11 @@ def _toml_value(text: str) -> Any:
     return tomllib.loads(f"v = {text}")["v"]
 
 
+def _short(text: str, limit: int = 60) -> str:
+    """``repr`` of a command-line text, shortened for a message."""
+    return repr(text if len(text) <= limit else text[: limit - 3] + "...")
+
+
 def parse_sweep(text: str) -> SweepSpec:
     """Parse ``KEY=V1,V2,...``; each value is a TOML value (a bare word is taken as a string).
 
@@ -185,31 +190,52 @@ def parse_sweep(text: str) -> SweepSpec:
     key, sep, rest = text.partition("=")
     key = key.strip()
     if not sep or not key or not rest.strip():
-        raise ValueError(f"--sweep {text!r}: expected KEY=V1,V2,... (e.g. materials.white.exponent=1,4,16)")
+        raise ValueError(f"--sweep {_short(text)}: expected KEY=V1,V2,... (e.g. materials.white.exponent=1,4,16)")
     parse_key_path(key)
     if parse_key_path(key)[0] in ("name", "sweep"):
-        raise ValueError(f"--sweep {text!r}: {key!r} cannot be swept")
+        raise ValueError(f"--sweep {_short(text)}: {key!r} cannot be swept")
     try:
         values = tuple(tomllib.loads(f"v = [{rest}]")["v"])
+    except RecursionError:
+        raise ValueError(f"--sweep {_short(text)}: the values are nested too deeply") from None
     except tomllib.TOMLDecodeError:
         values = []
         for part in _split_top_level(rest):
             if not part:
-                raise ValueError(f"--sweep {text!r}: empty value in the list") from None
+                raise ValueError(f"--sweep {_short(text)}: empty value in the list") from None
             try:
                 values.append(_toml_value(part))
+            except RecursionError:
+                raise ValueError(f"--sweep {_short(text)}: the values are nested too deeply") from None
             except tomllib.TOMLDecodeError:
                 if re.fullmatch(r"[A-Za-z0-9_.+-]+", part):
                     values.append(part)  # a bare word: a string
                 else:
-                    raise ValueError(f"--sweep {text!r}: {part!r} is not a TOML value") from None
+                    raise ValueError(f"--sweep {_short(text)}: {part!r} is not a TOML value") from None
         values = tuple(values)
     if not values:
-        raise ValueError(f"--sweep {text!r}: no values")
+        raise ValueError(f"--sweep {_short(text)}: no values")
     labels = tuple(default_label(key, v) for v in values)
     if len(set(labels)) != len(labels):
         labels = tuple(f"{lab}#{i}" for i, lab in enumerate(labels))
     return SweepSpec(key, values, labels)
+
+
+def check_sweep_product(sweeps: Sequence[SweepSpec]) -> None:
+    """Refuse ``--sweep`` options whose Cartesian product has more points than a scene's sweep may.
+
+    Raises
+    ------
+    ValueError
+        Naming the product's size and :data:`compare.scene.MAX_SWEEP_POINTS`.
+    """
+    from .scene import MAX_SWEEP_POINTS
+
+    points = math.prod(len(s.values) for s in sweeps) if sweeps else 1
+    if points > MAX_SWEEP_POINTS:
+        sizes = " × ".join(str(len(s.values)) for s in sweeps)
+        raise ValueError(f"--sweep: {sizes} = {points} points per scene, more than {MAX_SWEEP_POINTS} "
+                         "(each is a whole scene rendered); sweep fewer values")
 
 
 # --------------------------------------------------------------------------- planning
@@ -1173,6 +1199,7 @@ def run_command(args: argparse.Namespace, *, stream: TextIO | None = None) -> in
             options = RenderOptions(quality=args.quality, spp=args.spp, target_error=args.target_error,
                                     variant=args.variant)
             sweeps = [parse_sweep(s) for s in args.sweep]
+            check_sweep_product(sweeps)
         except ValueError as e:
             log.error("%s", e)
             return EXIT_USAGE

@@ -31,13 +31,15 @@ def test_identical_images_give_zero_errors(sims):
         assert result.value == spec.identical_value, name
         if result.map is not None:
             expected = 1.0 if name == "ssim" else 0.0
-            np.testing.assert_allclose(result.map, expected, atol=1e-12, err_msg=name)
+            np.testing.assert_allclose(result.map, expected, atol=1e-12, err_msg=name)  # 0 or 1 but for a few ε₆₄
 
 
 def test_scaled_test_image_gives_energy_ratio_and_closed_form_relmse(pair):
     """test = 0.8 · reference: energy ratio 0.8 and relMSE = mean(0.04 r² / (r² + ε)) in closed form."""
     reference, test = pair
     eps = 1e-2
+    # float64 means of N = 3·24² positive terms, here and in numpy: each within γ_N ≈ 2e-13 (and a few u per
+    # term): rel 1e-12 on every closed form below
     assert metrics.energy_ratio(reference, test).value == pytest.approx(0.8, rel=1e-12)
     expected = np.mean(0.04 * reference ** 2 / (reference ** 2 + eps))
     assert metrics.relmse(reference, test, epsilon=eps).value == pytest.approx(expected, rel=1e-12)

@@ -9,6 +9,8 @@ from hypothesis import strategies as st
 
 from compare import metrics
 
+from .test_parallel import decomposition_magnitudes, gamma
+
 seeds = st.integers(min_value=0, max_value=2**32 - 1)
 
 
@@ -24,6 +26,7 @@ def test_linear_metrics_scale_as_their_units(seed, scale):
     reference, test = _images(seed)
     base = metrics.compute_all(reference, test, names=["mse", "mae", "energy_ratio"])
     scaled = metrics.compute_all(scale * reference, scale * test, names=["mse", "mae", "energy_ratio"])
+    # float64: scaling rounds each term by a few u·(|x| + |r|)/|x − r|, ≲ 1e-14 summed over these images
     assert scaled["mse"].value == pytest.approx(scale ** 2 * base["mse"].value, rel=1e-9)
     assert scaled["mae"].value == pytest.approx(scale * base["mae"].value, rel=1e-9)
     assert scaled["energy_ratio"].value == pytest.approx(base["energy_ratio"].value, rel=1e-9)
@@ -46,15 +49,22 @@ def test_gap_components_always_add_up(seed, passes):
     for the images, the energy fractions, and (when the error is positive) the error shares."""
     rng = np.random.default_rng(seed)
     shape = (5, 7, 3)
-    d = metrics.decompose(local=rng.uniform(0, 2, shape), local_shadowed=rng.uniform(0, 2, shape),
-                          direct_passes=rng.uniform(0, 2, (passes,) + shape),
+    local, shadowed = rng.uniform(0, 2, shape), rng.uniform(0, 2, shape)
+    direct = rng.uniform(0, 2, (passes,) + shape)
+    d = metrics.decompose(local=local, local_shadowed=shadowed, direct_passes=direct,
                           global_passes=rng.uniform(0, 3, (passes,) + shape),
                           object_id=rng.integers(0, 3, shape[:2]))
+    # float64 throughout: the images within 6 roundings of values ≤ 3; the fractions and shares within 2γ_N of
+    # their terms' magnitudes (tests/metrics/test_parallel.py), which grow as the noise-corrected error → 0
     np.testing.assert_allclose(d.total.image, d.shadowing.image + d.light_shape.image + d.indirect.image,
-                               atol=1e-12)
+                               rtol=0, atol=8 * np.finfo(np.float64).eps * 3.0)
     parts = (d.shadowing, d.light_shape, d.indirect)
-    assert sum(c.energy_fraction.value for c in parts) == pytest.approx(d.total.energy_fraction.value, abs=1e-9)
+    scene = {"local": local, "local_shadowed": shadowed, "direct_passes": direct}
+    m = decomposition_magnitudes(scene, d)
+    bound = 2 * gamma(int(np.prod(shape)))
+    assert sum(c.energy_fraction.value for c in parts) == pytest.approx(
+        d.total.energy_fraction.value, abs=4 * bound * m["gap.total"]["energy"])
     if d.relmse > 0:
-        assert sum(c.relmse_share for c in parts) == pytest.approx(1.0, abs=1e-9)
+        assert sum(c.relmse_share for c in parts) == pytest.approx(1.0, abs=2 * bound * sum(m[c.name]["share"] for c in parts))
     for c in d.components():
         assert c.energy_fraction.ci_low <= c.energy_fraction.value <= c.energy_fraction.ci_high

@@ -74,6 +74,9 @@ def test_compute_all_equals_separate_computation(pair):
     together = metrics.compute_all(*pair, peak=2.0)
     for name, result in together.items():
         alone = metrics.compute(name, *pair, **({"peak": 2.0} if name == "psnr" else {}))
-        assert result.value == pytest.approx(alone.value, rel=1e-12, abs=1e-15), name
+        # the same per-pixel terms, summed in other groupings: 2γ_N ≈ 2e-13 relative for 3·16² terms of one sign
+        # (every error here is > 0: test = 1.1·r + 0.01); the maps' entries by a few u of the largest one
+        assert result.value == pytest.approx(alone.value, rel=1e-12, abs=0), name
         if result.map is not None:
-            np.testing.assert_allclose(result.map, alone.map, rtol=1e-12, atol=1e-15)
+            floor = 8 * np.finfo(np.float64).eps * float(np.abs(alone.map).max())
+            np.testing.assert_allclose(result.map, alone.map, rtol=1e-12, atol=floor)

@@ -75,6 +75,7 @@ def test_n_dimensional_inputs_work(pair):
         image = metrics.compute(name, reference, test)
         flat = metrics.compute(name, flat_r, flat_t)
         stack = metrics.compute(name, stack_r, stack_t)
+        # the same terms in another layout: ≤ 2γ_N ≈ 2e-13 relative (3·16² or twice as many terms of one sign)
         assert flat.value == pytest.approx(image.value, rel=1e-12), name
         assert stack.value == pytest.approx(image.value, rel=1e-12), name
         if image.map is not None:
@@ -82,7 +83,9 @@ def test_n_dimensional_inputs_work(pair):
     for name in ("ssim", "flip_hdr", "flip_ldr"):
         image = metrics.compute(name, reference, test)
         stack = metrics.compute(name, stack_r, stack_t)
-        assert stack.value == pytest.approx(image.value, rel=1e-6), name
+        # each image of the stack gets the same per-pixel map (the filters do not cross images); the mean of
+        # twice the values in float64 then differs by ≤ 2γ_N ≈ 2e-13: rel 1e-12 as above
+        assert stack.value == pytest.approx(image.value, rel=1e-12), name
         assert stack.map.shape == (2, 16, 16)
         with pytest.raises(ImageValueError, match=r"\(\.\.\., H, W, 3\)"):
             metrics.compute(name, flat_r, flat_t)

@@ -237,6 +237,9 @@ def test_scalar_rays_are_mitsubas_own(mi):
     covered = img.alpha > 0
     assert covered.mean() > 0.5 and np.array_equal(covered, aov > 0)
     expected = aov + _near_plane_offset(scene, 1)
+    # The local depth is the length of the hit's interpolated camera-space position: float32 barycentrics of a
+    # triangle seen at incidence θ amplify the hit's rounding by ~1/cos θ (module notes), so this is no
+    # fixed bound: measured ≤ 12 ε on this scene; 1e-5 ≈ 84 ε leaves a 7-fold margin.
     np.testing.assert_allclose(img.depth[covered], expected[covered], rtol=1e-5)
 
 

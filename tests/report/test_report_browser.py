@@ -161,10 +161,12 @@ def test_pixel_inspector_shows_the_exr_values(page, report_dir):
             got = np.asarray(rows[name]["values"], dtype=np.float32)
             assert np.array_equal(got, expected.astype(np.float32)), name  # the float32 values themselves
             shown = [float(t) for t in rows[name]["text"].split(",")]
-            assert np.allclose(shown, expected, rtol=1e-6, atol=0), name  # and their text, to 7 digits
+            # and their text, to 7 significant digits: within half a unit of the 7th, ≤ 5e-7 relative
+            assert np.allclose(shown, expected, rtol=1e-6, atol=0), name
         assert rows["object_id"]["values"] == [int(layers["object_id"][y, x])]
         se = np.asarray(rows["global"]["stderr"])
-        assert np.allclose(se, layers["stderr_global"][y, x], rtol=1e-3, atol=1e-7)  # stored as float16
+        # stored as float16: half an ulp is 2⁻¹¹ ≈ 4.9e-4 relative, and 6e-8 (its subnormal step) near 0
+        assert np.allclose(se, layers["stderr_global"][y, x], rtol=1e-3, atol=1e-7)
         assert rows["gap_total"]["stderr"] == rows["global"]["stderr"]
     _assert_clean(page, report_dir)
 

@@ -410,6 +410,8 @@ def plan(files: Sequence[str | Path], options: RenderOptions, *, sweeps: Sequenc
                                  error=f"{source}: name: scene name {base.name!r} is already used by {names[base.name]}"))
             continue
         names[base.name] = source
+        for warning in base.warnings:
+            log.warning("%s: %s: %s", warning.file, warning.path, warning.message)
         if sweeps:
             specs = list(sweeps)
         elif base.sweep is not None:

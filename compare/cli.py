@@ -88,6 +88,8 @@ def _cmd_validate(args) -> int:
             failed = True
             _say(f"{f}: {_one_line(e)}")
         else:
+            for warning in scene.warnings:  # valid, but probably not what was meant
+                _say(f"{warning.file}: {warning.path}: warning: {warning.message}")
             if args.verbose:
                 _say(f"{f}: ok ({len(scene.objects)} objects, {len(scene.lights)} lights, "
                      f"{sum(o.mesh.face_count for o in scene.objects)} triangles)")

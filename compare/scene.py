@@ -392,6 +392,8 @@ class Scene:
     digest: str = ""
     sweep: Sweep | None = None
     base_dir: Path = field(default_factory=Path.cwd, repr=False)
+    #: What is valid but probably not meant (no lights, no objects): shown by ``validate`` and the batch.
+    warnings: tuple[SceneIssue, ...] = ()
 
     def object_index(self, name: str) -> int:
         for i, o in enumerate(self.objects):
@@ -1258,12 +1260,15 @@ def scene_from_dict(data: Any, *, source: str | Path = "<scene>", base_dir: Path
     render = _read_render(c, top.raw("render", {}))
     sweep = _read_sweep(c, top.raw("sweep")) if top.has("sweep") else None
     top.finish()
-    if not c.issues and not lights:
-        c.error("lights", "the scene has no lights and no emissive objects: every image would be black")
-    if not c.issues and not [o for o in objects if o is not None]:
-        c.error("objects", "the scene has no objects")
     if c.issues:
         raise SceneError(c.issues)
+    # a black or empty scene is valid (its metrics say what is undefined), but rarely what was meant
+    warnings = []
+    if not lights:
+        warnings.append(SceneIssue(source, "lights", "the scene has no lights and no emissive objects: "
+                                                     "every image is black"))
+    if not objects:
+        warnings.append(SceneIssue(source, "objects", "the scene has no objects: the images show only the sky"))
 
     raw_json = json.dumps(data, sort_keys=True, default=str)
     h = hashlib.sha256(raw_json.encode())
@@ -1284,6 +1289,7 @@ def scene_from_dict(data: Any, *, source: str | Path = "<scene>", base_dir: Path
         digest=h.hexdigest(),
         sweep=sweep,
         base_dir=base_dir,
+        warnings=tuple(warnings),
     )
     if sweep is not None:
         _check_sweep_points(scene, sweep)

@@ -247,6 +247,8 @@ class LocalRenderer:
         self.materials = MaterialTable.from_scene(scene)
         self.lights: tuple[LocalLight, ...] = local_lights(scene)
         self.ambient = ambient_radiance(scene)
+        if not scene.objects:  # every sample sees the sky: nothing to cast or shade (see _sky_only)
+            return
         with mi.variant_context(self.variant):
             #: the array operations of this variant (:mod:`compare.local.arrays`)
             self.xp = xp = arrays.for_variant(mi)
@@ -429,6 +431,16 @@ class LocalRenderer:
 
     # ------------------------------------------------------------------ frames
 
+    def _sky_only(self, shading: str, units: str, shadows: bool) -> LocalImage:
+        """The frame of a scene without objects: every sample sees the ambient sky L_a, nothing is shaded."""
+        h, w = self.camera.height, self.camera.width
+        zero = frozen_array(np.zeros((h, w, 3), np.float32))
+        sky = frozen_array(np.broadcast_to(np.asarray(self.ambient, np.float32), (h, w, 3)).copy())
+        flat = frozen_array(np.zeros((h, w), np.float32))
+        return LocalImage(total=sky, ambient=zero, diffuse=zero, specular=zero, emission=sky,
+                          object_id=frozen_array(np.zeros((h, w), np.int32)), depth=flat, normal=zero, rho_a=zero,
+                          alpha=flat, shading=shading, units=units, shadows=shadows, spp=self.spp)
+
     def render(self, *, shading: str = "phong", units: str = "physical", shadows: bool = False) -> LocalImage:
         """Render one frame.
 
@@ -461,6 +473,8 @@ class LocalRenderer:
         shading = check_shading(shading)
         units = check_units(units)
         shadows = bool(shadows)
+        if not self.scene.objects:
+            return self._sky_only(shading, units, shadows)
         first = self._buffers is None
         names = ["ambient", "diffuse", "specular", "emission", "rho_a"] + (["alpha", "depth", "normal"] if first else [])
         with self._running():

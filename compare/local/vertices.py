@@ -87,7 +87,9 @@ class VertexBuffer:
             show what the upper 3×3 block of M itself would do).
         """
         cam_from_world = camera_from_world(scene.camera)
-        positions, normals, faces, f_obj, v_obj = [], [], [], [], []
+        # (the empty arrays first: a scene without objects, only the sky, has no vertices at all)
+        positions, normals = [np.zeros((0, 3))], [np.zeros((0, 3))]
+        faces, f_obj, v_obj = [np.zeros((0, 3), np.int64)], [np.zeros(0, np.int32)], [np.zeros(0, np.int32)]
         offsets = [0]
         v_base = 0
         for i, obj in enumerate(scene.objects):

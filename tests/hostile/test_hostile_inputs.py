@@ -145,8 +145,6 @@ SCENE_CASES = [
     scene_case("unknown-shape", "objects[0].shape", "is not one of",
                lambda d: _set(d, "objects[0].shape", "teapot")),
     scene_case("objects-not-tables", "objects", "expected an array of tables", lambda d: {**d, "objects": 3}),
-    scene_case("no-objects", "objects", "no objects", lambda d: {**d, "objects": []}),
-    scene_case("no-lights", "lights", "no lights", lambda d: {**d, "lights": []}),
     scene_case("bad-name", "name", "not a valid scene name", lambda d: {**d, "name": "Bad Name"}),
     scene_case("unknown-light", "lights[0].type", "is not one of",
                lambda d: _set(d, "lights[0]", {"type": "laser"})),

@@ -141,14 +141,22 @@ def test_failed_write_leaves_the_old_file_and_no_temporary(tmp_path, monkeypatch
     assert os.listdir(tmp_path) == ["a.exr"]
 
 
-def test_stale_temporaries_are_removed(tmp_path):
+def test_stale_temporaries_are_removed_only_in_the_folders_named_and_only_ours(tmp_path):
     (tmp_path / "s").mkdir()
-    stale = tmp_path / "s" / f".a.exr.xyz{exr.TMP_SUFFIX}"
+    (tmp_path / "other").mkdir()
+    stale = tmp_path / "s" / f".a.exr.xyz12345{exr.TMP_SUFFIX}"  # what atomic_file names its temporary
     stale.write_bytes(b"half")
     keep = tmp_path / "s" / "a.exr"
     keep.write_bytes(b"x")
-    assert remove_stale_temporaries(tmp_path) == [stale]
+    elsewhere = tmp_path / "other" / f".b.exr.abc12345{exr.TMP_SUFFIX}"  # a folder the caller did not name
+    elsewhere.write_bytes(b"x")
+    foreign = tmp_path / "s" / f".notes{exr.TMP_SUFFIX}"  # not atomic_file's pattern
+    foreign.write_bytes(b"x")
+    not_ours = tmp_path / "s" / f".notes.txt.abc12345{exr.TMP_SUFFIX}"  # a target the caller does not write
+    not_ours.write_bytes(b"x")
+    assert remove_stale_temporaries([tmp_path / "s"], targets=(".exr",)) == [stale]
     assert keep.exists() and not stale.exists()
+    assert elsewhere.exists() and foreign.exists() and not_ours.exists()
 
 
 @pytest.mark.parametrize("layers, message", [

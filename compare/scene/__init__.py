@@ -50,8 +50,8 @@ from typing import Any, Iterable, Mapping
 
 import numpy as np
 
-from . import geometry, limits
-from .errors import InputFileError, MeshError, SceneError, SceneIssue
+from .. import geometry, limits
+from ..errors import InputFileError, MeshError, SceneError, SceneIssue
 
 Vec3 = tuple[float, float, float]
 RGB = tuple[float, float, float]

@@ -34,7 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
 
-from compare import bridge, variants  # noqa: E402
+from compare.mitsuba import bridge, variants  # noqa: E402
 from compare.scene import scene_from_dict  # noqa: E402
 
 

@@ -32,7 +32,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from compare import bridge, variants  # noqa: E402
+from compare.mitsuba import bridge, variants  # noqa: E402
 from compare.reference import ReferenceRenderer  # noqa: E402
 from compare.scene import read_scene_file, scene_from_dict  # noqa: E402
 

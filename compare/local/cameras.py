@@ -137,7 +137,7 @@ def sensor_rays(mi, sensor, camera: Camera, spp: int, index=None):
     ``index`` selects the samples as in :func:`film_samples` (all by default).
 
     ``sensor`` is the scene's ``perspective`` sensor
-    (:func:`compare.bridge.sensor_dict`): its rays start on the near plane and
+    (:func:`compare.mitsuba.bridge.sensor_dict`): its rays start on the near plane and
     end on the far plane, so that clipping agrees too. A scalar variant casts
     the same rays one by one (:class:`compare.local.raycast.ScalarRaycaster`).
 

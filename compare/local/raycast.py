@@ -2,7 +2,7 @@
 
 The local renderer does not rasterise: it asks Mitsuba which triangle each
 camera sample sees, with the same world-space float32 triangles that
-:mod:`compare.bridge` gives the reference and the very rays of the scene's
+:mod:`compare.mitsuba.bridge` gives the reference and the very rays of the scene's
 Mitsuba sensor (:func:`compare.local.cameras.sensor_rays`). Coverage and the
 depth test are therefore Mitsuba's by construction, down to rays that hit a
 shared edge exactly (Embree may let such a ray through the mesh: both
@@ -28,9 +28,13 @@ Two ray casters share that scene and one interface for shadow rays
 
 from __future__ import annotations
 
+from types import ModuleType
+from typing import Any
+
 import numpy as np
 
-from .. import bridge
+from ..mitsuba import bridge
+from ..mitsuba.meshes import upload_mesh
 from ..scene import Scene
 from .cameras import camera_directions, film_samples, sensor_rays
 
@@ -38,24 +42,18 @@ from .cameras import camera_directions, film_samples, sensor_rays
 NO_FACE = 0xFFFFFFFF
 
 
-def _visibility_scene(scene: Scene, mi):
+def _visibility_scene(scene: Scene, mi: ModuleType) -> tuple[Any, Any, np.ndarray]:
     """Mitsuba's scene of one mesh (every object's world-space triangles), the sensor, the face offsets."""
     positions, faces, offsets = [], [], [0]
     base = 0
     for obj in scene.objects:
-        world = obj.world_mesh()  # float64 world space, as compare.bridge computes it
+        world = obj.world_mesh()  # float64 world space, as compare.mitsuba.bridge computes it
         positions.append(world.positions)
         faces.append(world.faces + base)
         base += world.vertex_count
         offsets.append(offsets[-1] + world.face_count)
-    p = np.concatenate(positions).astype(np.float32)  # float32, as Mitsuba stores them
-    f = np.concatenate(faces).astype(np.uint32)
-    mesh = mi.Mesh("lightgap-local-visibility", p.shape[0], f.shape[0])
-    params = mi.traverse(mesh)
-    # the buffer type differs between variants (a JIT array in LLVM/CUDA, a dynamic array in scalar)
-    params["vertex_positions"] = type(params["vertex_positions"])(np.ascontiguousarray(p.reshape(-1)))
-    params["faces"] = type(params["faces"])(np.ascontiguousarray(f.reshape(-1)))
-    params.update()
+    # float32 and uint32 in Mitsuba, through the same upload as the reference's meshes
+    mesh = upload_mesh(mi, "lightgap-local-visibility", np.concatenate(positions), np.concatenate(faces))
     mi_scene = mi.load_dict({"type": "scene", "geometry": mesh}, optimize=False)
     sensor = mi.load_dict(bridge.sensor_dict(scene, mi))
     return mi_scene, sensor, np.asarray(offsets, dtype=np.int64)

@@ -130,7 +130,7 @@ def mitsuba_variant(mi=None):
     """The ``mitsuba`` module with a variant set that the local renderer runs on.
 
     With ``mi`` None, Mitsuba's current variant is used, or chosen by
-    :func:`compare.variants.activate` if none is set yet. JIT variants
+    :func:`compare.mitsuba.variants.activate` if none is set yet. JIT variants
     (``llvm_*``, ``cuda_*``) run on Dr.Jit arrays, scalar ones on NumPy
     arrays (:mod:`compare.local.arrays`).
 
@@ -143,7 +143,7 @@ def mitsuba_variant(mi=None):
         import mitsuba as mi
 
         if mi.variant() is None:
-            from .. import variants
+            from ..mitsuba import variants
 
             variants.activate("auto")
     variant = mi.variant()

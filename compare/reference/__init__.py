@@ -1,8 +1,9 @@
 """The global-illumination reference: Mitsuba 3 path tracing with the local renderer's BRDF.
 
-* :mod:`compare.reference.bsdf` — the ``lightgap_phong`` BSDF plugin
-  (Lambert + energy-normalised Phong / Blinn-Phong, importance-sampled) and its
-  idempotent :func:`~compare.reference.bsdf.register`.
+The scene reaches Mitsuba through the Mitsuba layer below this package
+(:mod:`compare.mitsuba`: the variant, the ``lightgap_phong`` BSDF plugin, the
+scene dict); this package renders it:
+
 * :mod:`compare.reference.render` — :class:`ReferenceRenderer` /
   :func:`render_reference`: global, direct and per-bounce images as means over
   independent passes with per-pixel standard errors, AOVs, convergence control.

@@ -1,7 +1,7 @@
 """The global-illumination reference: Mitsuba path tracing of a validated Scene, with its own noise.
 
 A :class:`ReferenceRenderer` loads the scene into Mitsuba once (through
-:mod:`compare.bridge`) together with one ``path`` integrator per image kind,
+:mod:`compare.mitsuba.bridge`) together with one ``path`` integrator per image kind,
 and then renders *passes*: each pass is one ``mi.render`` per image with a seed
 of its own, so that the spread of the passes gives a per-pixel standard error.
 
@@ -58,7 +58,7 @@ from typing import Any, Callable, Mapping, NamedTuple
 
 import numpy as np
 
-from .. import bridge, variants
+from ..mitsuba import bridge, variants
 from ..errors import VariantError
 from ..scene import Scene
 
@@ -201,7 +201,7 @@ class ReferenceResult:
         Per pass: seconds of its global render and of its G_k renders.
     variant : str
     versions : Mapping[str, str]
-        :func:`compare.variants.versions` of the run.
+        :func:`compare.mitsuba.variants.versions` of the run.
     history : tuple of ConvergenceStep
     error_measure : str
         Name of the measure in ``history`` (a callable's ``__name__``).
@@ -375,7 +375,7 @@ def _resolve_variant(variant_choice) -> variants.VariantChoice:
         if variant_choice.name not in mi.variants():
             raise VariantError(f"unknown variant {variant_choice.name!r}; this Mitsuba has: {', '.join(mi.variants())}")
         return variants.prepare(variant_choice)
-    raise TypeError("variant_choice must be None, a variant name or a compare.variants.VariantChoice, "
+    raise TypeError("variant_choice must be None, a variant name or a compare.mitsuba.variants.VariantChoice, "
                     f"got {variant_choice!r} ({type(variant_choice).__name__})")
 
 
@@ -388,8 +388,8 @@ class ReferenceRenderer:
         A validated scene (:func:`compare.scene.load_scene`).
     variant_choice : VariantChoice or str, optional
         The Mitsuba variant. ``None``: the variant already active, else
-        ``compare.variants.activate("auto")``; a name (``"auto"``,
-        ``"llvm_ad_rgb"``, ...) is chosen and probed by :mod:`compare.variants`.
+        ``compare.mitsuba.variants.activate("auto")``; a name (``"auto"``,
+        ``"llvm_ad_rgb"``, ...) is chosen and probed by :mod:`compare.mitsuba.variants`.
         Every Mitsuba call of the renderer runs inside
         ``mi.variant_context(variant)``; the caller's variant is left alone.
     force_plugin : bool

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from compare import bridge
+from compare.mitsuba import bridge
 from compare.local.cameras import directions_from_film, film_positions, matching_sampler
 from compare.scene import scene_from_dict
 

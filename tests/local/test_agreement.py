@@ -39,8 +39,8 @@ def relmse(reference, test, epsilon=1e-2):
 
 
 def needs_plugin():
-    return pytest.importorskip("compare.reference.bsdf", reason="the lightgap_phong BSDF plugin "
-                               "(compare.reference.bsdf) is needed for specular materials in Mitsuba")
+    return pytest.importorskip("compare.mitsuba.bsdf", reason="the lightgap_phong BSDF plugin "
+                               "(compare.mitsuba.bsdf) is needed for specular materials in Mitsuba")
 
 
 def check_same_samples(mi, scene, spp=4):

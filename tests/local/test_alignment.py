@@ -47,7 +47,7 @@ def mitsuba_object_ids(scene, mi, spp):
     """
     import drjit as dr
 
-    from compare import bridge
+    from compare.mitsuba import bridge
     from compare.local.cameras import matching_sampler
 
     d = bridge.to_mitsuba_dict(scene, mi, integrator={"type": "aov", "aovs": "si:shape_index"}, spp=spp)
@@ -146,13 +146,13 @@ def test_rays_follow_the_design_camera_formula(mi):
 
 def test_primary_rays_are_mitsubas_own(mi):
     """At one sample per pixel the renderer's rays are the reference's bit for bit: cast into the
-    reference's own scene (compare.bridge), they hit at exactly Mitsuba's ``depth`` AOV distances.
+    reference's own scene (compare.mitsuba.bridge), they hit at exactly Mitsuba's ``depth`` AOV distances.
     (JIT variants; ``test_scalar.test_scalar_rays_are_mitsubas_own`` checks the scalar ones.)"""
     if not mi.variant().startswith(("llvm_", "cuda_")):
         pytest.skip("the rays of a scalar variant are checked by test_scalar")
     import drjit as dr
 
-    from compare import bridge
+    from compare.mitsuba import bridge
 
     scene = load(three_objects(spp=1))
     r = LocalRenderer(scene, mi=mi)

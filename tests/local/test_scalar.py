@@ -220,7 +220,7 @@ def test_scalar_rays_are_mitsubas_own(mi):
         xj, yj = film_samples(Jit(mi), cam, 1)
         np.testing.assert_array_equal(x, xj.numpy())
         np.testing.assert_array_equal(y, yj.numpy())
-    from compare import bridge
+    from compare.mitsuba import bridge
 
     with mi.variant_context("scalar_rgb"):
         r = LocalRenderer(scene, mi=mi)

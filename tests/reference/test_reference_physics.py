@@ -1,4 +1,4 @@
-"""Closed-form physics through the real pipeline: scene dict → compare.scene → compare.bridge → Mitsuba."""
+"""Closed-form physics through the real pipeline: scene dict → compare.scene → compare.mitsuba.bridge → Mitsuba."""
 
 from __future__ import annotations
 
@@ -7,7 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from compare.reference import ReferenceRenderer, bsdf as ref_bsdf
+from compare.lobes import directional_albedo
+from compare.mitsuba import bsdf as ref_bsdf
+from compare.reference import ReferenceRenderer
 
 from .helpers import furnace_scene, inside_sphere_scene, pixel_directions, quad_scene
 
@@ -62,7 +64,7 @@ def test_glossy_furnace_follows_the_lobe_albedo(mi, variant_choice, make_scene, 
     """
     L, rho_d, rho_s, n = 0.5, 0.4, 0.6, 5.0
     if lobe == "blinn-phong":
-        rho_s = 0.6 / ref_bsdf.lobe_albedo(lobe, n, 0.0) * 0.999  # keep ρ_d + A_max·ρ_s <= 1 for validation
+        rho_s = 0.6 / directional_albedo(lobe, n, 0.0) * 0.999  # keep ρ_d + A_max·ρ_s <= 1 for validation
     material = {"model": lobe, "k_diffuse": rho_d, "color_diffuse": [1.0, 1.0, 1.0], "k_specular": rho_s,
                 "exponent": n}
     d = quad_scene(material=material, tilt=tilt, lights=[{"type": "ambient", "radiance": L}], resolution=12, fov=5.0)
@@ -73,7 +75,7 @@ def test_glossy_furnace_follows_the_lobe_albedo(mi, variant_choice, make_scene, 
     view = -pixel_directions(scene.camera)  # towards the eye
     cos_v = np.clip(np.einsum("hwc,hwc->hw", view, res.aov.normal), -1.0, 1.0)
     table_t = np.radians(np.linspace(0.0, 89.0, 90))
-    table_a = np.array([ref_bsdf.lobe_albedo(lobe, n, t) for t in table_t])
+    table_a = np.array([directional_albedo(lobe, n, t) for t in table_t])
     expected = L * (rho_d + rho_s * np.interp(np.arccos(cos_v), table_t, table_a))
     mean, se = image_mean_and_se(res.global_passes)
     target = float(expected.mean())
@@ -137,7 +139,7 @@ def test_direct_image_of_a_quad_matches_the_brdf_closed_form(mi, variant_choice,
     """A glossy quad under a point light: D = I·cos θ_l/r² · f(ω_v, ω_l), averaged over each pixel's square.
 
     Mitsuba's box filter makes a pixel the mean over its square; the closed
-    form (:func:`compare.reference.bsdf.brdf_cos`) is averaged over 8×8
+    form (:func:`compare.mitsuba.bsdf.brdf_cos`) is averaged over 8×8
     sub-pixel rays intersected with the plane, so what is left is Monte Carlo
     noise, checked per pixel with the standard-error map.
     """

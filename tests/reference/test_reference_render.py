@@ -397,7 +397,7 @@ def test_same_seed_is_bit_identical_across_processes(variant_choice):
     code = (
         "import sys, hashlib\n"
         f"sys.path.insert(0, {str(here)!r})\n"
-        "from compare import variants\n"
+        "from compare.mitsuba import variants\n"
         f"variants.activate({variant_choice.name!r})\n"
         "from compare.scene import scene_from_dict\n"
         "from compare.reference import render_reference\n"

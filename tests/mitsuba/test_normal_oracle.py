@@ -36,7 +36,7 @@ import pytest
 
 from compare.local import LocalRenderer
 from compare.local.cameras import directions_from_film, film_positions
-from compare.reference.render import ReferenceRenderer
+from compare.reference import ReferenceRenderer
 from compare.scene import scene_from_dict
 
 SCALE = np.array([1.0, 2.0, 0.5])

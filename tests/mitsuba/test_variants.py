@@ -7,7 +7,7 @@ import re
 
 import pytest
 
-from compare import variants
+from compare.mitsuba import variants
 from compare.errors import VariantError
 
 

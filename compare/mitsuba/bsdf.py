@@ -1,6 +1,6 @@
 """The ``lightgap_phong`` Mitsuba BSDF: the local renderer's physical BRDF, importance-sampled.
 
-The BRDF is exactly the one of DESIGN.md §1 (and of :mod:`compare.mapping`):
+The BRDF is exactly the one of DESIGN.md §1 (and of :mod:`compare.mitsuba.mapping`):
 
 .. math::
 
@@ -34,7 +34,7 @@ Sampling
     ``pdf`` is the mixture pdf of both strategies, so a sample's weight is
     always ``eval/pdf`` (samples that fall below the horizon have weight 0).
 
-Parameters (the dict of :func:`compare.mapping.bsdf_dict`)
+Parameters (the dict of :func:`compare.mitsuba.mapping.bsdf_dict`)
 
 ==========================  =========================================  ===============
 name                        meaning                                    default
@@ -59,16 +59,20 @@ called per sample (correct but about two orders of magnitude slower).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
-from ..mapping import PLUGIN_NAME
+from .mapping import PLUGIN_NAME
+
+__all__ = ["LOBES", "brdf_cos", "is_registered", "register"]
 
 #: The lobes the plugin implements (the scene's ``model`` values).
 LOBES = ("phong", "blinn-phong")
 
 # The variants in which the plugin has been registered. The only module-level
-# state of compare.reference: it makes register() idempotent per variant
+# state of the Mitsuba layer: it makes register() idempotent per variant
 # (mi.register_bsdf registers for the current variant only).
 _REGISTERED_VARIANTS: set[str] = set()
 
@@ -85,7 +89,7 @@ def register() -> None:
 
     variant = mi.variant()
     if variant is None:
-        raise RuntimeError("no Mitsuba variant is set; call compare.variants.activate() before registering "
+        raise RuntimeError("no Mitsuba variant is set; call compare.mitsuba.variants.activate() before registering "
                            f"the {PLUGIN_NAME!r} BSDF")
     if variant in _REGISTERED_VARIANTS:
         return
@@ -106,7 +110,8 @@ def is_registered(variant: str | None = None) -> bool:
 # --------------------------------------------------------------------------- numpy reference
 
 
-def brdf_cos(model: str, rho_d, rho_s, exponent: float, wi, wo, *, two_sided: bool = False) -> np.ndarray:
+def brdf_cos(model: str, rho_d: npt.ArrayLike, rho_s: npt.ArrayLike, exponent: float, wi: npt.ArrayLike,
+             wo: npt.ArrayLike, *, two_sided: bool = False) -> np.ndarray:
     """The plugin's ``eval`` in NumPy: f(ω_i, ω_o)·cos θ_o in the shading frame (normal = +z).
 
     Parameters
@@ -150,47 +155,51 @@ def brdf_cos(model: str, rho_d, rho_s, exponent: float, wi, wo, *, two_sided: bo
     return np.where(ok[..., None], f * cos_o[..., None], 0.0)
 
 
-def lobe_albedo(model: str, exponent: float, theta_i: float, *, nodes: int = 96, azimuths: int = 192) -> float:
-    """Directional albedo of the normalised lobe (ρ_s = 1, ρ_d = 0) at incidence angle ``theta_i``.
-
-    A deterministic quadrature (the substitution of
-    :func:`compare.scene.lobe_albedo_max`: Gauss-Legendre in s = cosⁿ⁺¹ α,
-    midpoints in φ) for the expected value of a sampled estimate.
-
-    Parameters
-    ----------
-    theta_i : float
-        Angle of ω_i from the normal, radians, in [0, π/2).
-    """
-    n = float(exponent)
-    s, ws = np.polynomial.legendre.leggauss(nodes)
-    s, ws = 0.5 * (s + 1.0), 0.5 * ws
-    phi = 2 * np.pi * (np.arange(azimuths) + 0.5) / azimuths
-    cos_a = s ** (1.0 / (n + 1.0))
-    sin_a = np.sqrt(np.maximum(0.0, 1.0 - cos_a**2))
-    wi = np.array([math.sin(theta_i), 0.0, math.cos(theta_i)])
-    axis = np.array([-wi[0], -wi[1], wi[2]]) if model == "phong" else np.array([0.0, 0.0, 1.0])
-    t = np.cross(axis, [0.0, 1.0, 0.0]) if abs(axis[1]) < 0.9 else np.cross(axis, [1.0, 0.0, 0.0])
-    t /= np.linalg.norm(t)
-    b = np.cross(axis, t)
-    d = (sin_a[:, None, None] * (np.cos(phi)[None, :, None] * t + np.sin(phi)[None, :, None] * b)
-         + cos_a[:, None, None] * axis)
-    weight = ws[:, None] * (2 * np.pi / azimuths) / (n + 1.0)  # cosⁿα dω = ds dφ/(n+1)
-    if model == "phong":
-        integrand = (n + 2) / (2 * np.pi) * np.maximum(d[..., 2], 0.0)
-    else:
-        h_dot_i = d @ wi
-        wo_z = 2 * h_dot_i * d[..., 2] - wi[2]
-        ok = (wo_z > 0) & (h_dot_i > 0)
-        integrand = np.where(ok, (n + 8) / (8 * np.pi) * wo_z * 4 * h_dot_i, 0.0)  # dω_o = 4(ω_i·h) dω_h
-    return float(np.sum(integrand * weight))
-
-
 # --------------------------------------------------------------------------- the plugin
 
 
-def _plugin_class():
-    """The plugin class for the current Mitsuba variant (``mi.BSDF`` differs per variant)."""
+INV_PI = 1.0 / math.pi
+INV_2PI = 0.5 / math.pi
+
+
+def _parameters(props: Any) -> tuple[str, float, bool]:
+    """The plugin's ``lobe``, ``exponent`` and ``two_sided`` from its ``mi.Properties``, checked.
+
+    Raises
+    ------
+    ValueError
+        A parameter is not one the plugin takes (the message names it).
+    """
+    lobe = props["lobe"] if "lobe" in props else "blinn-phong"
+    if lobe not in LOBES:
+        raise ValueError(f"{PLUGIN_NAME}: lobe {lobe!r} is not one of: {', '.join(LOBES)}")
+    exponent = props["exponent"] if "exponent" in props else 32.0
+    if isinstance(exponent, bool) or not isinstance(exponent, (int, float)) or not (
+            math.isfinite(exponent) and exponent > 0):
+        raise ValueError(f"{PLUGIN_NAME}: exponent {exponent!r} must be a finite number > 0")
+    two_sided = props["two_sided"] if "two_sided" in props else False
+    if not isinstance(two_sided, bool):
+        raise ValueError(f"{PLUGIN_NAME}: two_sided {two_sided!r} must be true or false")
+    return str(lobe), float(exponent), two_sided
+
+
+def _lobe_constants(lobe: str, n: float) -> tuple[float, float, float]:
+    """(normalisation of the lobe, of its sampling density (n+1)/(2π), 1/(n+1)) for exponent ``n``."""
+    norm = (n + 2.0) * INV_2PI if lobe == "phong" else (n + 8.0) / (8.0 * math.pi)
+    return norm, (n + 1.0) * INV_2PI, 1.0 / (n + 1.0)
+
+
+def _plugin_class() -> type:
+    """The plugin class for the current Mitsuba variant (``mi.BSDF`` differs per variant).
+
+    The class is defined inside this function on purpose, which makes the
+    function long: its base class ``mi.BSDF`` is the current variant's, so
+    each variant needs a class of its own, made when :func:`register` runs
+    for it. Its methods are the plugin's Dr.Jit code (traced into the
+    rendering kernel in the JIT variants); the checks of its parameters and
+    its constants are the module-level :func:`_parameters` and
+    :func:`_lobe_constants`.
+    """
     import drjit as dr
     import mitsuba as mi
 
@@ -199,27 +208,14 @@ def _plugin_class():
 
     def _opaque(value: float):
         return dr.opaque(mi.Float, value) if jit else float(value)
-    INV_PI = 1.0 / math.pi
-    INV_2PI = 0.5 / math.pi
 
     class LightgapPhongBSDF(mi.BSDF):
-        """Lambert + energy-normalised Phong / Blinn-Phong; see :mod:`compare.reference.bsdf`."""
+        """Lambert + energy-normalised Phong / Blinn-Phong; see :mod:`compare.mitsuba.bsdf`."""
 
         def __init__(self, props):
             mi.BSDF.__init__(self, props)
-            lobe = props["lobe"] if "lobe" in props else "blinn-phong"
-            if lobe not in LOBES:
-                raise ValueError(f"{PLUGIN_NAME}: lobe {lobe!r} is not one of: {', '.join(LOBES)}")
-            exponent = props["exponent"] if "exponent" in props else 32.0
-            if isinstance(exponent, bool) or not isinstance(exponent, (int, float)) or not (
-                    math.isfinite(exponent) and exponent > 0):
-                raise ValueError(f"{PLUGIN_NAME}: exponent {exponent!r} must be a finite number > 0")
-            two_sided = props["two_sided"] if "two_sided" in props else False
-            if not isinstance(two_sided, bool):
-                raise ValueError(f"{PLUGIN_NAME}: two_sided {two_sided!r} must be true or false")
-            self.m_lobe = str(lobe)
-            self.m_exponent = float(exponent)
-            self.m_two_sided = two_sided
+            self.m_lobe, self.m_exponent, self.m_two_sided = _parameters(props)
+            two_sided = self.m_two_sided
             self.m_diffuse = props.get_texture("diffuse_reflectance", 0.5)
             self.m_specular = props.get_texture("specular_reflectance", 0.0)
             self.m_has_specular = bool(self.m_specular.is_spatially_varying() or self.m_specular.mean() > 0.0)
@@ -232,13 +228,12 @@ def _plugin_class():
             for c in components[1:]:
                 flags = flags | c
             self.m_flags = flags
-            n = self.m_exponent
-            norm = (n + 2.0) * INV_2PI if self.m_lobe == "phong" else (n + 8.0) / (8.0 * math.pi)
+            norm, pdf_norm, inv_n1 = _lobe_constants(self.m_lobe, self.m_exponent)
             # opaque in the JIT variants: materials that differ only in n share one compiled kernel
-            self.m_n = _opaque(n)
+            self.m_n = _opaque(self.m_exponent)
             self.m_norm = _opaque(norm)
-            self.m_pdf_norm = _opaque((n + 1.0) * INV_2PI)
-            self.m_inv_n1 = _opaque(1.0 / (n + 1.0))
+            self.m_pdf_norm = _opaque(pdf_norm)
+            self.m_inv_n1 = _opaque(inv_n1)
 
         # ---- frames and lobes (all in the front-side shading frame)
 

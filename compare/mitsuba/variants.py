@@ -21,7 +21,10 @@ from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
 
-from .errors import VariantError
+from ..errors import VariantError
+
+__all__ = ["MIN_LLVM", "VARIANTS", "VariantChoice", "activate", "choose_variant", "find_libllvm", "prepare",
+           "probe_variant", "versions"]
 
 VARIANTS = ("cuda_ad_rgb", "llvm_ad_rgb", "scalar_rgb")
 MIN_LLVM = 17
@@ -230,7 +233,7 @@ def versions(choice: VariantChoice | None = None) -> dict[str, str]:
     """Every version that an output depends on, as strings (for EXR headers and JSON)."""
     import platform
 
-    from . import __version__
+    from .. import __version__
 
     out = {
         "lightgap": __version__,

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from compare import bridge, variants
+from compare.mitsuba import bridge, variants
 from compare.scene import scene_from_dict
 
 

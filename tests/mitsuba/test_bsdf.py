@@ -7,15 +7,16 @@ import math
 import numpy as np
 import pytest
 
-from compare import mapping
-from compare.reference import bsdf as ref_bsdf
-from compare.scene import Material, lobe_albedo_max
+from compare import lobes
+from compare.mitsuba import bsdf as ref_bsdf
+from compare.mitsuba import mapping
+from compare.scene import Material
 
 LOBES = ("phong", "blinn-phong")
 
 
 def plugin_dict(lobe="phong", *, rho_d=0.3, rho_s=0.5, exponent=10.0, two_sided=False) -> dict:
-    """The plugin as compare.mapping.bsdf_dict produces it for a scene material."""
+    """The plugin as compare.mitsuba.mapping.bsdf_dict produces it for a scene material."""
     m = Material("m", lobe, None, None, 1.0, (rho_d,) * 3 if np.isscalar(rho_d) else tuple(rho_d), 1.0,
                  (rho_s,) * 3 if np.isscalar(rho_s) else tuple(rho_s), exponent, None, two_sided)
     return mapping.bsdf_dict(m, force_plugin=True)
@@ -364,7 +365,7 @@ def test_sampled_albedo_at_normal_incidence_matches_analytic(mi, lobe, exponent,
     est, se = w.mean(), w.std() / math.sqrt(w.size)
     assert abs(est - expected) < 5 * se + 2e-5, f"sampled {est:.6f} ± {se:.1e}, analytic {expected:.6f}"
     # compare.scene's energy check uses the same number (its max over angles is at normal incidence here)
-    assert lobe_albedo_max(lobe, exponent) == pytest.approx(expected, abs=1e-4)
+    assert lobes.lobe_albedo_max(lobe, exponent) == pytest.approx(expected, abs=1e-4)
 
 
 @pytest.mark.parametrize("lobe", LOBES)
@@ -378,7 +379,7 @@ def test_sampled_albedo_at_oblique_incidence_matches_quadrature(mi, lobe, theta)
     s = sample_plugin(mi, b, [math.sin(t), 0.0, math.cos(t)], 1_000_000, seed=int(theta))
     w = s["weight"][:, 0]
     est, se = w.mean(), w.std() / math.sqrt(w.size)
-    expected = ref_bsdf.lobe_albedo(lobe, n, t)
+    expected = lobes.directional_albedo(lobe, n, t)
     assert abs(est - expected) < 5 * se + 2e-4, f"sampled {est:.6f} ± {se:.1e}, quadrature {expected:.6f}"
 
 
@@ -408,8 +409,8 @@ def test_scalar_and_vector_variants_sample_the_same_directions(mi):
 
 
 def test_cuda_variant_evaluates_like_llvm(mi):
-    """Runs only where a CUDA GPU is usable (cuda_ad_rgb probed by compare.variants)."""
-    from compare import variants
+    """Runs only where a CUDA GPU is usable (cuda_ad_rgb probed by compare.mitsuba.variants)."""
+    from compare.mitsuba import variants
 
     ok, detail = variants.probe_variant("cuda_ad_rgb") if variants._has_gpu() else (False, "no GPU")
     if not ok:

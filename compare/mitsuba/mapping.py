@@ -17,27 +17,35 @@ ambient light                   uniform sky radiance L_a        ``constant``, ``
 area light / emission           radiance L_e of the front side  ``area`` on the same shape
 ==============================  ==============================  =============================
 
-The functions here return plain dicts for ``mi.load_dict``; nothing here needs a
-Mitsuba variant to be set.
+The functions here return plain dicts for ``mi.load_dict``. Only
+:func:`emitter_dict` needs Mitsuba: a spot light's ``to_world`` is an
+``mi.ScalarTransform4f``, so it takes the ``mitsuba`` module with a variant set;
+the others need no variant.
 """
 
 from __future__ import annotations
 
+from types import ModuleType
+from typing import Any
+
 import numpy as np
+import numpy.typing as npt
 
-from . import geometry
-from .scene import AmbientLight, AreaLight, DirectionalLight, Light, Material, PointLight, SpotLight
+from .. import geometry
+from ..scene import AmbientLight, AreaLight, DirectionalLight, Light, Material, PointLight, SpotLight
 
-#: Name under which :mod:`compare.reference.bsdf` registers the Phong/Blinn-Phong BSDF.
+__all__ = ["PLUGIN_NAME", "area_emitter_dict", "bsdf_dict", "emitter_dict", "rgb"]
+
+#: Name under which :mod:`compare.mitsuba.bsdf` registers the Phong/Blinn-Phong BSDF.
 PLUGIN_NAME = "lightgap_phong"
 
 
-def rgb(value) -> dict:
+def rgb(value: npt.ArrayLike) -> dict[str, Any]:
     """An RGB spectrum dict; values are linear and may exceed 1 for emitters."""
     return {"type": "rgb", "value": [float(x) for x in np.asarray(value, dtype=np.float64).reshape(3)]}
 
 
-def bsdf_dict(material: Material, *, force_plugin: bool = False) -> dict:
+def bsdf_dict(material: Material, *, force_plugin: bool = False) -> dict[str, Any]:
     """Mitsuba BSDF for a material.
 
     A material without a specular term maps to Mitsuba's ``diffuse`` (exact:
@@ -59,12 +67,12 @@ def bsdf_dict(material: Material, *, force_plugin: bool = False) -> dict:
     return {"type": "twosided", "bsdf": d} if material.two_sided else d
 
 
-def area_emitter_dict(radiance) -> dict:
+def area_emitter_dict(radiance: npt.ArrayLike) -> dict[str, Any]:
     """Mitsuba ``area`` emitter (front side only, like the local model's emission)."""
     return {"type": "area", "radiance": rgb(radiance)}
 
 
-def emitter_dict(light: Light, mi) -> dict | None:
+def emitter_dict(light: Light, mi: ModuleType) -> dict[str, Any] | None:
     """Mitsuba emitter for a light; ``None`` for area lights (they live on their shape) and dark lights.
 
     A light whose intensity, irradiance or radiance is zero emits nothing and is

@@ -1,24 +1,29 @@
-"""Scene → Mitsuba: the dict that ``mi.load_dict(..., optimize=False)`` takes.
+"""Scene → Mitsuba: the dict that ``mi.load_dict(..., optimize=False)`` takes, and the sensor.
 
 The geometry is the scene's own tessellation (the very triangles the local
 renderer rasterises or casts rays against), transformed to world space here in
 float64 and handed to Mitsuba as ``mi.Mesh`` objects with an identity
-``to_world``. Analytic Mitsuba shapes are used only when asked for
-(``analytic=True``). A Mitsuba variant must be set before calling
-:func:`to_mitsuba_dict`.
+``to_world`` (:func:`compare.mitsuba.meshes.upload_mesh`). Analytic Mitsuba
+shapes are used only when asked for (``analytic=True``). A Mitsuba variant
+must be set before calling :func:`to_mitsuba_dict`.
 """
 
 from __future__ import annotations
 
+from types import ModuleType
 from typing import Any
 
 import numpy as np
 
-from . import mapping
-from .scene import AreaLight, Object, Scene
+from ..scene import AreaLight, Object, Scene
+from . import bsdf, mapping
+from .meshes import upload_mesh
+
+__all__ = ["load", "mesh_object", "sensor_dict", "to_mitsuba_dict"]
 
 
-def sensor_dict(scene: Scene, mi, *, spp: int = 1, sampler: str | dict = "independent", seed: int = 0) -> dict:
+def sensor_dict(scene: Scene, mi: ModuleType, *, spp: int = 1, sampler: str | dict = "independent",
+                seed: int = 0) -> dict[str, Any]:
     """Mitsuba's ``perspective`` sensor for the scene camera, with a ``box`` filter.
 
     The box filter keeps each pixel's footprint exactly its own square (the
@@ -45,30 +50,13 @@ def sensor_dict(scene: Scene, mi, *, spp: int = 1, sampler: str | dict = "indepe
     }
 
 
-def mesh_object(obj: Object, mi, props: dict[str, Any]) -> Any:
+def mesh_object(obj: Object, mi: ModuleType, props: dict[str, Any]) -> Any:
     """A ``mi.Mesh`` holding the object's world-space triangles (float32, as Mitsuba stores them)."""
     world = obj.world_mesh()
-    p = mi.Properties()
-    for k, v in props.items():
-        p[k] = v
-    mesh = mi.Mesh(obj.name, world.vertex_count, world.face_count, props=p,
-                   has_vertex_normals=world.normals is not None)
-    params = mi.traverse(mesh)
-
-    def buffer(key, values, dtype):
-        # the buffer type differs between variants (a JIT array in LLVM/CUDA, a dynamic array in scalar)
-        flat = np.ascontiguousarray(np.asarray(values).reshape(-1), dtype=dtype)
-        return type(params[key])(flat)
-
-    params["vertex_positions"] = buffer("vertex_positions", world.positions, np.float32)
-    params["faces"] = buffer("faces", world.faces, np.uint32)
-    if world.normals is not None:
-        params["vertex_normals"] = buffer("vertex_normals", world.normals, np.float32)
-    params.update()
-    return mesh
+    return upload_mesh(mi, obj.name, world.positions, world.faces, normals=world.normals, props=props)
 
 
-def _analytic_shape(obj: Object, mi) -> dict:
+def _analytic_shape(obj: Object, mi: ModuleType) -> dict[str, Any]:
     m = obj.world_from_object
     kinds = {"sphere": "sphere", "rectangle": "rectangle", "disk": "disk", "cube": "cube"}
     if obj.shape not in kinds:
@@ -80,9 +68,9 @@ def _analytic_shape(obj: Object, mi) -> dict:
     return {"type": kinds[obj.shape], "to_world": mi.ScalarTransform4f(m.tolist())}
 
 
-def to_mitsuba_dict(scene: Scene, mi, *, integrator: dict | None = None, spp: int | None = None,
+def to_mitsuba_dict(scene: Scene, mi: ModuleType, *, integrator: dict | None = None, spp: int | None = None,
                     seed: int = 0, analytic: bool = False, force_plugin: bool = False,
-                    sampler: str | dict = "independent") -> dict:
+                    sampler: str | dict = "independent") -> dict[str, Any]:
     """The scene as a dict for ``mi.load_dict(d, optimize=False)``.
 
     Parameters
@@ -109,9 +97,7 @@ def to_mitsuba_dict(scene: Scene, mi, *, integrator: dict | None = None, spp: in
     """
     uses_plugin = force_plugin or any(m.has_specular for m in scene.materials.values())
     if uses_plugin:
-        from .reference import bsdf as _bsdf  # registers the plugin with Mitsuba
-
-        _bsdf.register()
+        bsdf.register()  # the plugin, registered with Mitsuba for the current variant
     d: dict[str, Any] = {
         "type": "scene",
         "sensor": sensor_dict(scene, mi, spp=spp or scene.render.spp, sampler=sampler, seed=seed),
@@ -136,6 +122,6 @@ def to_mitsuba_dict(scene: Scene, mi, *, integrator: dict | None = None, spp: in
     return d
 
 
-def load(scene: Scene, mi, **kwargs) -> Any:
+def load(scene: Scene, mi: ModuleType, **kwargs: Any) -> Any:
     """``mi.load_dict(to_mitsuba_dict(scene, mi, **kwargs), optimize=False)``."""
     return mi.load_dict(to_mitsuba_dict(scene, mi, **kwargs), optimize=False)

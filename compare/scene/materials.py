@@ -1,0 +1,54 @@
+"""The ``[materials.NAME]`` tables: the lecture's uniforms, checked for energy."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .energy import energy_problem
+from .messages import describe, join_path, quote
+from .model import IDENT_RE, MODELS, Material
+from .reading import Checker, Table, any_none
+
+def _read_material(c: Checker, name: str, data: Any) -> Material | None:
+    """One ``[materials.NAME]`` table; None if it is invalid (recorded in ``c``)."""
+    path = join_path("materials", name)
+    if not IDENT_RE.match(name):
+        c.error(path, f"{quote(name)} is not a valid material name (letters, digits, '_', '-')")
+    t = Table(c, data, path)
+    model = t.string("model", default="blinn-phong", choices=MODELS)
+    k_a = t.number("k_ambient", default=None, lo=0.0, hi=1.0) if t.has("k_ambient") else None
+    c_a = t.color("color_ambient", hi=1.0, what="reflectance") if t.has("color_ambient") else None
+    k_d = t.number("k_diffuse", default=1.0, lo=0.0, hi=1.0)
+    c_d = t.color("color_diffuse", default=[0.5, 0.5, 0.5], hi=1.0, what="reflectance")
+    k_s = t.number("k_specular", default=0.0, lo=0.0, hi=1.0)
+    c_s = t.color("color_specular", default=[1.0, 1.0, 1.0], hi=1.0, what="reflectance")
+    n = t.number("exponent", default=32.0, lo=0.0, lo_open=True, hi=1e5)
+    emission = t.color("emission", what="radiance") if t.has("emission") else None
+    two_sided = t.boolean("two_sided", default=False)
+    t.finish()
+    if t.has("k_ambient") and k_a is None or t.has("color_ambient") and c_a is None:
+        return None
+    if t.has("emission") and emission is None:
+        return None
+    if any_none(model, k_d, c_d, k_s, c_s, n, two_sided):
+        return None
+    m = Material(name, model, k_a, c_a, k_d, c_d, k_s, c_s, n, emission, two_sided)
+    problem = energy_problem(m)  # ρ_d + A_max(n)·ρ_s <= 1 per channel
+    if problem is not None:
+        c.error(join_path(path, problem[0]), problem[1])
+        return None
+    return m
+
+
+def read_materials(c: Checker, top: Table) -> tuple[dict[str, Material], set[str]]:
+    """The valid materials, and the names of all (an object naming an invalid one is not reported twice)."""
+    materials: dict[str, Material] = {}
+    mats_raw = top.raw("materials", {})
+    if not isinstance(mats_raw, dict):
+        c.error("materials", f"expected a table of materials ([materials.NAME]), found {describe(mats_raw)}")
+        return materials, set()
+    for mname, mdata in mats_raw.items():
+        m = _read_material(c, str(mname), mdata)
+        if m is not None:
+            materials[str(mname)] = m
+    return materials, set(mats_raw)

@@ -1,0 +1,219 @@
+"""Objects: their shapes tessellated or read from mesh files, the memory that will take, and where they stand."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from .. import geometry, limits
+from ..errors import InputFileError, MeshError
+from .bounds import COORDINATE_LIMIT
+from .messages import describe, join_path, quote
+from .model import IDENT_RE, SHAPES, Object
+from .reading import Checker, Table, any_none
+from .transforms import read_transform
+
+#: What a shape table gives: (mesh, the mesh file, its SHA-256), or (None, None, "") when it is invalid.
+_Shape = tuple[geometry.TriangleMesh | None, Path | None, str]
+
+#: shape → tessellation parameter → (default, lo, hi), inclusive bounds.
+_TESSELLATION: dict[str, dict[str, tuple[int, int, int]]] = {
+    "sphere": {"segments": (32, 3, 4096), "rings": (16, 2, 4096)},
+    "rectangle": {"subdivisions": (1, 1, 1024)},
+    "cube": {"subdivisions": (1, 1, 1024)},
+    "disk": {"segments": (64, 3, 65536)},
+    "mesh": {},
+}
+
+
+#: Stands in for the objects of a scene whose geometry was refused (too much memory): the rest of the
+#: file is still checked, and the scene is never built from it.
+_PLACEHOLDER = geometry.TriangleMesh([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], [[0, 1, 2]])
+
+
+def _mesh_path(base_dir: Path, fname: str) -> Path | None:
+    """Where a mesh file named in a scene lies (symbolic links resolved), or None for an impossible path."""
+    try:
+        return Path(os.path.realpath(os.path.join(base_dir, fname)))
+    except (OSError, ValueError):  # a NUL, an unencodable name
+        return None
+
+
+def _read_mesh_file(c: Checker, t: Table, path: str, smooth: bool, base_dir: Path) -> _Shape:
+    """The mesh of a ``shape = "mesh"`` object: (mesh, file, sha256) or (None, None, "")."""
+    fname = t.string("file", required=True)
+    key = join_path(path, "file")
+    if fname is None:
+        return None, None, ""
+    file = None if "\0" in fname else _mesh_path(base_dir, fname)
+    if file is None:
+        c.error(key, f"{describe(fname)}: the path contains a NUL character or cannot be encoded")
+        return None, None, ""
+    named = Path(base_dir) / fname  # the format is the name's, even through a symbolic link
+    if named.suffix.lower() not in (".obj", ".ply"):
+        c.error(key, f"{quote(fname)}: unsupported mesh format; expected a .obj or .ply file")
+        return None, None, ""
+    if c.geometry_refused:
+        return _PLACEHOLDER, file, ""
+    try:
+        data = limits.read_regular_file(file, limits.mesh_file_max_bytes(), what="a mesh file")
+    except InputFileError as e:
+        where = f" (looked for {file})" if e.reason == "file not found" else ""
+        c.error(key, f"mesh file {quote(fname)}: {e.reason}{where}")
+        return None, None, ""
+    try:
+        mesh = geometry.load_mesh(named, smooth, data=data, coordinate_limit=COORDINATE_LIMIT)
+    except MeshError as e:
+        c.error(key, f"{quote(fname)}: {e}")
+        return None, None, ""
+    return mesh, file, hashlib.sha256(data).hexdigest()
+
+
+def _build_shape(c: Checker, t: Table, path: str, shape: str, smooth: bool, base_dir: Path) -> _Shape:
+    """Tessellate a built-in shape or read a mesh file; returns (mesh, file, sha256) or (None, None, "")."""
+    params: dict[str, int | None] = {}
+    for key, (default, lo, hi) in _TESSELLATION[shape].items():
+        params[key] = t.integer(key, default=default, lo=lo, hi=hi)
+    if any(v is None for v in params.values()):
+        return None, None, ""
+    if shape == "mesh":
+        return _read_mesh_file(c, t, path, smooth, base_dir)
+    if t.has("file"):
+        t.raw("file")
+        c.error(join_path(path, "file"), f"only shape = \"mesh\" takes a file (shape is {shape!r})")
+    if c.geometry_refused:
+        return _PLACEHOLDER, None, ""
+    if shape == "sphere":
+        return geometry.sphere(params["segments"], params["rings"], smooth), None, ""
+    if shape == "rectangle":
+        return geometry.rectangle(params["subdivisions"]), None, ""
+    if shape == "cube":
+        return geometry.cube(params["subdivisions"]), None, ""
+    return geometry.disk(params["segments"]), None, ""
+
+
+def _check_world_extent(c: Checker, path: str, t: Table, mesh: geometry.TriangleMesh, world: np.ndarray) -> bool:
+    """False (and an issue) if a vertex lands beyond ±COORDINATE_LIMIT in world space."""
+    lo, hi = mesh.positions.min(axis=0), mesh.positions.max(axis=0)
+    corners = np.array([[(lo, hi)[(k >> i) & 1][i] for i in range(3)] for k in range(8)])
+    if np.abs(corners @ world[:3, :3].T + world[:3, 3]).max() <= COORDINATE_LIMIT:
+        return True  # the box around the mesh stays inside: so does every vertex
+    placed = mesh.positions @ world[:3, :3].T + world[:3, 3]
+    bad = np.abs(placed).max(axis=1) > COORDINATE_LIMIT
+    if not bad.any():
+        return True
+    i = int(np.argmax(bad))
+    here = ", ".join(f"{x:g}" for x in mesh.positions[i])
+    there = ", ".join(f"{x:g}" for x in placed[i])
+    if t.has("file"):
+        key, what = join_path(path, "file"), f"{quote(t.data['file'])}: the vertex at ({here})"
+    else:
+        key, what = join_path(path, "transform"), f"the {t.data.get('shape')}'s vertex at ({here})"
+    c.error(key, f"{what} lands at ({there}) in world space after the transform, beyond ±{COORDINATE_LIMIT:g} "
+                 "(the renderers work in 32-bit floats); scale or move the object less")
+    return False
+
+
+def _shape_tables(data: dict) -> list[tuple[str, dict]]:
+    """(key path, table) of every table that will be tessellated: the objects, and area lights with a shape."""
+    out: list[tuple[str, dict]] = []
+    objects, lights = data.get("objects"), data.get("lights")
+    for i, o in enumerate(objects if isinstance(objects, list) else []):
+        if isinstance(o, dict):
+            out.append((f"objects[{i}]", o))
+    for i, light in enumerate(lights if isinstance(lights, list) else []):
+        if isinstance(light, dict) and light.get("type") == "area" and "object" not in light:
+            out.append((f"lights[{i}]", light))
+    return out
+
+
+def _estimate_shape(table: dict, base_dir: Path) -> tuple[str, int, str] | None:
+    """(key to blame, bytes, what it is) for one shape table, from its raw values; None if unknown.
+
+    Invalid values count as their defaults: validation reports them anyway.
+    """
+    shape = table.get("shape")
+    if shape not in SHAPES:
+        return None
+    smooth = table.get("smooth", shape in ("sphere", "mesh"))
+    smooth = smooth if isinstance(smooth, bool) else True
+    params: dict[str, int] = {}
+    for key, (default, lo, hi) in _TESSELLATION[shape].items():
+        v = table.get(key, default)
+        params[key] = v if isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi else default
+    if shape != "mesh":
+        vertices, faces = geometry.shape_counts(shape, **params)
+        settings = ", ".join(f"{k} = {v}" for k, v in params.items())
+        what = f"a {shape} of {faces:,} triangles ({settings})"
+        return next(iter(params)), limits.mesh_memory(vertices, faces, smooth), what
+    fname = table.get("file")
+    file = _mesh_path(base_dir, fname) if isinstance(fname, str) and "\0" not in fname else None
+    size = None if file is None else limits.regular_file_size(file)
+    if size is None:
+        return None  # reading it reports why
+    counts = None
+    if fname.lower().endswith(".ply"):
+        try:
+            counts = limits.ply_header_counts(limits.read_head(file, 1 << 16))
+        except InputFileError:
+            return None
+    what = f"mesh file {quote(fname)} ({limits.format_size(size)}" + (f", {counts[1]:,} faces)" if counts else ")")
+    return "file", limits.mesh_file_memory(size, smooth, counts), what
+
+
+def check_geometry_memory(c: Checker, data: dict, base_dir: Path) -> None:
+    """Refuse (one issue, and ``c.geometry_refused``) objects whose estimated memory exceeds the limit.
+
+    Runs before anything is tessellated or read: a sphere of 4096 × 4096
+    segments is 33 million triangles, 2.4 GB to validate and ~16 GB to render.
+    """
+    estimates = [(path, e) for path, table in _shape_tables(data) if (e := _estimate_shape(table, base_dir))]
+    total = sum(e[1] for _, e in estimates)
+    over = limits.over_limit_text(total, "to tessellate and render") if estimates else None
+    if over is None:
+        return
+    path, (key, size, what) = max(estimates, key=lambda pe: pe[1][1])
+    if len(estimates) > 1:
+        what = (f"{what}, the largest ({limits.format_size(size)}) of the scene's {len(estimates)} objects: "
+                "together they")
+    c.error(join_path(path, key),
+            f"{what} would need {over}; use fewer triangles, or raise {limits.MEMORY_LIMIT_ENV}")
+    c.geometry_refused = True
+
+
+def read_object(c: Checker, path: str, data: Any, base_dir: Path, materials: Mapping[str, object], *,
+                for_light: bool = False) -> Object | None:
+    """Read an object table (or an area light's own shape). Returns an Object or None.
+
+    ``materials`` holds the names an object may use (an object naming one that
+    failed validation is not reported again).
+    """
+    t = Table(c, data, path)
+    name = t.string("name", required=not for_light, pattern=IDENT_RE, what="object name")
+    shape = t.string("shape", required=True, choices=SHAPES)
+    material = None
+    if not for_light:
+        material = t.string("material", required=True)
+        if material is not None and material not in materials:
+            c.error(join_path(path, "material"),
+                    f"unknown material {quote(material)}; defined: {', '.join(sorted(materials)) or 'none'}")
+            material = None
+    smooth = t.boolean("smooth", default=(shape == "sphere" or shape == "mesh"))
+    world = read_transform(c, t.raw("transform", {}), join_path(path, "transform"))
+    mesh: geometry.TriangleMesh | None = None
+    file: Path | None = None
+    digest = ""
+    if shape is not None and smooth is not None:
+        mesh, file, digest = _build_shape(c, t, path, shape, smooth, base_dir)
+    t.finish(("radiance", "type") if for_light else None)
+    if any_none(shape, smooth, world, mesh) or (not for_light and (name is None or material is None)):
+        return None
+    if not _check_world_extent(c, path, t, mesh, world):
+        return None
+    if np.linalg.det(world[:3, :3]) < 0:
+        mesh = mesh.with_flipped_winding()  # a mirroring transform would turn face normals inward
+    return Object(name or "", shape, material or "", smooth, mesh, world, file, digest)

@@ -1,0 +1,63 @@
+"""An object's ``transform`` table: scale, rotations and translation into a world-from-object matrix."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .. import geometry
+from .bounds import COORDINATE_LIMIT
+from .messages import describe, join_path
+from .model import Vec3
+from .reading import Checker, Table, check_number
+
+def read_transform(c: Checker, data: Any, path: str) -> np.ndarray | None:
+    """The 4×4 world-from-object matrix of a ``transform`` table: scale, then rotations in order, then translate.
+
+    None if the table is invalid (recorded in ``c``).
+    """
+    t = Table(c, data, path)
+    translate = t.vec3("translate", default=[0.0, 0.0, 0.0])
+    rot_raw = t.raw("rotate", [])
+    rotations: list[tuple[Vec3, float]] | None = []
+    rpath = join_path(path, "rotate")
+    if isinstance(rot_raw, dict):
+        rot_items = [(rpath, rot_raw)]
+    elif isinstance(rot_raw, list):
+        rot_items = [(join_path(rpath, i), r) for i, r in enumerate(rot_raw)]
+    else:
+        c.error(rpath, "expected a table {axis = [x, y, z], angle = degrees} or an array of them, "
+                       f"found {describe(rot_raw)}")
+        rot_items, rotations = [], None
+    for rp, r in rot_items:
+        rt = Table(c, r, rp)
+        axis = rt.vec3("axis", required=True, nonzero=True)
+        angle = rt.number("angle", required=True)
+        rt.finish()
+        if axis is None or angle is None:
+            rotations = None
+        elif rotations is not None:
+            rotations.append((axis, angle))
+    s_raw = t.raw("scale", 1.0)
+    spath = join_path(path, "scale")
+    scale: tuple[float, ...] | None = None
+    if isinstance(s_raw, (int, float)) and not isinstance(s_raw, bool):
+        v = check_number(c, spath, s_raw)
+        scale = None if v is None else (v, v, v)
+    elif isinstance(s_raw, list) and len(s_raw) == 3:
+        vs = [check_number(c, join_path(spath, i), x) for i, x in enumerate(s_raw)]
+        scale = None if None in vs else tuple(vs)
+    else:
+        c.error(spath, f"expected a number or an array of 3 numbers, found {describe(s_raw)}")
+    if scale is not None and any(abs(s) < 1e-12 for s in scale):
+        c.error(spath, f"scale {list(scale)} is degenerate (a zero factor flattens the object)")
+        scale = None
+    if scale is not None and any(abs(s) > COORDINATE_LIMIT for s in scale):
+        c.error(spath, f"scale {list(scale)} is too large: the renderers work in 32-bit floats; "
+                       f"keep each factor within ±{COORDINATE_LIMIT:g}")
+        scale = None
+    t.finish()
+    if translate is None or rotations is None or scale is None:
+        return None
+    return geometry.world_from_object(translate, rotations, scale)

@@ -33,7 +33,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from compare import metrics  # noqa: E402
-from compare.metrics import _parallel  # noqa: E402
+from compare.threads import thread_count  # noqa: E402
 
 
 def synthetic_scene(size: int, passes: int, bounces: int = 3, seed: int = 0, emitter: bool = True) -> dict:
@@ -177,7 +177,7 @@ def run_case(args, emitter: bool) -> str:
     base_wall, base_cpu = wall["HDR-FLIP alone"], cpu["HDR-FLIP alone"]
     print(f"compare.metrics benchmark: {args.size}x{args.size}, {args.passes} passes, best of {args.repeat} "
           f"interleaved rounds, emitter {'' if emitter else 'not '}in view; HDR-FLIP used "
-          f"{flip.parameters['num_exposures']} exposures; {_parallel.thread_count()} metric threads")
+          f"{flip.parameters['num_exposures']} exposures; {thread_count()} metric threads")
     print(f"{'step':62s} {'wall s':>7s} {'x FLIP':>7s} {'CPU s':>7s} {'x FLIP':>7s}")
     for label in wall:
         print(f"{label:62s} {wall[label]:7.3f} {wall[label] / base_wall:7.2f} "

@@ -23,9 +23,9 @@ from .display import ENCODINGS, LUMINANCE_WEIGHTS, TONE_MAPPERS, DisplayModel, l
 from .gap import COMPONENTS, AmbientFit, GapComponent, GapDecomposition, ObjectInfo, decompose
 from .images import (DEFAULT_EPSILON, delta_e_2000, delta_e_itp, energy_ratio, flip_hdr, flip_ldr, mae, mrse,
                      mse, psnr, relmse, rmse, smape, ssim)
-from .noise import (CORRECTIONS, NOISE_CORRECTABLE, NULL_DISTRIBUTIONS, SignificanceMap, compute_all_with_noise,
-                    compute_with_noise, mean_and_standard_error, noise_corrected_mse, significance_from_standard_error,
-                    significance_map)
+from .noise import NOISE_CORRECTABLE, compute_all_with_noise, compute_with_noise, mean_and_standard_error, noise_corrected_mse
+from .significance import (CORRECTIONS, NULL_DISTRIBUTIONS, SignificanceMap, significance_from_standard_error,
+                           significance_map)
 from .registry import METRICS, MetricSpec, compute, compute_all, metric_spec
 from .results import Estimate, MetricResult
 

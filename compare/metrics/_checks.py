@@ -177,3 +177,19 @@ def check_confidence(confidence: float) -> float:
     if not 0.0 < confidence < 1.0:
         raise ValueError(f"confidence must lie strictly between 0 and 1, got {confidence}")
     return confidence
+
+
+def check_epsilon(epsilon: float) -> float:
+    """ε of relMSE, MRSE, SMAPE and the gap's shares: a positive finite radiance, as float."""
+    epsilon = float(epsilon)
+    if not (np.isfinite(epsilon) and epsilon > 0.0):
+        raise ValueError(f"epsilon must be a positive finite radiance, got {epsilon}")
+    return epsilon
+
+
+def check_peak(peak: float) -> float:
+    """Peak radiance of PSNR: positive and finite, as float."""
+    peak = float(peak)
+    if not (np.isfinite(peak) and peak > 0.0):
+        raise ValueError(f"peak must be a positive finite radiance, got {peak}")
+    return peak

@@ -7,9 +7,10 @@ threads: per-pixel conversions and colour differences by blocks of pixels
 thread), SSIM by channel, the jackknife by block.  FLIP is not run here: it
 uses its own OpenMP threads.
 
-The number of threads is the number of CPUs this process may run on, or
-``LIGHTGAP_THREADS`` when set (the batch sets it for its worker processes so
-that ``--jobs`` processes share the machine instead of oversubscribing it).
+The number of threads is :func:`compare.threads.thread_count`: the number of
+CPUs this process may run on, or ``LIGHTGAP_THREADS`` when set (the batch sets
+it for its worker processes so that ``--jobs`` processes share the machine
+instead of oversubscribing it).
 With one thread everything runs in the calling thread, in the same order.
 A task that itself asks for parallel work runs that work itself, and the
 workers that fall idle help it (caller-runs sharing: nested calls never wait
@@ -23,10 +24,11 @@ import threading
 from concurrent.futures import ThreadPoolExecutor
 from typing import Callable, Sequence, TypeVar
 
-T = TypeVar("T")
+from ..threads import THREADS_VARIABLE, thread_count
 
-#: Environment variable that sets the number of metric threads.
-THREADS_VARIABLE = "LIGHTGAP_THREADS"
+__all__ = ["BLOCK_PIXELS", "THREADS_VARIABLE", "blocks", "for_blocks", "run", "thread_count"]
+
+T = TypeVar("T")
 
 #: Pixels per block of a blockwise computation: 65536 pixels × 3 channels × 8 bytes = 1.5 MiB per float64
 #: layer (measured on 512² images: 16384 and 262144 are both slower for the colour conversions).
@@ -36,29 +38,6 @@ _lock = threading.Lock()
 _executor: ThreadPoolExecutor | None = None
 _executor_threads = 0
 _inside = threading.local()
-
-
-def thread_count() -> int:
-    """Threads the metrics use: ``LIGHTGAP_THREADS`` if set, else the CPUs available to this process.
-
-    Raises
-    ------
-    ValueError
-        ``LIGHTGAP_THREADS`` is set to something other than a positive integer.
-    """
-    value = os.environ.get(THREADS_VARIABLE, "").strip()
-    if value:
-        try:
-            count = int(value)
-        except ValueError:
-            count = 0
-        if count < 1:
-            raise ValueError(f"{THREADS_VARIABLE} must be a positive integer, got {value!r}")
-        return count
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not Linux
-        return max(1, os.cpu_count() or 1)
 
 
 def _pool(threads: int) -> ThreadPoolExecutor:

@@ -61,8 +61,9 @@ from . import colourmaps as _colourmaps
 from ._checks import ImageValueError, check_channels, check_values
 from ._resampling import Resampling
 from .display import LUMINANCE_WEIGHTS, luminance
-from .images import DEFAULT_EPSILON
-from .results import Estimate, _freeze, _plain
+from ..jsonable import plain
+from .pair import DEFAULT_EPSILON
+from .results import Estimate, freeze
 
 #: Pixels per block of the decomposition's sweep: with 8 float32 passes, 8192 pixels are 768 KiB per stack.
 _BLOCK_PIXELS = 8192
@@ -234,7 +235,7 @@ class GapDecomposition:
         self.reference.setflags(write=False)
         self.reference_standard_error.setflags(write=False)
         object.__setattr__(self, "objects", MappingProxyType(dict(self.objects)))
-        object.__setattr__(self, "parameters", _freeze(self.parameters))
+        object.__setattr__(self, "parameters", freeze(self.parameters))
 
     def components(self) -> tuple[GapComponent, ...]:
         """Every component: the four main ones, the bounces, beyond-K, the ambient residual."""
@@ -279,7 +280,7 @@ class GapDecomposition:
                 entry["ambient_fit.residual"] = self.ambient_fit.residual.per_object[name].to_dict()
             per_object[name] = entry
         out["per_object"] = per_object
-        out["parameters"] = _plain(dict(self.parameters))
+        out["parameters"] = plain(dict(self.parameters))
         return out
 
 

@@ -9,8 +9,11 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from ..jsonable import plain
 
-def _freeze(parameters: Mapping[str, Any] | None) -> Mapping[str, Any]:
+
+def freeze(parameters: Mapping[str, Any] | None) -> Mapping[str, Any]:
+    """A read-only copy of ``parameters`` (empty for None), for the ``parameters`` of a frozen result."""
     return MappingProxyType(dict(parameters or {}))
 
 
@@ -51,7 +54,7 @@ class MetricResult:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "value", float(self.value))
-        object.__setattr__(self, "parameters", _freeze(self.parameters))
+        object.__setattr__(self, "parameters", freeze(self.parameters))
         if self.map is not None:
             m = np.asarray(self.map, dtype=np.float64)
             m.setflags(write=False)
@@ -69,7 +72,7 @@ class MetricResult:
             out["ci_high"] = self.ci_high
         if self.explained_by_noise is not None:
             out["explained_by_noise"] = bool(self.explained_by_noise)
-        out["parameters"] = _plain(dict(self.parameters))
+        out["parameters"] = plain(dict(self.parameters))
         return out
 
 
@@ -122,15 +125,3 @@ class Estimate:
             "explained_by_noise": bool(self.explained_by_noise) if not math.isnan(self.value) else None,
         }
 
-
-def _plain(value):
-    """Recursively turn numpy scalars/arrays and mappings into JSON-friendly Python values."""
-    if isinstance(value, Mapping):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _plain(value.tolist())
-    if isinstance(value, np.generic):
-        return value.item()
-    return value

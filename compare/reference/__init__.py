@@ -4,9 +4,17 @@ The scene reaches Mitsuba through the Mitsuba layer below this package
 (:mod:`compare.mitsuba`: the variant, the ``lightgap_phong`` BSDF plugin, the
 scene dict); this package renders it:
 
-* :mod:`compare.reference.render` — :class:`ReferenceRenderer` /
-  :func:`render_reference`: global, direct and per-bounce images as means over
-  independent passes with per-pixel standard errors, AOVs, convergence control.
+==================  ==========================================================
+module              what it is for
+==================  ==========================================================
+``render``          :class:`ReferenceRenderer` / :func:`render_reference`:
+                    global, direct and per-bounce images in independent passes
+``options``         the options of a run, checked, and when its passes stop
+``statistics``      means and standard errors over passes, the error measures
+``results``         :class:`ReferenceResult` (the passes and their statistics),
+                    :class:`ConvergenceStep`
+``aovs``            :class:`AOVs`: depth, normal, object id of the primary rays
+==================  ==========================================================
 """
 
 from .render import (

@@ -23,10 +23,13 @@ module              stage
 ``cameras``         sensor rays, sub-pixel samples, the camera frame
 ``vertices``        object → world → camera space, the normal matrix
 ``raycast``         coverage and depth test, shadow rays (Mitsuba's BVH)
+``interpolation``   perspective-correct barycentrics, the varyings of fragments
 ``lights``          lights in camera space, what reaches a point
 ``reflection``      Phong and Blinn-Phong lobes, physical and classic
 ``shading``         the shader and the three shading frequencies
-``render``          frames: interpolation, pixel filter, outputs
+``pixels``          the pixel filter (a box) and the object-id vote
+``image``           the outputs: :class:`LocalImage`
+``render``          :class:`LocalRenderer`: the stages put together, frames
 ==================  ==========================================================
 
 Every Mitsuba variant works, with the same results (to float32 rounding): in a

@@ -7,19 +7,13 @@ One frame runs the stages of the lecture's pipeline:
 2. coverage and depth test (:mod:`~compare.local.raycast`): the triangle
    each sub-pixel sample sees, found by Mitsuba with the reference's own
    triangles and rays;
-3. interpolation: perspective-correct barycentrics of each sample from the
-   camera-space triangle (below), then every varying interpolated with them;
+3. interpolation (:mod:`~compare.local.interpolation`): perspective-correct
+   barycentrics of each sample from the camera-space triangle, then every
+   varying interpolated with them;
 4. shading (:mod:`~compare.local.shading`) per triangle, vertex or sample;
-5. the pixel filter: a box, the mean of the pixel's samples, as Mitsuba's
-   ``box`` reconstruction filter.
-
-Perspective-correct barycentrics: for a sample direction d through the eye
-(camera space, eye at the origin) and a triangle p₀p₁p₂, the edge functions of
-homogeneous rasterisation are e₀ = d·(p₁×p₂), e₁ = d·(p₂×p₀), e₂ = d·(p₀×p₁),
-and λᵢ = eᵢ / (e₀ + e₁ + e₂). They are the barycentrics of the point where
-the ray meets the triangle's plane (each eᵢ is proportional to the volume of
-the tetrahedron from the eye to the opposite sub-triangle), which is what
-screen-space barycentrics divided by w and renormalised give in hardware.
+5. the pixel filter (:mod:`~compare.local.pixels`): a box, the mean of the
+   pixel's samples, as Mitsuba's ``box`` reconstruction filter; a frame's
+   images are a :class:`~compare.local.image.LocalImage`.
 
 The stages that do not depend on the shading options (visibility, the
 geometric buffers, the shadow rays) run once per :class:`LocalRenderer` and
@@ -35,90 +29,26 @@ from __future__ import annotations
 
 import contextlib
 import math
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator, Sequence
+from types import ModuleType
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from ..geometry import frozen_array
 from ..scene import Scene
 from . import arrays
+from .image import LocalImage, sky_image
+from .interpolation import GeometryArrays
 from .lights import LocalLight, ambient_radiance, local_lights
 from .options import SHADINGS, LocalRenderError, check_shading, check_spp, check_units
+from .pixels import UNROLLED_MAJORITY, box_filter, majority, majority_unrolled
 from .raycast import NO_FACE, Raycaster, ScalarRaycaster
 from .shading import MaterialTable, Shaded, Shader, interpolate
 from .vertices import VertexBuffer
 
-
-@dataclass(frozen=True, eq=False)
-class LocalImage:
-    """One local-illumination frame and its buffers.
-
-    Every image is H × W, float32, linear, in Mitsuba's units (W·m⁻²·sr⁻¹ per
-    RGB channel in ``physical`` units), and box-filtered like the reference:
-    each pixel is the mean over its ``spp`` sub-pixel samples, a sample that
-    sees the background counting 0 (except in ``emission``, where it sees the
-    ambient sky). The geometric buffers (``object_id``, ``depth``,
-    ``normal``, ``alpha``) do not depend on the shading options: frames of
-    one :class:`LocalRenderer` share the same arrays.
-
-    Attributes
-    ----------
-    total : ndarray, (H, W, 3)
-        ambient + diffuse + specular + emission.
-    ambient : ndarray, (H, W, 3)
-        ρ_a·L_a (unshadowed, even with ``shadows``), equal to
-        ``rho_a * L_a`` per channel.
-    diffuse, specular : ndarray, (H, W, 3)
-        The diffuse and specular terms summed over the lights.
-    emission : ndarray, (H, W, 3)
-        Emitters seen directly: emissive surfaces from their front side,
-        and the ambient sky L_a where a sample sees no surface (the
-        reference's ``constant`` emitter is visible to the camera too).
-    object_id : ndarray, (H, W) int32
-        0 for the background, i + 1 for ``scene.objects[i]``: the object
-        most of the pixel's samples see (ties: an object before the
-        background, then the smaller id).
-    depth : ndarray, (H, W) float32
-        Distance from the eye to the visible surface [m], the mean over the
-        pixel's samples with 0 for those that see no surface, like
-        Mitsuba's ``depth`` AOV, which measures from the near plane instead
-        (subtract near_clip/d_z per sample, d the camera-space ray).
-    normal : ndarray, (H, W, 3) float32
-        Shading normal (interpolated vertex normal, the face normal on
-        faceted meshes), camera space (+x left, +y up, +z forward), not
-        flipped toward the viewer; the mean of unit vectors, so shorter than
-        1 on silhouettes.
-    rho_a : ndarray, (H, W, 3) float32
-        Ambient reflectance ρ_a where the ambient term applies (0 on the
-        background and on one-sided surfaces seen from behind), filtered
-        and, for Gouraud, interpolated like the ambient term itself.
-    alpha : ndarray, (H, W) float32
-        Fraction of the pixel's samples that see a surface.
-    shading, units : str
-    shadows : bool
-    spp : int
-        Sub-pixel samples per pixel.
-    """
-
-    total: np.ndarray
-    ambient: np.ndarray
-    diffuse: np.ndarray
-    specular: np.ndarray
-    emission: np.ndarray
-    object_id: np.ndarray
-    depth: np.ndarray
-    normal: np.ndarray
-    rho_a: np.ndarray
-    alpha: np.ndarray
-    shading: str
-    units: str
-    shadows: bool
-    spp: int
-
-    def layers(self) -> dict[str, np.ndarray]:
-        """Every image by name (for an EXR writer): the radiance terms and the buffers."""
-        names = ("total", "ambient", "diffuse", "specular", "emission", "object_id", "depth", "normal", "rho_a", "alpha")
-        return {n: getattr(self, n) for n in names}
+__all__ = ["BACKENDS", "LocalImage", "LocalRenderer", "mitsuba_variant", "render_local", "render_local_set"]
 
 
 #: Prefixes of the Mitsuba variants the local renderer runs on → the arrays it computes with there.
@@ -126,7 +56,7 @@ BACKENDS = {"llvm_": "Dr.Jit, one kernel per frame", "cuda_": "Dr.Jit, one kerne
             "scalar_": "NumPy; Mitsuba casts the rays one by one"}
 
 
-def mitsuba_variant(mi=None):
+def mitsuba_variant(mi: ModuleType | None = None) -> ModuleType:
     """The ``mitsuba`` module with a variant set that the local renderer runs on.
 
     With ``mi`` None, Mitsuba's current variant is used, or chosen by
@@ -152,55 +82,6 @@ def mitsuba_variant(mi=None):
             f"the local renderer runs on Mitsuba variants {', '.join(p + '*' for p in BACKENDS)}; "
             f"the current one is {variant!r}")
     return mi
-
-
-#: Up to this many samples per pixel, the object-id vote runs unrolled in a Dr.Jit kernel.
-_UNROLLED_MAJORITY = 16
-_ID_LIMIT = 1 << 20  # object ids above this tie-break as if equal (far more objects than any scene has)
-
-
-def _majority_unrolled(mi, ids, spp: int):
-    """Per pixel, the id most of its ``spp`` samples carry (ties: non-zero first, then the smaller).
-
-    ``ids`` holds one id per sample, the samples of a pixel contiguous; every
-    candidate's count is unrolled (spp² comparisons), for the small sample
-    counts of the local renderer.
-    """
-    import drjit as dr
-
-    if spp == 1:
-        return mi.UInt32(ids)
-    base = dr.arange(mi.UInt32, dr.width(ids) // spp) * spp
-    cand = [dr.gather(mi.UInt32, ids, base + j) for j in range(spp)]
-    best, best_score = cand[0], mi.UInt32(0)
-    for j in range(spp):
-        count = mi.UInt32(0)
-        for k in range(spp):
-            count += dr.select(cand[j] == cand[k], 1, 0)
-        # count first, then an object over the background, then the smaller id
-        score = (count * (2 * _ID_LIMIT) + dr.select(cand[j] > 0, _ID_LIMIT, 0)
-                 + (_ID_LIMIT - 1 - dr.minimum(cand[j], _ID_LIMIT - 1)))
-        better = score > best_score
-        best = dr.select(better, cand[j], best)
-        best_score = dr.select(better, score, best_score)
-    return best
-
-
-def _majority(ids: np.ndarray) -> np.ndarray:
-    """The same vote as :func:`_majority_unrolled` for ids of shape (P, spp), by sorting each row."""
-    s = np.sort(ids.astype(np.int64), axis=1)
-    n, k = s.shape
-    col = np.broadcast_to(np.arange(k), s.shape)
-    new_run = np.ones(s.shape, dtype=bool)
-    new_run[:, 1:] = s[:, 1:] != s[:, :-1]
-    start = np.maximum.accumulate(np.where(new_run, col, 0), axis=1)
-    end_run = np.ones(s.shape, dtype=bool)
-    end_run[:, :-1] = new_run[:, 1:]
-    end = np.minimum.accumulate(np.where(end_run, col, k - 1)[:, ::-1], axis=1)[:, ::-1]
-    count = end - start + 1
-    limit = _ID_LIMIT
-    score = count * (2 * limit) + (s > 0) * limit + (limit - 1 - np.minimum(s, limit - 1))
-    return s[np.arange(n), np.argmax(score, axis=1)]
 
 
 class LocalRenderer:
@@ -237,7 +118,8 @@ class LocalRenderer:
     ==============  ==========================================================
     """
 
-    def __init__(self, scene: Scene, *, spp: int | None = None, mi=None, vertices: VertexBuffer | None = None):
+    def __init__(self, scene: Scene, *, spp: int | None = None, mi: ModuleType | None = None,
+                 vertices: VertexBuffer | None = None) -> None:
         self.mi = mi = mitsuba_variant(mi)
         self.variant: str = mi.variant()
         self.scene = scene
@@ -256,15 +138,8 @@ class LocalRenderer:
             self._ray_epsilon, self._shadow_epsilon = float(mi.math.RayEpsilon), float(mi.math.ShadowEpsilon)
             if not np.array_equal(self.raycaster.face_offsets, vb.face_offsets):
                 raise LocalRenderError("the vertex buffer's faces do not match the scene's objects")
-            self._positions = xp.vectors(vb.positions)
-            self._normals = xp.vectors(vb.normals)
-            self._faces = xp.uvectors(vb.faces)
-            self._face_normals = xp.vectors(vb.face_normals)
-            self._centroids = xp.vectors(vb.face_centroids)
-            om = self.materials.object_material
-            self._face_material = xp.uints(om[vb.face_object])
-            self._vertex_material = xp.uints(om[vb.vertex_object])
-            self._face_object = xp.uints(vb.face_object)
+            #: the vertex stage's buffers and the materials as arrays of ``xp``; the interpolation stage
+            self.geometry = GeometryArrays(xp, vb, self.materials.object_material)
             self._sky = xp.colour(self.ambient)  # the ambient light seen directly, where no surface is
         # shared between frames, filled by the first one that needs them
         self._seen = None  # face each sample sees
@@ -277,7 +152,7 @@ class LocalRenderer:
         self._stage_colours: dict[tuple[str, str, bool], Shaded] = {}
 
     @contextlib.contextmanager
-    def _running(self):
+    def _running(self) -> Iterator[None]:
         """This renderer's variant, and NumPy's warnings off (Dr.Jit's arithmetic gives none either)."""
         with self.mi.variant_context(self.variant), np.errstate(all="ignore"):
             yield
@@ -289,44 +164,7 @@ class LocalRenderer:
             self._shaders[units] = Shader(self.xp, self.materials, self.lights, self.ambient, units)
         return self._shaders[units]
 
-    def _fragments(self, face, d_cam=None, lam=None):
-        """Interpolation stage: perspective-correct barycentrics and the varyings of fragments.
-
-        Parameters
-        ----------
-        face : unsigned integers of ``xp``
-            Global face index of each fragment (:data:`NO_FACE`: none).
-        d_cam : vectors of ``xp``, optional
-            Camera-space direction of each fragment's ray; its barycentrics
-            come from the edge functions (module notes).
-        lam : list of 3 scalars of ``xp``, optional
-            Barycentrics given directly instead of ``d_cam``.
-        """
-        xp = self.xp
-        valid = face != NO_FACE
-        fi = xp.select(valid, face, 0)
-        vidx = xp.gather(self._faces, fi, valid)
-        corners = [vidx[0], vidx[1], vidx[2]]
-        p = [xp.gather(self._positions, c, valid) for c in corners]  # camera space
-        if lam is None:
-            e = [xp.dot(d_cam, xp.cross(p[1], p[2])), xp.dot(d_cam, xp.cross(p[2], p[0])),
-                 xp.dot(d_cam, xp.cross(p[0], p[1]))]  # homogeneous edge functions
-            total = e[0] + e[1] + e[2]
-            # perspective-correct barycentrics; Mitsuba found the hit inside the triangle, so only
-            # rounding can make one negative (or the sum vanish, for a ray in the triangle's plane)
-            e = [xp.mulsign(xp.maximum(xp.mulsign(x, total), 0.0), total) for x in e]
-            inv = xp.rcp(e[0] + e[1] + e[2])
-            ok = xp.isfinite(inv)
-            lam = [xp.select(ok, x * inv, 1.0 / 3.0) for x in e]
-        n = xp.normalize(interpolate([xp.gather(self._normals, c, valid) for c in corners], lam))
-        return {
-            "valid": valid, "face": fi, "corners": corners, "lam": lam,
-            "p": interpolate(p, lam),  # camera space [m]
-            "n": n,  # interpolated shading normal, camera space
-            "material": xp.gather(self._face_material, fi, valid),
-        }
-
-    def _shade_fragments(self, frag, shading: str, units: str, per_light: bool) -> dict:
+    def _shade_fragments(self, frag: dict[str, Any], shading: str, units: str, per_light: bool) -> dict[str, Any]:
         """The radiance terms of fragments for one shading frequency.
 
         Returns a dict with ``ambient``, ``emission``, ``rho_a`` (colours) and
@@ -362,15 +200,17 @@ class LocalRenderer:
             xp = self.xp
             shader = self._shader(units)
             if kind == "flat":
-                p, n, mat = self._centroids, self._face_normals, self._face_material
+                g = self.geometry
+                p, n, mat = g.centroids, g.face_normals, g.face_material
             else:
-                p, n, mat = self._positions, self._normals, self._vertex_material
+                g = self.geometry
+                p, n, mat = g.positions, g.normals, g.vertex_material
             shaded = shader.shade(p, n, mat, xp.trues(xp.width(mat)), per_light=per_light)
             xp.eval(shaded)
             self._stage_colours[key] = shaded
         return self._stage_colours[key]
 
-    def _light_visible(self, light: LocalLight, frag, active):
+    def _light_visible(self, light: LocalLight, frag: dict[str, Any], active: Any) -> Any:
         """Shadow ray of the ``active`` samples toward ``light`` (world space): True where nothing blocks it."""
         xp = self.xp
         m = self.camera.world_from_camera
@@ -378,7 +218,7 @@ class LocalRenderer:
         eye = xp.point(m[:3, 3])
         p = frag["p"]
         p_w = eye + left * p[0] + up * p[1] + fwd * p[2]  # world space
-        ng = xp.gather(self._face_normals, frag["face"], active)
+        ng = xp.gather(self.geometry.face_normals, frag["face"], active)
         ng_w = left * ng[0] + up * ng[1] + fwd * ng[2]  # geometric normal, world space
         # Mitsuba's Interaction::offset_p: leave the surface along the geometric normal
         mag = (1.0 + xp.maximum(xp.maximum(xp.abs(p_w[0]), xp.abs(p_w[1])), xp.abs(p_w[2]))) * self._ray_epsilon
@@ -399,7 +239,8 @@ class LocalRenderer:
         lo, hi = (int(x) for x in self.raycaster.face_offsets[light.object_index:light.object_index + 2])
         return active & ((hit == NO_FACE) | ((hit >= lo) & (hit < hi)))
 
-    def _sample_terms(self, frag, shading: str, units: str, shadows: bool, visible, geometry: bool) -> dict:
+    def _sample_terms(self, frag: dict[str, Any], shading: str, units: str, shadows: bool,
+                      visible: Callable[..., Any], geometry: bool) -> dict[str, Any]:
         """Everything samples contribute to their pixels, before the box filter.
 
         ``visible(light, frag, diffuse, specular)`` gives the shadow test of
@@ -430,16 +271,6 @@ class LocalRenderer:
         return out
 
     # ------------------------------------------------------------------ frames
-
-    def _sky_only(self, shading: str, units: str, shadows: bool) -> LocalImage:
-        """The frame of a scene without objects: every sample sees the ambient sky L_a, nothing is shaded."""
-        h, w = self.camera.height, self.camera.width
-        zero = frozen_array(np.zeros((h, w, 3), np.float32))
-        sky = frozen_array(np.broadcast_to(np.asarray(self.ambient, np.float32), (h, w, 3)).copy())
-        flat = frozen_array(np.zeros((h, w), np.float32))
-        return LocalImage(total=sky, ambient=zero, diffuse=zero, specular=zero, emission=sky,
-                          object_id=frozen_array(np.zeros((h, w), np.int32)), depth=flat, normal=zero, rho_a=zero,
-                          alpha=flat, shading=shading, units=units, shadows=shadows, spp=self.spp)
 
     def render(self, *, shading: str = "phong", units: str = "physical", shadows: bool = False) -> LocalImage:
         """Render one frame.
@@ -474,7 +305,7 @@ class LocalRenderer:
         units = check_units(units)
         shadows = bool(shadows)
         if not self.scene.objects:
-            return self._sky_only(shading, units, shadows)
+            return sky_image(self.camera, self.ambient, shading=shading, units=units, shadows=shadows, spp=self.spp)
         first = self._buffers is None
         names = ["ambient", "diffuse", "specular", "emission", "rho_a"] + (["alpha", "depth", "normal"] if first else [])
         with self._running():
@@ -491,7 +322,7 @@ class LocalRenderer:
         return LocalImage(**{k: images[k] for k in ("total", "ambient", "diffuse", "specular", "emission", "rho_a")},
                           **self._buffers, shading=shading, units=units, shadows=shadows, spp=self.spp)
 
-    def _frame_jit(self, shading: str, units: str, shadows: bool, names: list) -> dict[str, np.ndarray]:
+    def _frame_jit(self, shading: str, units: str, shadows: bool, names: list[str]) -> dict[str, np.ndarray]:
         """One frame as one Dr.Jit kernel: a lane per pixel, looping over its samples."""
         import drjit as dr
 
@@ -511,7 +342,7 @@ class LocalRenderer:
             """Everything sample j of every pixel contributes."""
             index = pixel * spp + j
             _, d_cam = self.raycaster.rays(spp, index)
-            frag = self._fragments(dr.gather(mi.UInt32, self._seen, index), d_cam)
+            frag = self.geometry.fragments(dr.gather(mi.UInt32, self._seen, index), d_cam)
 
             def visible(light, frag, dl, sl):
                 if light.index in new_vis:
@@ -538,12 +369,12 @@ class LocalRenderer:
         h, w = cam.height, cam.width
         return {n: frozen_array(a.numpy().reshape((h, w) if n in ("alpha", "depth") else (h, w, 3))) for n, a in out.items()}
 
-    def _frame_numpy(self, shading: str, units: str, shadows: bool, names: list) -> dict[str, np.ndarray]:
+    def _frame_numpy(self, shading: str, units: str, shadows: bool, names: list[str]) -> dict[str, np.ndarray]:
         """One frame on NumPy arrays, all samples at once (scalar variants)."""
         cam, spp = self.camera, self.spp
-        n_pix, n = cam.width * cam.height, cam.width * cam.height * spp
+        n = cam.width * cam.height * spp
         if self._frag is None:
-            self._frag = self._fragments(self._seen, self._d_cam)
+            self._frag = self.geometry.fragments(self._seen, self._d_cam)
 
         def visible(light, frag, dl, sl):
             if light.index not in self._visibility:
@@ -557,15 +388,7 @@ class LocalRenderer:
             return vis
 
         out = self._sample_terms(self._frag, shading, units, shadows, visible, geometry="alpha" in names)
-        images = {}
-        for name in names:
-            x = np.asarray(out[name], dtype=np.float32)
-            x = np.broadcast_to(x, x.shape[:-1] + (n,)).reshape(x.shape[:-1] + (n_pix, spp))
-            acc = x[..., 0]
-            for j in range(1, spp):  # the box filter, summed in the JIT kernel's order
-                acc = acc + x[..., j]
-            acc = acc * (1.0 / spp)
-            images[name] = frozen_array(acc.T.reshape((cam.height, cam.width) + acc.shape[:-1]))
+        images = {name: box_filter(out[name], (cam.height, cam.width), spp) for name in names}
         images["total"] = frozen_array(images["ambient"] + images["diffuse"] + images["specular"] + images["emission"])
         return images
 
@@ -577,15 +400,15 @@ class LocalRenderer:
 
             mi = self.mi
             seen = self._seen != NO_FACE
-            ids = dr.select(seen, dr.gather(mi.UInt32, self._face_object, self._seen, seen) + 1, 0)
-            if spp <= _UNROLLED_MAJORITY:
-                out = _majority_unrolled(mi, ids, spp).numpy()
+            ids = dr.select(seen, dr.gather(mi.UInt32, self.geometry.face_object, self._seen, seen) + 1, 0)
+            if spp <= UNROLLED_MAJORITY:
+                out = majority_unrolled(mi, ids, spp).numpy()
             else:
-                out = _majority(ids.numpy().reshape(-1, spp))
+                out = majority(ids.numpy().reshape(-1, spp))
         else:
             seen = self._seen != NO_FACE
             ids = np.where(seen, self.vertices.face_object[np.where(seen, self._seen, 0)] + 1, 0)
-            out = _majority(ids.reshape(-1, spp))
+            out = majority(ids.reshape(-1, spp))
         return out.astype(np.int32).reshape(self.camera.height, self.camera.width)
 
     def _cast_primary_rays(self) -> None:
@@ -630,7 +453,8 @@ class LocalRenderer:
         f[f == NO_FACE] = -1
         return f.reshape(cam.height, cam.width, spp)
 
-    def shade_fragments(self, faces, barycentrics, *, shading: str = "phong", units: str = "physical") -> dict[str, np.ndarray]:
+    def shade_fragments(self, faces: npt.ArrayLike, barycentrics: npt.ArrayLike, *, shading: str = "phong",
+                        units: str = "physical") -> dict[str, np.ndarray]:
         """The radiance terms of arbitrary fragments, through the same stages as a frame (no shadows).
 
         Parameters
@@ -657,7 +481,7 @@ class LocalRenderer:
         if faces.size and (faces.min() < 0 or faces.max() >= self.vertices.face_count):
             raise LocalRenderError(f"face indices must lie in [0, {self.vertices.face_count - 1}]")
         with self._running():
-            frag = self._fragments(xp.uints(faces), lam=[xp.floats(lam_np[:, k]) for k in range(3)])
+            frag = self.geometry.fragments(xp.uints(faces), lam=[xp.floats(lam_np[:, k]) for k in range(3)])
             self._shader(units)
             if shading != "phong":
                 self._colours_at(shading, units, False)
@@ -671,7 +495,7 @@ class LocalRenderer:
 
 
 def render_local(scene: Scene, *, shading: str = "phong", units: str = "physical", shadows: bool = False,
-                 spp: int | None = None, mi=None) -> LocalImage:
+                 spp: int | None = None, mi: ModuleType | None = None) -> LocalImage:
     """Render ``scene`` with local illumination (one frame; see :class:`LocalRenderer`).
 
     Parameters
@@ -695,8 +519,9 @@ def render_local(scene: Scene, *, shading: str = "phong", units: str = "physical
     return LocalRenderer(scene, spp=spp, mi=mi).render(shading=shading, units=units, shadows=shadows)
 
 
-def render_local_set(scene: Scene, *, shadings=tuple(SHADINGS), shadows=(False, True), units: str = "physical",
-                     spp: int | None = None, mi=None) -> dict[tuple[str, bool], LocalImage]:
+def render_local_set(scene: Scene, *, shadings: Sequence[str] = tuple(SHADINGS),
+                     shadows: Sequence[bool] = (False, True), units: str = "physical", spp: int | None = None,
+                     mi: ModuleType | None = None) -> dict[tuple[str, bool], LocalImage]:
     """Several frames of ``scene`` sharing one visibility pass (and one set of shadow rays).
 
     Parameters

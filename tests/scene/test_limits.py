@@ -1,4 +1,7 @@
-"""Resource limits: the memory limit, the estimates, and scenes refused before they are built."""
+"""Resource limits (compare.limits) as scenes meet them: the memory limit, the estimates, the render memory.
+
+Scenes whose objects are refused before they are built: test_shapes.
+"""
 
 from __future__ import annotations
 
@@ -66,83 +69,6 @@ def test_shape_counts_match_the_tessellation(shape, params):
             "cube": lambda: geometry.cube(params.get("subdivisions")),
             "disk": lambda: geometry.disk(params.get("segments"))}[shape]()
     assert geometry.shape_counts(shape, **params) == (mesh.vertex_count, mesh.face_count)
-
-
-# ----------------------------------------------------------------------------- geometry refused before it is built
-
-
-def _huge_sphere() -> dict:
-    d = base_scene()
-    d["objects"][0].update(segments=4096, rings=4096)
-    return d
-
-
-def test_huge_sphere_is_refused_without_tessellating(monkeypatch):
-    def never(*args, **kwargs):
-        raise AssertionError("geometry.sphere was called")
-
-    monkeypatch.setattr(geometry, "sphere", never)
-    monkeypatch.setenv(limits.MEMORY_LIMIT_ENV, "1G")
-    with pytest.raises(SceneError) as info:
-        scene_from_dict(_huge_sphere(), source="huge.toml")
-    issues = [i for i in info.value.issues if i.path == "objects[0].segments"]
-    assert issues, str(info.value)
-    message = issues[0].message
-    assert "33,546,240 triangles" in message and "1.0 GiB" in message and limits.MEMORY_LIMIT_ENV in message
-    assert all(i.file == "huge.toml" for i in info.value.issues)
-
-
-def test_other_problems_are_still_reported_when_geometry_is_refused(monkeypatch):
-    monkeypatch.setattr(geometry, "sphere", lambda *a, **k: pytest.fail("tessellated"))
-    monkeypatch.setenv(limits.MEMORY_LIMIT_ENV, "1G")
-    d = _huge_sphere()
-    d["camera"]["fov"] = -3.0
-    d["lights"].append({"type": "area", "object": "ball"})  # ball is not emissive: a real error, not a spurious one
-    with pytest.raises(SceneError) as info:
-        scene_from_dict(d, source="huge.toml")
-    assert {"objects[0].segments", "camera.fov", "lights[2].object"} <= set(info.value.paths)
-
-
-def test_memory_limit_override_works_both_ways(monkeypatch):
-    d = base_scene()
-    d["objects"][0].update(segments=256, rings=256)  # 130 560 triangles, ~64 MiB estimated
-    monkeypatch.setenv(limits.MEMORY_LIMIT_ENV, "16M")
-    with pytest.raises(SceneError) as info:
-        scene_from_dict(d, source="s.toml")
-    assert "objects[0].segments" in info.value.paths
-    monkeypatch.setenv(limits.MEMORY_LIMIT_ENV, "1G")
-    assert scene_from_dict(d, source="s.toml").objects[0].mesh.face_count == 130560
-
-
-def test_the_sum_over_objects_counts(monkeypatch):
-    d = base_scene()
-    d["objects"][0].update(segments=128, rings=128)
-    one = limits.mesh_memory(*geometry.shape_counts("sphere", segments=128, rings=128), True)
-    monkeypatch.setenv(limits.MEMORY_LIMIT_ENV, str(int(one * 2.5)))
-    scene_from_dict(d)  # one sphere fits
-    d["objects"] += [dict(d["objects"][0], name=f"ball{i}") for i in range(2)]
-    with pytest.raises(SceneError, match=r"of the scene's 4 objects: together they would need") as info:
-        scene_from_dict(d)
-    assert info.value.paths[0].endswith(".segments")
-
-
-def test_ply_header_counts_refuse_before_reading(tmp_path, monkeypatch):
-    import tomli_w
-
-    (tmp_path / "m.ply").write_text("ply\nformat binary_little_endian 1.0\nelement vertex 500000000\n"
-                                    "property float x\nproperty float y\nproperty float z\nelement face 1000000000\n"
-                                    "property list uchar int vertex_indices\nend_header\n")
-    d = base_scene()
-    d["objects"][1] = {"name": "floor", "shape": "mesh", "file": "m.ply", "material": "white"}
-    (tmp_path / "s.toml").write_bytes(tomli_w.dumps(d).encode())
-    monkeypatch.setattr(geometry, "load_mesh", lambda *a, **k: pytest.fail("the mesh file was read"))
-    monkeypatch.setenv(limits.MEMORY_LIMIT_ENV, "64G")
-    from compare.scene import load_scene
-
-    with pytest.raises(SceneError) as info:
-        load_scene(tmp_path / "s.toml")
-    message = [i for i in info.value.issues if i.path == "objects[1].file"][0].message
-    assert "1,000,000,000 faces" in message
 
 
 def test_mesh_file_size_cap_follows_the_memory_limit(monkeypatch):

@@ -1,13 +1,13 @@
-"""Sweeps declared in scene files: every point is a validated scene."""
+"""Key paths and sweeps (compare.scene.sweeps, with_value): every point of a sweep is a validated scene."""
 
 from __future__ import annotations
 
 import pytest
 
 from compare.errors import SceneError
-from compare.scene import parse_key_path, scene_from_dict, set_key_path
+from compare.scene import parse_key_path, scene_from_dict, set_key_path, sweep_label, with_value
 
-from .helpers import base_scene
+from .helpers import assert_rejected, base_scene
 
 
 def test_sweep_points_replace_the_swept_value():
@@ -63,3 +63,25 @@ def test_key_paths_parse_and_set():
     assert d == {"a": [{"b": 1}]}, "the original is not modified"
     with pytest.raises(KeyError):
         set_key_path(d, "a[3].b", 2)
+
+
+def test_a_sweep_may_have_at_most_4096_points():
+    assert_rejected("sweep", {"key": "camera.fov", "values": [40.0] * 5000}, "sweep.values", "at most 4096")
+
+
+def test_default_labels_name_the_last_part_of_the_key_path():
+    assert sweep_label("materials.shiny.exponent", 16) == "exponent=16"
+    assert sweep_label("materials.shiny.model", "phong") == "model=phong"
+    assert sweep_label("lights[0].position", [0, 3, 0]) == "position=[0,3,0]"
+    long_value = {"type": "point", "position": [0, 3, 0], "intensity": 5}
+    assert sweep_label("lights[0]", long_value) == sweep_label("lights[0]", dict(long_value))
+    assert sweep_label("lights[0]", long_value) != sweep_label("lights[0]", dict(long_value, intensity=6))
+
+
+def test_with_value_names_a_key_path_it_cannot_set():
+    scene = scene_from_dict(base_scene(), source="s.toml")
+    with pytest.raises(SceneError) as info:
+        with_value(scene, "objects[7].material", "white")
+    assert info.value.issues[0].path == "sweep.key"
+    assert info.value.issues[0].message == "objects[7]: no such array element"
+    assert with_value(scene, "camera.fov", 30.0).camera.fov == 30.0

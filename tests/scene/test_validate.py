@@ -40,6 +40,14 @@ def test_malformed_scene_names_key_path(path, value, where, words):
     assert_rejected(path, value, where, words)
 
 
+def test_an_empty_or_black_scene_is_valid_with_a_warning():
+    d = base_scene()
+    d["objects"], d["lights"] = [], []
+    scene = scene_from_dict(d, source="empty.toml")
+    assert [(w.file, w.path) for w in scene.warnings] == [("empty.toml", "lights"), ("empty.toml", "objects")]
+    assert scene_from_dict(base_scene()).warnings == ()
+
+
 def test_every_error_of_a_file_is_reported():
     d = base_scene()
     d["camera"]["fov"] = -1
@@ -94,7 +102,9 @@ def test_random_mutations_raise_only_scene_errors(data):
     except SceneError as e:
         assert all(i.file == "mutated.toml" for i in e.issues)
     else:
-        assert scene.objects and scene.lights
+        # a scene without objects or lights is valid since Scene.warnings: it must say so
+        warned = {w.path for w in scene.warnings}
+        assert (bool(scene.objects) or "objects" in warned) and (bool(scene.lights) or "lights" in warned)
         for o in scene.objects:
             assert np.isfinite(o.mesh.positions).all() and np.isfinite(o.world_from_object).all()
 

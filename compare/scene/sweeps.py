@@ -93,17 +93,39 @@ def read_sweep(c: Checker, data: Any) -> Sweep | None:
 def sweep_label(key: str, value: Any) -> str:
     """The label of the sweep point where ``key`` has ``value``, when the sweep names none.
 
-    The last part of the key path, ``=``, and the value as compact JSON (a
-    string as it is); a text longer than 24 characters is replaced by ``#`` and
-    the first 6 hex digits of its SHA-256.
+    The one rule for default labels: a scene file's ``[sweep]`` without
+    ``labels`` and the command line's ``--sweep`` (:mod:`compare.batch`) both
+    use it. The label is the last part of the key path, ``=``, and the value as
+    compact JSON (a string as it is); a text longer than 24 characters is
+    written as ``#`` and the first 6 hex digits of its SHA-256 instead.
 
+    Parameters
+    ----------
+    key : str
+        A key path (:func:`parse_key_path`), e.g. ``materials.shiny.exponent``.
+    value : any TOML value
+
+    Returns
+    -------
+    str
+        ``last=text`` or ``last=#hash``.
+
+    Raises
+    ------
+    ValueError
+        ``key`` is not a key path.
+
+    Examples
+    --------
     >>> sweep_label("materials.shiny.exponent", 16.0)
     'exponent=16.0'
     >>> sweep_label("lights[0].position", [0, 3, 0])
     'position=[0,3,0]'
     >>> sweep_label("materials.shiny", {"model": "phong", "exponent": 64.0})
-    'shiny#1d600f'
+    'shiny=#1d600f'
     """
     last = parse_key_path(key)[-1]
     text = json.dumps(value, separators=(",", ":")) if not isinstance(value, str) else value
-    return f"{last}={text}" if len(text) <= 24 else f"{last}#{hashlib.sha256(text.encode()).hexdigest()[:6]}"
+    if len(text) > 24:
+        text = "#" + hashlib.sha256(text.encode()).hexdigest()[:6]
+    return f"{last}={text}"

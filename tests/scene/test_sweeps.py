@@ -69,11 +69,21 @@ def test_a_sweep_may_have_at_most_4096_points():
     assert_rejected("sweep", {"key": "camera.fov", "values": [40.0] * 5000}, "sweep.values", "at most 4096")
 
 
+def test_a_sweep_without_labels_gets_the_default_labels():
+    d = base_scene()
+    values = [[0, 3, 0], [1.25, 3.5, 0.125], [10.0625, 30.03125, 0.0078125]]
+    d["sweep"] = {"key": "lights[0].position", "values": values}
+    labels = [label for label, _ in scene_from_dict(d).sweep_points()]
+    assert labels == [sweep_label("lights[0].position", v) for v in values]
+    assert labels[:2] == ["position=[0,3,0]", "position=[1.25,3.5,0.125]"] and labels[2].startswith("position=#")
+
+
 def test_default_labels_name_the_last_part_of_the_key_path():
     assert sweep_label("materials.shiny.exponent", 16) == "exponent=16"
     assert sweep_label("materials.shiny.model", "phong") == "model=phong"
     assert sweep_label("lights[0].position", [0, 3, 0]) == "position=[0,3,0]"
     long_value = {"type": "point", "position": [0, 3, 0], "intensity": 5}
+    assert sweep_label("lights[0]", long_value) == "0=#8f464c"  # a text longer than 24 characters: its hash
     assert sweep_label("lights[0]", long_value) == sweep_label("lights[0]", dict(long_value))
     assert sweep_label("lights[0]", long_value) != sweep_label("lights[0]", dict(long_value, intensity=6))
 

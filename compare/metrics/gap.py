@@ -18,6 +18,10 @@ gap.bounce k+1   G_{k+1} − G_k          what bounce k + 1 adds
 ambient_fit      G − (L + c·ρ_a)        what the best constant ambient c still misses
 ===============  =====================  ===========================================
 
+The components are those of the registry :data:`~compare.metrics.components.COMPONENTS`,
+each defined there once, as coefficients over the images; this module
+computes whatever the registry holds.
+
 total = shadowing + light shape + indirect exactly, as images.
 
 Every component has an *energy fraction*: Σ Y(component) / Σ Y(G) (Rec. 709
@@ -45,7 +49,9 @@ or from a seeded bootstrap over the pass index.  Energy fractions are ratios of
 sums that are linear in the passes, so every replicate costs only a few
 multiplications of per-pass sums.  Every input is read once, block by block
 of pixels on the metric threads (:mod:`compare.metrics._parallel`), its values
-checked and every sum taken while the block is in cache.
+checked and every sum taken while the block is in cache
+(:mod:`compare.metrics._gap_sweep`); the shares' algebra is in
+:mod:`compare.metrics._gap_shares`.
 """
 
 from __future__ import annotations
@@ -55,21 +61,20 @@ from types import MappingProxyType
 from typing import Any, Mapping, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from . import _parallel
-from . import colourmaps as _colourmaps
-from ._checks import ImageValueError, check_channels, check_values
-from ._resampling import Resampling
-from .display import LUMINANCE_WEIGHTS, luminance
 from ..jsonable import plain
+from . import colourmaps as _colourmaps
+from ._checks import ImageValueError, check_channels, check_epsilon
+from ._gap_shares import Shares
+from ._gap_sweep import reduce
+from ._resampling import Resampling
+from .components import COMPONENTS, FIT_IMAGES, TOTAL, Component, ComponentSpec, bounce_image, combine, components
+from .display import LUMINANCE_WEIGHTS, luminance
 from .pair import DEFAULT_EPSILON
 from .results import Estimate, freeze
 
-#: Pixels per block of the decomposition's sweep: with 8 float32 passes, 8192 pixels are 768 KiB per stack.
-_BLOCK_PIXELS = 8192
-
-#: Names of the additive components, in report order.
-COMPONENTS = ("gap.total", "gap.shadowing", "gap.light_shape", "gap.indirect")
+__all__ = ["AmbientFit", "GapComponent", "GapDecomposition", "ObjectInfo", "decompose"]
 
 
 @dataclass(frozen=True)
@@ -79,9 +84,11 @@ class GapComponent:
     Attributes
     ----------
     name : str
+        Its name in :data:`~compare.metrics.components.COMPONENTS`:
         ``"gap.total"``, ``"gap.shadowing"``, ``"gap.light_shape"``,
         ``"gap.indirect"``, ``"gap.bounce"`` (with ``bounce``),
-        ``"gap.bounces_beyond"`` or ``"ambient_fit.residual"``.
+        ``"gap.bounces_beyond"``, ``"ambient_fit.residual"`` or one
+        registered later.
     image : numpy.ndarray, shape (..., 3)
         Signed linear radiance of the component (read-only), in the passes'
         precision: float32 for float16/float32 passes (what the renderers
@@ -114,6 +121,11 @@ class GapComponent:
         self.image.setflags(write=False)
         object.__setattr__(self, "per_object", MappingProxyType(dict(self.per_object)))
         object.__setattr__(self, "relmse_share", float(self.relmse_share))
+
+    @property
+    def spec(self) -> ComponentSpec:
+        """Its entry in :data:`~compare.metrics.components.COMPONENTS` (title, formula, colour, …)."""
+        return COMPONENTS[self.name]
 
     def diverging_map(self, *, limit: float | None = None) -> _colourmaps.ColourMappedImage:
         """Blue–white–red picture of the component's luminance (symmetric range, recorded)."""
@@ -169,6 +181,8 @@ class AmbientFit:
             getattr(self, key).setflags(write=False)
 
     def to_dict(self) -> dict:
+        """``{"radiance", "radiance_ci_low", "radiance_ci_high", "residual", "relmse_before", "relmse_after",
+        "error_remaining"}`` as plain lists and floats."""
         return {
             "radiance": self.radiance.tolist(),
             "radiance_ci_low": self.radiance_ci_low.tolist(),
@@ -195,12 +209,12 @@ class GapDecomposition:
 
     Attributes
     ----------
-    total, shadowing, light_shape, indirect : GapComponent
-        total = shadowing + light_shape + indirect, as images.
-    bounces : tuple of GapComponent
-        G_{k+1} − G_k for k = 1 … K − 1 (empty without bounce passes).
-    bounces_beyond : GapComponent or None
-        G − G_K: light of more than K bounces.
+    parts : tuple of GapComponent
+        Every component, in the registry's order
+        (:func:`~compare.metrics.components.components`): the total, the
+        additive parts, the bounces, beyond-K, the ambient residual, then
+        components registered later.  The main ones are also attributes
+        (:attr:`total`, :attr:`shadowing`, …).
     ambient_fit : AmbientFit or None
         Without ``ambient_reflectance``: None.
     reference : numpy.ndarray, shape (..., 3)
@@ -215,14 +229,12 @@ class GapDecomposition:
         Objects with at least one pixel, by name.
     parameters : Mapping
         Confidence, resampling, ε, pass counts, object names.
+    specs : tuple of ComponentSpec
+        The registry's entries when the decomposition was made (those without
+        an instance here too: the JSON reports them as empty).
     """
 
-    total: GapComponent
-    shadowing: GapComponent
-    light_shape: GapComponent
-    indirect: GapComponent
-    bounces: tuple[GapComponent, ...]
-    bounces_beyond: GapComponent | None
+    parts: tuple[GapComponent, ...]
     ambient_fit: AmbientFit | None
     reference: np.ndarray
     reference_standard_error: np.ndarray
@@ -230,64 +242,170 @@ class GapDecomposition:
     relmse: float
     objects: Mapping[str, ObjectInfo]
     parameters: Mapping[str, Any]
+    specs: tuple[ComponentSpec, ...] = ()
 
     def __post_init__(self) -> None:
         self.reference.setflags(write=False)
         self.reference_standard_error.setflags(write=False)
+        object.__setattr__(self, "parts", tuple(self.parts))
         object.__setattr__(self, "objects", MappingProxyType(dict(self.objects)))
         object.__setattr__(self, "parameters", freeze(self.parameters))
 
+    def component(self, name: str, bounce: int | None = None) -> GapComponent | None:
+        """The component ``name`` (of bounce ``bounce`` for a per-bounce one), or None when it has none here."""
+        for c in self.parts:
+            if c.name == name and c.bounce == bounce:
+                return c
+        return None
+
+    def _required(self, name: str) -> GapComponent:
+        c = self.component(name)
+        if c is None:  # pragma: no cover - the main components exist in every decomposition
+            raise KeyError(name)
+        return c
+
+    @property
+    def total(self) -> GapComponent:
+        """G − L."""
+        return self._required(TOTAL)
+
+    @property
+    def shadowing(self) -> GapComponent:
+        """Lv − L."""
+        return self._required("gap.shadowing")
+
+    @property
+    def light_shape(self) -> GapComponent:
+        """D − Lv."""
+        return self._required("gap.light_shape")
+
+    @property
+    def indirect(self) -> GapComponent:
+        """G − D."""
+        return self._required("gap.indirect")
+
+    @property
+    def bounces(self) -> tuple[GapComponent, ...]:
+        """G_{k+1} − G_k for k = 1 … K − 1 (empty without bounce passes)."""
+        return tuple(c for c in self.parts if c.name == "gap.bounce")
+
+    @property
+    def bounces_beyond(self) -> GapComponent | None:
+        """G − G_K: light of more than K bounces (None without bounce passes)."""
+        return self.component("gap.bounces_beyond")
+
     def components(self) -> tuple[GapComponent, ...]:
-        """Every component: the four main ones, the bounces, beyond-K, the ambient residual."""
-        out = [self.total, self.shadowing, self.light_shape, self.indirect, *self.bounces]
-        if self.bounces_beyond is not None:
-            out.append(self.bounces_beyond)
-        if self.ambient_fit is not None:
-            out.append(self.ambient_fit.residual)
-        return tuple(out)
+        """Every component (:attr:`parts`): the four main ones, the bounces, beyond-K, the ambient residual, …"""
+        return self.parts
+
+    def _by_spec(self) -> list[tuple[ComponentSpec, list[GapComponent]]]:
+        return [(spec, [c for c in self.parts if c.name == spec.name]) for spec in self.specs]
 
     def to_dict(self) -> dict:
         """Plain floats, lists and dicts for the JSON report.
 
-        Keys: ``"gap.total"``, ``"gap.shadowing"``, ``"gap.light_shape"``,
-        ``"gap.indirect"`` (each ``{"value", "ci_low", "ci_high",
-        "standard_error", "explained_by_noise", "relmse_share"}``, the value an
-        energy fraction), ``"gap.bounces"`` (a list of those with ``"bounce"``),
-        ``"gap.bounces_beyond"`` (or None), ``"ambient_fit"`` (or None),
-        ``"per_object"`` (by name: ``"id"``, ``"pixels"``, ``"energy_share"`` and
-        each component's energy fraction over the object), ``"reference_energy"``,
-        ``"relmse"`` and ``"parameters"``.
+        Keys: ``"reference_energy"``, ``"relmse"``, then every component of
+        the registry in its order: ``"gap.total"``, ``"gap.shadowing"``,
+        ``"gap.light_shape"``, ``"gap.indirect"`` (each ``{"value", "ci_low",
+        "ci_high", "standard_error", "explained_by_noise", "relmse_share"}``,
+        the value an energy fraction), ``"gap.bounces"`` (a per-bounce
+        component's list, under its ``list_name``, each with ``"bounce"``),
+        ``"gap.bounces_beyond"`` (None without bounces), ``"ambient_fit"``
+        (the fit, with its residual; None without it); then ``"per_object"``
+        (by name: ``"id"``, ``"pixels"``, ``"energy_share"`` and each
+        component's energy fraction over the object) and ``"parameters"``.
         """
         out: dict[str, Any] = {
             "reference_energy": float(self.reference_energy),
             "relmse": float(self.relmse),
         }
-        for c in (self.total, self.shadowing, self.light_shape, self.indirect):
-            out[c.name] = c.to_dict()
-        out["gap.bounces"] = [b.to_dict() for b in self.bounces]
-        out["gap.bounces_beyond"] = self.bounces_beyond.to_dict() if self.bounces_beyond else None
-        out["ambient_fit"] = self.ambient_fit.to_dict() if self.ambient_fit else None
+        for spec, found in self._by_spec():
+            if spec.list_name is not None:
+                out[spec.list_name] = [c.to_dict() for c in found]
+            elif spec.fit is not None:
+                out[FIT_IMAGES[spec.fit]] = self.ambient_fit.to_dict() if self.ambient_fit else None
+            else:
+                out[spec.name] = found[0].to_dict() if found else None
         per_object: dict[str, dict] = {}
         for name, info in self.objects.items():
             entry: dict[str, Any] = {"id": info.id, "pixels": info.pixels, "energy_share": float(info.energy_share)}
-            for c in (self.total, self.shadowing, self.light_shape, self.indirect):
-                entry[c.name] = c.per_object[name].to_dict()
-            if self.bounces:
-                entry["gap.bounces"] = [{"bounce": b.bounce, **b.per_object[name].to_dict()} for b in self.bounces]
-            if self.bounces_beyond is not None:
-                entry["gap.bounces_beyond"] = self.bounces_beyond.per_object[name].to_dict()
-            if self.ambient_fit is not None:
-                entry["ambient_fit.residual"] = self.ambient_fit.residual.per_object[name].to_dict()
+            for spec, found in self._by_spec():
+                if spec.list_name is not None and found:
+                    entry[spec.list_name] = [{"bounce": c.bounce, **c.per_object[name].to_dict()} for c in found]
+                elif spec.list_name is None and found:
+                    entry[spec.name] = found[0].per_object[name].to_dict()
             per_object[name] = entry
         out["per_object"] = per_object
         out["parameters"] = plain(dict(self.parameters))
         return out
 
 
-# --------------------------------------------------------------------------- helpers
+# --------------------------------------------------------------------------- inputs
 
 
-def _object_labels(object_id, object_names, pixel_shape) -> tuple[np.ndarray | None, dict[int, str]]:
+@dataclass
+class _Inputs:
+    """The checked inputs of :func:`decompose`, as given (their values are checked in the sweep)."""
+
+    local: np.ndarray
+    local_shadowed: np.ndarray
+    direct: np.ndarray
+    global_: np.ndarray
+    bounces: np.ndarray | None
+    rho: np.ndarray | None
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return self.local.shape
+
+    @property
+    def passes(self) -> int:
+        return self.global_.shape[0]
+
+    @property
+    def bounce_counts(self) -> int:
+        return 0 if self.bounces is None else self.bounces.shape[0]
+
+
+def _check_shapes(local: ArrayLike, local_shadowed: ArrayLike, direct_passes: ArrayLike, global_passes: ArrayLike,
+                  bounce_passes: ArrayLike | None, ambient_reflectance: ArrayLike | None) -> _Inputs:
+    """Every input's shape, dtype and pass count (values come later, in the sweep)."""
+    L_in = check_channels("local", local)
+    shape = L_in.shape
+    Lv_in = check_channels("local_shadowed", local_shadowed)
+    if Lv_in.shape != shape:
+        raise ImageValueError(f"local_shadowed must have the shape of local {shape}, got {Lv_in.shape}")
+    D_in = check_channels("direct_passes", direct_passes, leading=1)
+    G_in = check_channels("global_passes", global_passes, leading=1)
+    for name, arr in (("direct_passes", D_in), ("global_passes", G_in)):
+        if arr.shape[1:] != shape:
+            raise ImageValueError(f"each pass of {name} must have the shape of local {shape}, got {arr.shape[1:]}")
+    n_passes = G_in.shape[0]
+    if n_passes < 2:
+        raise ImageValueError(f"global_passes must hold at least 2 independent passes, got {n_passes}")
+    if D_in.shape[0] != n_passes:
+        raise ImageValueError(f"direct_passes and global_passes must hold the same number of passes "
+                              f"(the interval leaves pass p of every input out together), got "
+                              f"{D_in.shape[0]} and {n_passes}")
+    B_in = None
+    if bounce_passes is not None:
+        B_in = check_channels("bounce_passes", bounce_passes, leading=2)
+        if B_in.ndim != len(shape) + 2 or B_in.shape[2:] != shape or B_in.shape[1] != n_passes:
+            raise ImageValueError(f"bounce_passes must have shape (K, {n_passes}, {', '.join(map(str, shape))}), "
+                                  f"got {B_in.shape}")
+        if B_in.shape[0] < 1:
+            raise ImageValueError("bounce_passes must hold at least one bounce count (K ≥ 1)")
+    rho_in = None
+    if ambient_reflectance is not None:
+        rho_in = check_channels("ambient_reflectance", ambient_reflectance)
+        if rho_in.shape != shape:
+            raise ImageValueError(f"ambient_reflectance must have the shape of local {shape}, got {rho_in.shape}")
+    return _Inputs(L_in, Lv_in, D_in, G_in, B_in, rho_in)
+
+
+def _object_labels(object_id: ArrayLike | None, object_names: Sequence[str] | Mapping[int, str] | None,
+                   pixel_shape: tuple[int, ...]) -> tuple[np.ndarray | None, dict[int, str]]:
+    """(object id per pixel, flattened int64, or None; id → name of every object present)."""
     if object_id is None:
         if object_names is not None:
             raise ValueError("object_names given without object_id")
@@ -318,183 +436,6 @@ def _object_labels(object_id, object_names, pixel_shape) -> tuple[np.ndarray | N
     return ids.reshape(-1).astype(np.int64, copy=False), names
 
 
-class _BadPasses(Exception):
-    """Raised inside a block when an input holds NaN/±inf or negative values (the caller reports it)."""
-
-    def __init__(self, name: str):
-        super().__init__(name)
-        self.name = name
-
-
-def _per_channel_dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Σ_n x[p, n, c] · y[n, c, j] as (P, 3, J): einsum("pnc,ncj->pcj") through BLAS (2× faster)."""
-    return (x.transpose(2, 0, 1) @ y.transpose(1, 0, 2)).transpose(1, 0, 2)
-
-
-@dataclass
-class _Reduction:
-    """What one blockwise sweep over the inputs gives (see :func:`_reduce`).
-
-    Stacks s = 0 (G), 1 (D), 2 … K + 1 (G_1 … G_K); δ_{s,p} = pass p − mean of stack s;
-    w = 1 / (Ḡ² + ε) and T = Ḡ − L per pixel and channel; sums run over every pixel and channel.
-    Sums "per label" have n_labels + 1 entries: one per object id, the last over the whole image.
-    """
-
-    mean_g: np.ndarray           # (N, 3) float64 Ḡ, the mean of the global passes
-    standard_error: np.ndarray   # (N, 3) float64 standard error of Ḡ
-    luminance: list              # per stack, (P, n_labels + 1): Σ Y of each pass per label
-    luminance_local: np.ndarray  # (2, n_labels + 1): Σ Y of L and of Lv per label
-    images: dict                 # component name → (N, 3) signed image, in the passes' precision
-    point: dict                  # component name → Σ w c T
-    linear_g: dict               # component name → (P,) Σ w c δ_{G,p}
-    linear_t: np.ndarray         # (S, P) Σ w T δ_{s,p}
-    cross: np.ndarray            # (S, P, P) Σ w δ_{s,p} δ_{G,p'}, or its diagonals (S, P)
-    rho_passes: np.ndarray | None     # (P, 3) Σ ρ x_p of the global passes per channel
-    rho_w_t: np.ndarray | None        # (3,) Σ w ρ T per channel
-    rho_w_rho: np.ndarray | None      # (3,) Σ w ρ² per channel
-    rho_w_dg: np.ndarray | None       # (P, 3) Σ w ρ δ_{G,p} per channel
-    rho_rho: np.ndarray | None        # (3,) Σ ρ² per channel
-    rho_l: np.ndarray | None          # (3,) Σ ρ L per channel
-    rho_labels: np.ndarray | None     # (n_labels + 1, 3) Σ ρ per label and channel
-
-
-def _reduce(stacks, originals, L, Lv, rho, labels, n_labels, epsilon, full_cross) -> _Reduction:
-    """One sweep over blocks of pixels: checks, means, per-pass sums and the share matrices.
-
-    ``stacks`` are (name, passes (P, N, 3)) with G first, D second, then the
-    bounce counts; ``L``, ``Lv``, ``rho`` (ρ_a or None) the deterministic
-    (N, 3) images as given; ``originals`` every input as given, by argument
-    name (for error messages).  Each block reads its pixels of every input
-    once, checks them and takes every sum while they are in cache.  Blocks run
-    on the metric threads and write disjoint slices of the full-size outputs.
-    ``full_cross``: the (P, P) matrices Σ w δ_{s,p} δ_{G,p'} (for the
-    bootstrap); otherwise only their diagonals, all the jackknife needs.
-    """
-    n_pix = L.shape[0]
-    P = stacks[0][1].shape[0]
-    # float32 passes (what the renderers give) are reduced in float32 within a block, every sum over
-    # a block's pixels then added up in float64: rounding stays ~1e-6 relative, far below the noise.
-    dtype = np.float32 if all(p.dtype in (np.float16, np.float32) for _, p in stacks) else np.float64
-    uniform = np.full(P, 1.0 / P, dtype=dtype)
-    lum_w = LUMINANCE_WEIGHTS.astype(dtype)
-    eps = dtype(epsilon)
-    S = len(stacks)
-    K = S - 2
-    names = ["gap.total", "gap.shadowing", "gap.light_shape", "gap.indirect"]
-    names += [f"gap.bounce.{k + 2}" for k in range(K - 1)] + (["gap.bounces_beyond"] if K else [])
-    deterministic = [("local", L), ("local_shadowed", Lv)] + ([("ambient_reflectance", rho)] if rho is not None else [])
-    # Full-size outputs: Ḡ and its standard error in float64, the component images in the passes'
-    # precision (differences of means rounded to it anyway).  Nothing else is written full-size: the
-    # other stacks' means stay inside their block (every full-size array written costs memory
-    # traffic the sweep is bound by).  The 2-D BLAS products go through np.dot: measured here, a
-    # (7, n) × (n, 8) product ran 2× faster on two threads through np.dot, not at all through matmul.
-    mean_g = np.empty((n_pix, 3))
-    standard_error = np.empty((n_pix, 3))
-    images_all = np.empty((len(names), n_pix, 3), dtype=dtype)  # written in place by the blocks
-    images = dict(zip(names, images_all))
-
-    def block(b: slice) -> dict:
-        nb = b.stop - b.start
-        for name, image in deterministic:
-            part = image[b]
-            if not (np.isfinite(part).all() and part.min() >= 0):
-                raise _BadPasses(name)
-        if labels is not None:
-            onehot = np.zeros((nb, n_labels + 1), dtype=dtype)
-            onehot[np.arange(nb), labels[b]] = 1.0
-            onehot[:, -1] = 1.0
-
-        def per_label(rows: np.ndarray) -> np.ndarray:
-            """Sums of rows (M, nb) over each label and the whole block: (M, n_labels + 1), float64."""
-            if labels is None:
-                return np.repeat(rows.sum(axis=1, keepdims=True, dtype=np.float64), 2, axis=1)
-            return np.dot(rows, onehot.astype(rows.dtype, copy=False)).astype(np.float64, copy=False)
-
-        # Every stack's means (S, 3 nb) and deviations δ (S, P, 3 nb) side by side: each sum below is
-        # then one numpy call for all stacks (fewer, longer calls: measured faster on two threads).
-        means = np.empty((S, 3 * nb), dtype=dtype)
-        dev = np.empty((S, P, 3 * nb), dtype=dtype)
-        for s, (name, passes) in enumerate(stacks):
-            x = np.asarray(passes[:, b], dtype=dtype).reshape(P, -1)
-            np.dot(uniform, x, out=means[s])
-            if x.min() < 0:
-                raise _BadPasses(name)
-            np.subtract(x, means[s], out=dev[s])
-        if not np.isfinite(means).all():  # NaN/±inf in any pass make its stack's mean non-finite
-            raise _BadPasses(stacks[int(np.argmin(np.isfinite(means).all(axis=1)))][0])
-        out: dict = {}
-        # Per-pass sums as Σ a·m (the same for every pass) + Σ a·δ_p: the part that differs between
-        # passes, which the intervals are made of, is summed apart from the large common part.
-        y = dev.reshape(S * P, nb, 3) @ lum_w
-        y_mean = means.reshape(S, nb, 3) @ lum_w
-        out["luminance"] = (per_label(y).reshape(S, P, -1) + per_label(y_mean)[:, None, :])
-        g, dev_g = means[0].reshape(nb, 3), dev[0]
-        mean_g[b] = g
-        standard_error[b] = np.sqrt(np.einsum("pn,pn->n", dev_g, dev_g) / (P * (P - 1))).reshape(nb, 3)
-        w = 1 / (g * g + eps)
-        wt = (w * (g - L[b].astype(dtype))).ravel()
-        w_dg = dev_g * w.ravel()
-        flat = dev.reshape(S * P, -1)
-        out["linear_t"] = np.dot(flat, wt).reshape(S, P)
-        out["cross"] = (np.dot(flat, w_dg.T).reshape(S, P, P) if full_cross
-                        else np.einsum("spn,pn->sp", dev, w_dg))  # (np.vecdot holds the GIL)
-        m = means.reshape(S, nb, 3)
-        l_b, lv_b = L[b].astype(dtype), Lv[b].astype(dtype)
-        matrix = images_all[:, b]  # (components, nb, 3): each row one component's block
-        comps = dict(zip(names, matrix))
-        np.subtract(g, l_b, out=comps["gap.total"])
-        np.subtract(lv_b, l_b, out=comps["gap.shadowing"])
-        np.subtract(m[1], lv_b, out=comps["gap.light_shape"])
-        np.subtract(g, m[1], out=comps["gap.indirect"])
-        if K:
-            np.subtract(m[3:], m[2:-1], out=matrix[4:3 + K])  # gap.bounce.k+2 = G_{k+2} − G_{k+1}
-            np.subtract(g, m[1 + K], out=comps["gap.bounces_beyond"])
-        matrix = matrix.reshape(len(names), -1)  # a view: each block of a row is contiguous
-        out["point"] = np.dot(matrix, wt)
-        out["linear_g"] = np.dot(matrix, w_dg.T)
-        # The deterministic images' sums, taken in float64 (they have no mean and deviation to split).
-        out["luminance_local"] = per_label(np.stack([L[b] @ LUMINANCE_WEIGHTS, Lv[b] @ LUMINANCE_WEIGHTS]))
-        if rho is not None:
-            r = rho[b].astype(dtype)
-            r64 = rho[b].astype(np.float64, copy=False)
-            wr = w * r
-            rho_dg = _per_channel_dot(dev_g.reshape(P, nb, 3), np.stack([r, wr], axis=-1))  # (P, 3, 2)
-            out["rho_passes"] = (np.asarray(rho_dg[..., 0], dtype=np.float64)
-                                 + np.einsum("nc,nc->c", mean_g[b], r64))
-            out["rho_w_dg"] = rho_dg[..., 1]
-            out["rho_w_t"] = np.einsum("nc,nc->c", wr, comps["gap.total"])
-            out["rho_w_rho"] = np.einsum("nc,nc->c", wr, r)
-            out["rho_rho"] = np.einsum("nc,nc->c", r64, r64)
-            out["rho_l"] = np.einsum("nc,nc->c", r64, L[b])
-            out["rho_labels"] = per_label(np.ascontiguousarray(r64.T)).T
-        # Sums over the block's pixels are added up over blocks in float64.
-        return {k: np.asarray(v, dtype=np.float64) for k, v in out.items()}
-
-    try:
-        parts = _parallel.for_blocks(block, n_pix, _BLOCK_PIXELS)
-    except _BadPasses:
-        # Blocks may fail on different inputs: check them in argument order, reporting the count
-        # and the index in the whole input, (pass, pixel…) or (k, pass, pixel…) for the stacks.
-        for name in originals:
-            check_values(name, originals[name], convert=False)
-        raise  # pragma: no cover - check_values raises
-
-    def total(key):
-        return sum(part[key] for part in parts)
-
-    def total_or_none(key):
-        return total(key) if rho is not None else None
-
-    point, linear_g = total("point"), total("linear_g")
-    return _Reduction(
-        mean_g, standard_error,
-        list(total("luminance")),
-        total("luminance_local"),
-        images, dict(zip(names, point)), dict(zip(names, linear_g)),
-        total("linear_t"), total("cross"),
-        *(total_or_none(k) for k in ("rho_passes", "rho_w_t", "rho_w_rho", "rho_w_dg", "rho_rho", "rho_l",
-                                     "rho_labels")),
-    )
 
 
 def _ratio(numerator: np.ndarray, denominator: np.ndarray) -> np.ndarray:
@@ -503,12 +444,83 @@ def _ratio(numerator: np.ndarray, denominator: np.ndarray) -> np.ndarray:
     return np.where(denominator != 0.0, out, np.nan)
 
 
+# --------------------------------------------------------------------------- estimates
+
+
+@dataclass
+class _AmbientSums:
+    """The ambient fit c = Σ ρ (G − L) / Σ ρ² per channel, its replicates and what it adds per label."""
+
+    rho: np.ndarray            # (N, 3) ρ_a as given
+    c_full: np.ndarray         # (3,)
+    c_reps: np.ndarray         # (R, 3)
+    c_low: np.ndarray          # (3,)
+    c_high: np.ndarray         # (3,)
+    fitted_full: np.ndarray    # (n_labels + 1,) Σ Y(c·ρ) per label
+    fitted_reps: np.ndarray    # (R, n_labels + 1)
+
+
+def _fit_ambient(red: Any, weights: np.ndarray, rs: Resampling, rho: np.ndarray) -> _AmbientSums:
+    """c = Σ ρ (G − L) / Σ ρ², per channel (0 where ρ is 0 everywhere), from the sweep's sums."""
+    rho_rho, rho_L = red.rho_rho, red.rho_l
+    safe = np.where(rho_rho > 0, rho_rho, 1.0)
+    c_full = np.where(rho_rho > 0, (red.rho_passes.mean(axis=0) - rho_L) / safe, 0.0)
+    c_reps = np.where(rho_rho > 0, (weights @ red.rho_passes - rho_L) / safe, 0.0)
+    c_low, c_high, _ = rs.bounds(c_full, c_reps)
+    rho_sums = red.rho_labels  # (n_labels + 1, 3)
+    fitted_full = (rho_sums * c_full) @ LUMINANCE_WEIGHTS  # Y of c·ρ summed per label
+    fitted_reps = np.einsum("lc,rc->rl", rho_sums * LUMINANCE_WEIGHTS, c_reps)
+    return _AmbientSums(rho, c_full, c_reps, c_low, c_high, fitted_full, fitted_reps)
+
+
+class _Estimates:
+    """Each component's energy fraction and relMSE share, with their intervals, from the sweep's sums.
+
+    Energy fractions: the component's coefficients over the images' luminance
+    sums per label (the passes' means, and every replicate's), over those of G.
+    """
+
+    def __init__(self, red: Any, rs: Resampling, counts: np.ndarray, stacks: dict[str, int], total: Component,
+                 names: dict[int, str], shape: tuple[int, ...], n_pix: int, n_passes: int) -> None:
+        self.red, self.rs, self.names, self.label_ids, self.shape = red, rs, names, sorted(names), shape
+        self.weights = counts / counts.sum(axis=1, keepdims=True)
+        means = {name: self._both(red.luminance[s]) for name, s in stacks.items()}
+        self.full = {**{name: m[0] for name, m in means.items()}, **red.luminance_fixed}
+        self.reps = {**{name: m[1] for name, m in means.items()}, **red.luminance_fixed}
+        self.mG, self.rG = self.full["global"], self.reps["global"]
+        self.shares = Shares(red, self.weights, counts, stacks, total, n_values=3 * n_pix, passes=n_passes)
+
+    def _both(self, per_pass: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Full-sample mean and replicate means of per-pass values (P, ...)."""
+        return per_pass.mean(axis=0), np.tensordot(self.weights, per_pass, axes=1)
+
+    def _fraction(self, num_full: np.ndarray, num_reps: np.ndarray) -> tuple[Estimate, dict[str, Estimate]]:
+        """Energy-fraction estimates (image, per object) from numerators over the G sums."""
+        full = _ratio(num_full, self.mG)
+        reps = _ratio(num_reps, self.rG)
+        est = self.rs.interval(full, reps)
+        return est[-1], {self.names[i]: est[i] for i in self.label_ids}
+
+    def component(self, c: Component, fit: _AmbientSums | None) -> GapComponent:
+        """The :class:`GapComponent` of ``c`` (a fitted one needs ``fit``)."""
+        image = self.red.images[c.terms]
+        num_full, num_reps = combine(c.terms, self.full), combine(c.terms, self.reps)
+        if c.fit is not None:
+            image = (image - fit.c_full * fit.rho).astype(image.dtype, copy=False)
+            num_full, num_reps = num_full - fit.fitted_full, num_reps - fit.fitted_reps
+        frac, per_object = self._fraction(num_full, num_reps)
+        share_full, share_reps = self.shares.share(c)
+        return GapComponent(c.name, image.reshape(self.shape), frac, share_full, per_object, c.bounce,
+                            self.shares.interval(self.rs, share_full, share_reps))
+
+
 # --------------------------------------------------------------------------- decompose
 
 
-def decompose(*, local, local_shadowed, direct_passes, global_passes, bounce_passes=None,
-              object_id=None, object_names: Sequence[str] | Mapping[int, str] | None = None,
-              ambient_reflectance=None, confidence: float = 0.95, rng_seed: int = 0,
+def decompose(*, local: ArrayLike, local_shadowed: ArrayLike, direct_passes: ArrayLike, global_passes: ArrayLike,
+              bounce_passes: ArrayLike | None = None, object_id: ArrayLike | None = None,
+              object_names: Sequence[str] | Mapping[int, str] | None = None,
+              ambient_reflectance: ArrayLike | None = None, confidence: float = 0.95, rng_seed: int = 0,
               resampling: str = "jackknife", resamples: int = 1000,
               epsilon: float = DEFAULT_EPSILON) -> GapDecomposition:
     """Split the gap between local illumination and path tracing into its causes.
@@ -556,132 +568,51 @@ def decompose(*, local, local_shadowed, direct_passes, global_passes, bounce_pas
         pass counts that differ between inputs.
     """
     rs = Resampling(resampling, confidence, resamples, rng_seed)
-    epsilon = float(epsilon)
-    if not (np.isfinite(epsilon) and epsilon > 0):
-        raise ValueError(f"epsilon must be a positive finite radiance, got {epsilon}")
-
-    # ---- shapes first, then values
-    L_in = check_channels("local", local)
-    shape = L_in.shape
-    Lv_in = check_channels("local_shadowed", local_shadowed)
-    if Lv_in.shape != shape:
-        raise ImageValueError(f"local_shadowed must have the shape of local {shape}, got {Lv_in.shape}")
-    D_in = check_channels("direct_passes", direct_passes, leading=1)
-    G_in = check_channels("global_passes", global_passes, leading=1)
-    for name, arr in (("direct_passes", D_in), ("global_passes", G_in)):
-        if arr.shape[1:] != shape:
-            raise ImageValueError(f"each pass of {name} must have the shape of local {shape}, got {arr.shape[1:]}")
-    n_passes = G_in.shape[0]
-    if n_passes < 2:
-        raise ImageValueError(f"global_passes must hold at least 2 independent passes, got {n_passes}")
-    if D_in.shape[0] != n_passes:
-        raise ImageValueError(f"direct_passes and global_passes must hold the same number of passes "
-                              f"(the interval leaves pass p of every input out together), got "
-                              f"{D_in.shape[0]} and {n_passes}")
-    B_in = None
-    if bounce_passes is not None:
-        B_in = check_channels("bounce_passes", bounce_passes, leading=2)
-        if B_in.ndim != len(shape) + 2 or B_in.shape[2:] != shape or B_in.shape[1] != n_passes:
-            raise ImageValueError(f"bounce_passes must have shape (K, {n_passes}, {', '.join(map(str, shape))}), "
-                                  f"got {B_in.shape}")
-        if B_in.shape[0] < 1:
-            raise ImageValueError("bounce_passes must hold at least one bounce count (K ≥ 1)")
-    rho_in = None
-    if ambient_reflectance is not None:
-        rho_in = check_channels("ambient_reflectance", ambient_reflectance)
-        if rho_in.shape != shape:
-            raise ImageValueError(f"ambient_reflectance must have the shape of local {shape}, got {rho_in.shape}")
+    epsilon = check_epsilon(epsilon)
+    given = _check_shapes(local, local_shadowed, direct_passes, global_passes, bounce_passes, ambient_reflectance)
+    shape, n_passes, K = given.shape, given.passes, given.bounce_counts
     labels, names = _object_labels(object_id, object_names, shape[:-1])
+    specs = tuple(COMPONENTS.values())
+    parts = components(K, ambient_fit=given.rho is not None)  # what the registry holds, for these inputs
+    total = next(c for c in parts if c.name == TOTAL)
 
     # ---- flatten pixels: (N, 3) images, (P, N, 3) passes; their values are checked in the sweep
     n_pix = int(np.prod(shape[:-1], dtype=np.int64))
-    L2, Lv2 = L_in.reshape(n_pix, 3), Lv_in.reshape(n_pix, 3)
-    rho2 = rho_in.reshape(n_pix, 3) if rho_in is not None else None
+    rho2 = given.rho.reshape(n_pix, 3) if given.rho is not None else None
     n_labels = (int(labels.max()) + 1) if labels is not None and labels.size else 1
-    stacks = [("global_passes", G_in.reshape(n_passes, n_pix, 3)),
-              ("direct_passes", D_in.reshape(n_passes, n_pix, 3))]
-    originals = {"local": L_in, "local_shadowed": Lv_in}
-    if rho_in is not None:
-        originals["ambient_reflectance"] = rho_in
-    originals.update({"global_passes": G_in, "direct_passes": D_in})
-    K = 0
-    if B_in is not None:
-        K = B_in.shape[0]
-        B3 = B_in.reshape(K, n_passes, n_pix, 3)
-        stacks += [("bounce_passes", B3[k]) for k in range(K)]
-        originals["bounce_passes"] = B_in
+    stacks = [("global", given.global_.reshape(n_passes, n_pix, 3)),
+              ("direct", given.direct.reshape(n_passes, n_pix, 3))]
+    if given.bounces is not None:
+        stacks += list(zip((bounce_image(k + 1) for k in range(K)), given.bounces.reshape(K, n_passes, n_pix, 3)))
+    fixed = [("local", given.local.reshape(n_pix, 3)), ("local_shadowed", given.local_shadowed.reshape(n_pix, 3))]
+    originals = {"local": given.local, "local_shadowed": given.local_shadowed}
+    if given.rho is not None:
+        originals["ambient_reflectance"] = given.rho
+    originals.update({"global_passes": given.global_, "direct_passes": given.direct})
+    if given.bounces is not None:
+        originals["bounce_passes"] = given.bounces
 
-    # ---- one sweep over blocks of pixels: checks, means, per-pass sums, share matrices
-    red = _reduce(stacks, originals, L2, Lv2, rho2, labels, n_labels, epsilon, rs.method != "jackknife")
-    S_G, S_D = red.luminance[0], red.luminance[1]
-    S_L, S_Lv = red.luminance_local
-    counts = rs.counts(n_passes).astype(np.float64)  # (R, P)
-    weights = counts / counts.sum(axis=1, keepdims=True)
-
-    def both(per_pass: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Full-sample mean and replicate means of per-pass values (P, ...)."""
-        return per_pass.mean(axis=0), np.tensordot(weights, per_pass, axes=1)
-
-    mD, rD = both(S_D)
-    mG, rG = both(S_G)
-
-    label_ids = sorted(names)
-
-    def estimate(num_full, num_reps) -> tuple[Estimate, dict[str, Estimate]]:
-        """Energy-fraction estimates (image, per object) from numerators over the G sums."""
-        full = _ratio(num_full, mG)
-        reps = _ratio(num_reps, rG)
-        est = rs.interval(full, reps)
-        return est[-1], {names[i]: est[i] for i in label_ids}
-
-    # ---- relMSE shares (noise-corrected) and their replicates, see the module notes
-    shares = _Shares(red, weights, counts, n_values=3 * n_pix, passes=n_passes, K=K)
-
-    def component(name, image, num_full, num_reps, key=None, bounce=None) -> GapComponent:
-        frac, per_object = estimate(num_full, num_reps)
-        share_full, share_reps = shares.share(key or name)
-        return GapComponent(name, image.reshape(shape), frac, share_full, per_object, bounce,
-                            shares.interval(rs, share_full, share_reps))
-
-    images = red.images
-    total = component("gap.total", images["gap.total"], mG - S_L, rG - S_L)
-    shadowing = component("gap.shadowing", images["gap.shadowing"], S_Lv - S_L,
-                          np.broadcast_to(S_Lv - S_L, rG.shape))
-    light_shape = component("gap.light_shape", images["gap.light_shape"], mD - S_Lv, rD - S_Lv)
-    indirect = component("gap.indirect", images["gap.indirect"], mG - mD, rG - rD)
-
-    # ---- bounces
-    bounces: list[GapComponent] = []
-    beyond = None
-    if K:
-        S_B = [both(red.luminance[2 + k]) for k in range(K)]
-        for k in range(K - 1):
-            key = f"gap.bounce.{k + 2}"
-            bounces.append(component("gap.bounce", images[key], S_B[k + 1][0] - S_B[k][0],
-                                     S_B[k + 1][1] - S_B[k][1], key=key, bounce=k + 2))
-        beyond = component("gap.bounces_beyond", images["gap.bounces_beyond"], mG - S_B[-1][0], rG - S_B[-1][1])
-
-    # ---- ambient fit: c = Σ ρ (G − L) / Σ ρ², per channel
-    ambient = None
+    # ---- one sweep over blocks of pixels: checks, means, per-pass sums, component images, share sums
+    rows = list(dict.fromkeys(c.terms for c in parts))  # a fitted component shares its base's image
+    red = reduce(stacks, fixed, rho2, rows, total.terms, labels, n_labels, epsilon, rs.method != "jackknife",
+                 originals)
+    est = _Estimates(red, rs, rs.counts(n_passes).astype(np.float64),
+                     {name: s for s, (name, _) in enumerate(stacks)}, total, names, shape, n_pix, n_passes)
+    fit = None
     if rho2 is not None:
-        rho_rho, rho_L = red.rho_rho, red.rho_l
-        safe = np.where(rho_rho > 0, rho_rho, 1.0)
-        c_full = np.where(rho_rho > 0, (red.rho_passes.mean(axis=0) - rho_L) / safe, 0.0)
-        c_reps = np.where(rho_rho > 0, (weights @ red.rho_passes - rho_L) / safe, 0.0)
-        c_low, c_high, _ = rs.bounds(c_full, c_reps)
-        rho_sums = red.rho_labels  # (n_labels + 1, 3)
-        fitted_full = (rho_sums * c_full) @ LUMINANCE_WEIGHTS  # Y of c·ρ summed per label
-        fitted_reps = np.einsum("lc,rc->rl", rho_sums * LUMINANCE_WEIGHTS, c_reps)
-        total_img = images["gap.total"]
-        residual_img = (total_img - c_full * rho2).astype(total_img.dtype, copy=False)
-        shares.add_ambient(c_full, c_reps)
-        residual = component("ambient_fit.residual", residual_img, mG - S_L - fitted_full,
-                             rG - S_L - fitted_reps)
-        before, after = shares.total_error, shares.ambient_after
-        ambient = AmbientFit(c_full, np.asarray(c_low, dtype=np.float64), np.asarray(c_high, dtype=np.float64),
-                             residual, before, after, after / before if before > 0 else float("nan"))
+        fit = _fit_ambient(red, est.weights, rs, rho2)
+        est.shares.add_ambient(fit.c_full, fit.c_reps)
+    done = [est.component(c, fit) for c in parts]
 
+    ambient = None
+    if fit is not None:
+        residual = next(g for g, c in zip(done, parts) if c.fit is not None)
+        before, after = est.shares.total_error, est.shares.ambient_after
+        ambient = AmbientFit(fit.c_full, np.asarray(fit.c_low, dtype=np.float64),
+                             np.asarray(fit.c_high, dtype=np.float64), residual, before, after,
+                             after / before if before > 0 else float("nan"))
     pixel_counts = np.bincount(labels, minlength=n_labels) if labels is not None else np.array([n_pix])
+    mG, label_ids = est.mG, sorted(names)
     objects = {names[i]: ObjectInfo(i, int(pixel_counts[i]), float(_ratio(mG[i], mG[-1]))) for i in label_ids}
     parameters = {
         **rs.to_dict(), "passes": n_passes, "epsilon": epsilon,
@@ -691,104 +622,5 @@ def decompose(*, local, local_shadowed, direct_passes, global_passes, bounce_pas
         "relmse_share": "mean(w c T) / mean(w T^2), w = 1/(G^2 + epsilon), T = G - L, noise-corrected",
         "object_names": {str(i): names[i] for i in label_ids},
     }
-    return GapDecomposition(total, shadowing, light_shape, indirect, tuple(bounces), beyond, ambient,
-                            red.mean_g.reshape(shape), red.standard_error.reshape(shape), float(mG[-1]),
-                            shares.total_error, objects, parameters)
-
-
-class _Shares:
-    """relMSE shares and their replicates from the sums of one :func:`_reduce` sweep.
-
-    A replicate re-weights the passes (weights ω summing to 1, from pass counts
-    n): each stack's mean moves by Δ_s = Σ_p ω_p δ_{s,p}.  With w held at Ḡ, the
-    sums Σ w c T are bilinear in the stack means, so a replicate's sums are
-    exact from per-pass sums:
-
-        Σ w c' T' = Σ w c T + ω·Σ w c δ_G + Σ_s α_cs ω·Σ w T δ_s + Σ_s α_cs ωᵀ (Σ w δ_s δ_Gᵀ) ω,
-
-    c = Σ_s α_cs X̄_s + (deterministic images).  The noise correction of a
-    replicate is Σ w Var' with Var' the variance of its own mean:
-    (Σ_p n_p Σ w δ_{G,p}² − k ωᵀ (Σ w δ_G δ_Gᵀ) ω) / ((k − 1) k), k = Σ n.
-    """
-
-    @staticmethod
-    def _alpha(name: str, K: int) -> dict[int, float]:
-        """α_cs of component ``name``: stack index → coefficient (0: G, 1: D, 2 + k: G_{k+1})."""
-        if name == "gap.total":
-            return {0: 1.0}
-        if name == "gap.shadowing":
-            return {}
-        if name == "gap.light_shape":
-            return {1: 1.0}
-        if name == "gap.indirect":
-            return {0: 1.0, 1: -1.0}
-        if name == "gap.bounces_beyond":
-            return {0: 1.0, 1 + K: -1.0}
-        k = int(name.rsplit(".", 1)[1])  # gap.bounce.k: G_k − G_{k−1}
-        return {1 + k: 1.0, k: -1.0}
-
-    def __init__(self, red: _Reduction, weights: np.ndarray, counts: np.ndarray, *, n_values: int,
-                 passes: int, K: int):
-        self.red, self.weights, self.n, self.K = red, weights, n_values, K
-        k = counts.sum(axis=1)
-        self.jackknife = red.cross.ndim == 2  # only the diagonals Σ w δ_{s,p} δ_{G,p}
-        if self.jackknife and not np.array_equal(counts, 1 - np.eye(passes)):
-            raise ValueError("diagonal cross sums need the delete-one jackknife's replicates")
-        diagonal = red.cross[0] if self.jackknife else np.diag(red.cross[0])
-        quad_g = self._quad(0)
-        self.bias = float(diagonal.sum()) / (passes * (passes - 1))  # Σ w Var(Ḡ)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            self.bias_reps = np.where(k > 1, (counts @ diagonal - k * quad_g) / ((k - 1) * k), np.nan)
-        self._quad_t = self._quadratic("gap.total")
-        self.total_error = (self._quad_t[0] - self.bias) / self.n
-        self._total_reps = (self._quad_t[1] - self.bias_reps) / self.n
-        self.ambient_after = float("nan")
-
-    def _quadratic(self, name: str) -> tuple[float, np.ndarray]:
-        """(Σ w c T, its replicates (R,)) for component ``name``."""
-        red, om = self.red, self.weights
-        reps = red.point[name] + om @ red.linear_g[name]
-        for s, a in self._alpha(name, self.K).items():
-            reps = reps + a * (om @ red.linear_t[s] + self._quad(s))
-        return float(red.point[name]), reps
-
-    def _quad(self, s: int) -> np.ndarray:
-        """ωᵀ (Σ w δ_s δ_Gᵀ) ω for every replicate (R,).
-
-        Leaving pass q out, ω = (1 − e_q)/(P − 1); the rows and columns of the
-        matrix sum to 0 (Σ_p δ_p = 0), so the form is its diagonal term
-        M_qq / (P − 1)²: the jackknife needs only the diagonal.
-        """
-        cross = self.red.cross[s]
-        if self.jackknife:
-            return cross / (cross.shape[0] - 1) ** 2
-        return np.einsum("rp,pq,rq->r", self.weights, cross, self.weights)
-
-    def share(self, name: str) -> tuple[float, np.ndarray]:
-        """(share, replicate shares) of a component: its noise-corrected Σ w c T over the total's."""
-        if name == "ambient_fit.residual":
-            num, reps = self._residual
-        else:
-            num, reps = self._quadratic(name)
-            a_g = self._alpha(name, self.K).get(0, 0.0)
-            num, reps = num - a_g * self.bias, reps - a_g * self.bias_reps
-        if not self.total_error > 0.0:
-            return float("nan"), np.full(reps.shape, np.nan)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return num / self.n / self.total_error, reps / self.n / self._total_reps
-
-    def add_ambient(self, c_full: np.ndarray, c_reps: np.ndarray) -> None:
-        """The residual T − c·ρ: its Σ w R T, and the relMSE left after the fit (point only)."""
-        red, om = self.red, self.weights
-        q_full, q_reps = self._quad_t
-        w_rho_t_reps = red.rho_w_t + om @ red.rho_w_dg  # (R, 3): Σ w ρ T' per channel
-        self._residual = (q_full - float(c_full @ red.rho_w_t) - self.bias,
-                          q_reps - np.einsum("rc,rc->r", c_reps, w_rho_t_reps) - self.bias_reps)
-        after = q_full - 2.0 * float(c_full @ red.rho_w_t) + float((c_full * c_full) @ red.rho_w_rho)
-        self.ambient_after = after / self.n - self.bias / self.n
-
-    @staticmethod
-    def interval(rs: Resampling, value: float, reps: np.ndarray) -> Estimate:
-        if not np.all(np.isfinite(reps)) or not np.isfinite(value):
-            return Estimate(value, float("nan"), float("nan"), float("nan"), rs.confidence, rs.method)
-        return rs.interval(value, reps)
+    return GapDecomposition(tuple(done), ambient, red.mean_g.reshape(shape), red.standard_error.reshape(shape),
+                            float(mG[-1]), est.shares.total_error, objects, parameters, specs)

@@ -204,9 +204,9 @@ def test_decompose_refuses_inconsistent_inputs(sims):
 def test_bad_values_are_reported_for_the_first_bad_input_in_argument_order(sims, monkeypatch, threads):
     """Values are checked inside the blockwise sweep; whichever block fails first, the error names the
     first bad input in argument order, with its count and index, as a check before the sweep would."""
-    from compare.metrics import gap
+    from compare.metrics import _gap_sweep
 
-    monkeypatch.setattr(gap, "_BLOCK_PIXELS", 16)  # 8×8 pixels: 4 blocks
+    monkeypatch.setattr(_gap_sweep, "_BLOCK_PIXELS", 16)  # 8×8 pixels: 4 blocks
     monkeypatch.setenv("LIGHTGAP_THREADS", str(threads))
     scene = sims.integrating_sphere(size=8)
     rho = np.full_like(scene["local"], 0.5)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from compare import metrics
-from compare.metrics import _noise_sweep, _parallel, gap
+from compare.metrics import _gap_sweep, _noise_sweep, _parallel
 
 
 def test_blocks_cover_the_range_once_in_order():
@@ -195,7 +195,7 @@ def test_metrics_do_not_depend_on_the_number_of_threads(monkeypatch, sims):
     for threads in ("1", "3"):
         monkeypatch.setenv(_parallel.THREADS_VARIABLE, threads)
         monkeypatch.setattr(_parallel, "BLOCK_PIXELS", 512)
-        monkeypatch.setattr(gap, "_BLOCK_PIXELS", 700)
+        monkeypatch.setattr(_gap_sweep, "_BLOCK_PIXELS", 700)
         monkeypatch.setattr(_noise_sweep, "_BLOCK_PIXELS", 600)
         values = {k: r.value for k, r in metrics.compute_all(ref, test, peak=2.0).items()}
         values.update({f"noise.{k}": r.ci_high for k, r in
@@ -221,7 +221,7 @@ def test_blockwise_sums_do_not_depend_on_the_block_size(monkeypatch, sims):
     rho = np.where((scene["object_id"] > 0)[..., None], 0.4, 0.0) * np.ones(3)
     out = []
     for size in (1 << 20, 97):
-        monkeypatch.setattr(gap, "_BLOCK_PIXELS", size)
+        monkeypatch.setattr(_gap_sweep, "_BLOCK_PIXELS", size)
         monkeypatch.setattr(_noise_sweep, "_BLOCK_PIXELS", size)
         d = metrics.decompose(**scene, ambient_reflectance=rho)
         n = metrics.compute_all_with_noise(scene["global_passes"], scene["local"])

@@ -27,10 +27,20 @@ float32 precision, not bit for bit.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+from types import ModuleType
+from typing import Any
+
 import numpy as np
+import numpy.typing as npt
+
+#: An array of a namespace: the variant's Dr.Jit arrays (:class:`Jit`), NumPy arrays (:class:`NumPy`).
+Array = Any
+#: A namespace, :class:`Jit` or :class:`NumPy` (they share their methods' names, not a base class).
+Namespace = Any
 
 
-def _f32(a) -> np.ndarray:
+def _f32(a: npt.ArrayLike) -> np.ndarray:
     return np.ascontiguousarray(np.asarray(a, dtype=np.float32))
 
 
@@ -45,7 +55,7 @@ class Jit:
 
     jit = True
 
-    def __init__(self, mi):
+    def __init__(self, mi: ModuleType) -> None:
         import drjit as dr
 
         self.dr = dr
@@ -57,73 +67,73 @@ class Jit:
 
     # ---- constants (width-1 arrays: they broadcast against any width)
 
-    def vector(self, v):
+    def vector(self, v: Iterable[float]) -> Array:
         """A constant 3-vector."""
         return self.Vector3f(*(float(x) for x in v))
 
-    def point(self, v):
+    def point(self, v: Iterable[float]) -> Array:
         """A constant point (the same as :meth:`vector` but for its Dr.Jit type)."""
         return self.Point3f(*(float(x) for x in v))
 
-    def colour(self, c):
+    def colour(self, c: Iterable[float]) -> Array:
         """A constant RGB colour."""
         return self.Color3f(*(float(x) for x in c))
 
-    def zero_colour(self):
+    def zero_colour(self) -> Array:
         """The colour 0."""
         return self.Color3f(0.0)
 
     # ---- arrays from NumPy
 
-    def floats(self, a):
+    def floats(self, a: npt.ArrayLike) -> Array:
         return self.Float(_f32(a).reshape(-1))
 
-    def uints(self, a):
+    def uints(self, a: npt.ArrayLike) -> Array:
         return self.UInt32(np.ascontiguousarray(np.asarray(a, dtype=np.uint32).reshape(-1)))
 
-    def bools(self, a):
+    def bools(self, a: npt.ArrayLike) -> Array:
         return self.Bool(np.ascontiguousarray(np.asarray(a, dtype=bool).reshape(-1)))
 
-    def vectors(self, a):
+    def vectors(self, a: npt.ArrayLike) -> Array:
         """(N, 3) → a 3-vector per point."""
         return self.Vector3f(_f32(np.asarray(a).T))
 
-    def uvectors(self, a):
+    def uvectors(self, a: npt.ArrayLike) -> Array:
         """(N, 3) unsigned integers → a triple per point."""
         return self.Vector3u(np.ascontiguousarray(np.asarray(a, dtype=np.uint32).T))
 
-    def colours(self, a):
+    def colours(self, a: npt.ArrayLike) -> Array:
         """(N, 3) → a colour per point."""
         return self.Color3f(_f32(np.asarray(a).T))
 
-    def trues(self, n: int):
+    def trues(self, n: int) -> Array:
         return self.dr.full(self.Bool, True, n)
 
-    def arange(self, n: int):
+    def arange(self, n: int) -> Array:
         """0, 1, ..., n − 1 as unsigned integers."""
         return self.dr.arange(self.UInt32, n)
 
-    def to_float(self, x):
+    def to_float(self, x: Array) -> Array:
         """Integers (or floats) as float32 scalars."""
         return self.Float(x)
 
-    def vector3(self, x, y, z):
+    def vector3(self, x: Array, y: Array, z: Array) -> Array:
         """A vector per point from its three components."""
         return self.Vector3f(x, y, z)
 
-    def width(self, x) -> int:
+    def width(self, x: Array) -> int:
         return self.dr.width(x)
 
     # ---- memory
 
-    def gather(self, table, index, active=True):
+    def gather(self, table: Array, index: Array, active: Array = True) -> Array:
         """``table[index]`` per lane, 0 (False) where ``active`` is False."""
         return self.dr.gather(type(table), table, index, active)
 
-    def eval(self, *xs) -> None:
+    def eval(self, *xs: Any) -> None:
         self.dr.eval(*xs)
 
-    def to_numpy(self, x, n: int | None = None) -> np.ndarray:
+    def to_numpy(self, x: Array, n: int | None = None) -> np.ndarray:
         """A scalar per point as (N,), a vector or colour as (N, 3) float32, broadcast to ``n`` points."""
         dr = self.dr
         if n is not None and dr.width(x) != n:
@@ -145,7 +155,7 @@ class NumPy:
     # ---- constants
 
     @staticmethod
-    def vector(v) -> np.ndarray:
+    def vector(v: npt.ArrayLike) -> np.ndarray:
         return _f32(v).reshape(3, 1)
 
     point = vector
@@ -158,23 +168,23 @@ class NumPy:
     # ---- arrays from NumPy
 
     @staticmethod
-    def floats(a) -> np.ndarray:
+    def floats(a: npt.ArrayLike) -> np.ndarray:
         return _f32(a).reshape(-1)
 
     @staticmethod
-    def uints(a) -> np.ndarray:
+    def uints(a: npt.ArrayLike) -> np.ndarray:
         return np.ascontiguousarray(np.asarray(a, dtype=np.uint32).reshape(-1))
 
     @staticmethod
-    def bools(a) -> np.ndarray:
+    def bools(a: npt.ArrayLike) -> np.ndarray:
         return np.ascontiguousarray(np.asarray(a, dtype=bool).reshape(-1))
 
     @staticmethod
-    def vectors(a) -> np.ndarray:
+    def vectors(a: npt.ArrayLike) -> np.ndarray:
         return _f32(np.asarray(a).T)
 
     @staticmethod
-    def uvectors(a) -> np.ndarray:
+    def uvectors(a: npt.ArrayLike) -> np.ndarray:
         return np.ascontiguousarray(np.asarray(a, dtype=np.uint32).T)
 
     colours = vectors
@@ -188,38 +198,38 @@ class NumPy:
         return np.arange(n, dtype=np.uint32)
 
     @staticmethod
-    def to_float(x) -> np.ndarray:
+    def to_float(x: npt.ArrayLike) -> np.ndarray:
         return np.asarray(x).astype(np.float32)
 
     @staticmethod
-    def vector3(x, y, z) -> np.ndarray:
+    def vector3(x: npt.ArrayLike, y: npt.ArrayLike, z: npt.ArrayLike) -> np.ndarray:
         return np.stack(np.broadcast_arrays(x, y, z)).astype(np.float32, copy=False)
 
     @staticmethod
-    def width(x) -> int:
+    def width(x: npt.ArrayLike) -> int:
         return int(np.shape(x)[-1]) if np.ndim(x) else 1
 
     # ---- arithmetic (Dr.Jit's names and semantics)
 
     @staticmethod
-    def dot(a, b):
+    def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
     @staticmethod
-    def cross(a, b):
+    def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         return np.stack(np.broadcast_arrays(a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
                                             a[0] * b[1] - a[1] * b[0]))
 
     @classmethod
-    def squared_norm(cls, a):
+    def squared_norm(cls, a: np.ndarray) -> np.ndarray:
         return cls.dot(a, a)
 
     @classmethod
-    def norm(cls, a):
+    def norm(cls, a: np.ndarray) -> np.ndarray:
         return np.sqrt(cls.dot(a, a))
 
     @classmethod
-    def normalize(cls, a):
+    def normalize(cls, a: np.ndarray) -> np.ndarray:
         return a * (np.float32(1.0) / np.sqrt(cls.dot(a, a)))
 
     sqrt = staticmethod(np.sqrt)
@@ -231,23 +241,23 @@ class NumPy:
     isfinite = staticmethod(np.isfinite)
 
     @staticmethod
-    def rcp(a):
+    def rcp(a: np.ndarray) -> np.ndarray:
         return np.float32(1.0) / a
 
     @staticmethod
-    def mulsign(a, b):
+    def mulsign(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """a where b's sign bit is clear, −a where it is set (−0 counts as negative)."""
         return np.where(np.signbit(b), -a, a)
 
     @staticmethod
-    def select(mask, a, b):
+    def select(mask: npt.ArrayLike, a: npt.ArrayLike, b: npt.ArrayLike) -> np.ndarray:
         out = np.where(mask, a, b)
         return out.astype(np.float32) if out.dtype == np.float64 else out
 
     # ---- memory
 
     @staticmethod
-    def gather(table, index, active=True):
+    def gather(table: np.ndarray, index: npt.ArrayLike, active: npt.ArrayLike = True) -> np.ndarray:
         """``table[..., index]``, 0 (False) where ``active`` is False; a one-column table broadcasts."""
         index = np.asarray(index)
         if table.shape[-1] == 1:
@@ -259,18 +269,18 @@ class NumPy:
         return np.where(active, out, np.zeros((), dtype=out.dtype))
 
     @staticmethod
-    def eval(*xs) -> None:
+    def eval(*xs: Any) -> None:
         pass
 
     @staticmethod
-    def to_numpy(x, n: int | None = None) -> np.ndarray:
+    def to_numpy(x: npt.ArrayLike, n: int | None = None) -> np.ndarray:
         x = np.asarray(x)
         if x.ndim == 2:
             return np.ascontiguousarray(np.broadcast_to(x, (3, n if n is not None else x.shape[1])).T)
         return np.ascontiguousarray(np.broadcast_to(x, (n if n is not None else x.shape[0],)))
 
 
-def for_variant(mi):
+def for_variant(mi: ModuleType) -> Namespace:
     """The namespace for Mitsuba's current variant: :class:`NumPy` for scalar variants, else :class:`Jit`."""
     variant = mi.variant()
     return NumPy() if variant.startswith("scalar_") else Jit(mi)

@@ -32,10 +32,13 @@ formula in float64, for tests.
 from __future__ import annotations
 
 import math
+from types import ModuleType
+from typing import Any
 
 import numpy as np
 
 from ..scene import Camera
+from .arrays import Array, Namespace
 from .options import check_spp
 
 
@@ -89,7 +92,7 @@ def matching_sampler(spp: int, seed: int = 0) -> dict:
     return {"type": "stratified", "sample_count": int(check_spp(spp)), "jitter": False, "seed": int(seed)}
 
 
-def film_samples(xp, camera: Camera, spp: int, index=None):
+def film_samples(xp: Namespace, camera: Camera, spp: int, index: Array | None = None) -> tuple[Array, Array]:
     """Normalised film position (x, y) of samples, as Mitsuba's sampling integrator computes it.
 
     Samples are numbered pixel by pixel (row-major, top row first), the
@@ -117,21 +120,22 @@ def film_samples(xp, camera: Camera, spp: int, index=None):
     return x * float(np.float32(1.0 / w)), y * float(np.float32(1.0 / h))
 
 
-def sample_positions(mi, camera: Camera, spp: int, index=None):
+def sample_positions(mi: ModuleType, camera: Camera, spp: int, index: Array | None = None) -> Any:
     """:func:`film_samples` as a Dr.Jit ``Point2f`` of a JIT variant (``index`` a ``UInt32`` array)."""
     from .arrays import Jit
 
     return mi.Point2f(*film_samples(Jit(mi), camera, spp, index))
 
 
-def camera_directions(xp, camera: Camera, d):
+def camera_directions(xp: Namespace, camera: Camera, d: Array) -> Array:
     """World-space directions ``d`` (vectors of ``xp``) in camera space: (d·left, d·up, d·forward)."""
     m = camera.world_from_camera
     left, up, fwd = (xp.vector(m[:3, c]) for c in range(3))
     return xp.vector3(xp.dot(d, left), xp.dot(d, up), xp.dot(d, fwd))
 
 
-def sensor_rays(mi, sensor, camera: Camera, spp: int, index=None):
+def sensor_rays(mi: ModuleType, sensor: Any, camera: Camera, spp: int,
+                index: Array | None = None) -> tuple[Any, Any]:
     """The world-space rays of Mitsuba's ``sensor`` through samples, and their camera-space directions (JIT variants).
 
     ``index`` selects the samples as in :func:`film_samples` (all by default).

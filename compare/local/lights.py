@@ -42,6 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..scene import AmbientLight, AreaLight, DirectionalLight, PointLight, Scene, SpotLight
+from .arrays import Array, Namespace
 from .cameras import camera_from_world
 
 
@@ -140,7 +141,7 @@ def local_lights(scene: Scene) -> tuple[LocalLight, ...]:
     return tuple(out)
 
 
-def incident(xp, light: LocalLight, p, units: str):
+def incident(xp: Namespace, light: LocalLight, p: Array, units: str) -> tuple[Array, Array, Array]:
     """Direction toward ``light`` and its value at camera-space points ``p``.
 
     Parameters

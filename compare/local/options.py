@@ -51,7 +51,7 @@ def check_units(units: str) -> str:
     return units
 
 
-def check_spp(spp) -> int:
+def check_spp(spp: object) -> int:
     """Return ``spp`` as an int if it is a perfect square >= 1 (a k × k stratified grid)."""
     if isinstance(spp, bool) or not isinstance(spp, int) or spp < 1:
         raise LocalRenderError(f"spp must be a positive integer (a perfect square), got {spp!r}")

@@ -28,10 +28,12 @@ Two ray casters share that scene and one interface for shadow rays
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from types import ModuleType
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from ..mitsuba import bridge
 from ..mitsuba.meshes import upload_mesh
@@ -78,12 +80,12 @@ class Raycaster:
         Faces of object i are ``face_offsets[i]:face_offsets[i + 1]``.
     """
 
-    def __init__(self, scene: Scene, mi):
+    def __init__(self, scene: Scene, mi: ModuleType) -> None:
         self.mi = mi
         self.mi_scene, self.sensor, self.face_offsets = _visibility_scene(scene, mi)
         self.camera = scene.camera
 
-    def rays(self, spp: int, index=None):
+    def rays(self, spp: int, index: Any = None) -> tuple[Any, Any]:
         """World-space sensor rays of samples and their camera-space directions (unevaluated).
 
         See :func:`~compare.local.cameras.sensor_rays`; ``index`` selects the
@@ -91,22 +93,22 @@ class Raycaster:
         """
         return sensor_rays(self.mi, self.sensor, self.camera, spp, index)
 
-    def first_face_of(self, ray, active=True):
+    def first_face_of(self, ray: Any, active: Any = True) -> Any:
         """Global face index of the first hit of world-space rays, :data:`NO_FACE` if none."""
         import drjit as dr
 
         pi = self.mi_scene.ray_intersect_preliminary(ray, coherent=True, active=active)
         return dr.select(pi.is_valid() & active, pi.prim_index, NO_FACE)
 
-    def _segment(self, origin, direction, maxt):
+    def _segment(self, origin: Any, direction: Any, maxt: Any) -> Any:
         mi = self.mi
         return mi.Ray3f(mi.Ray3f(origin, mi.Vector3f(direction)), mi.Float(maxt))  # any variant's wavelengths
 
-    def first_face(self, origin, direction, maxt, active):
+    def first_face(self, origin: Any, direction: Any, maxt: Any, active: Any) -> Any:
         """Global face index of the first hit on a world-space segment ``origin + t·direction``, 0 < t < maxt."""
         return self.first_face_of(self._segment(origin, direction, maxt), active)
 
-    def occluded(self, origin, direction, maxt, active):
+    def occluded(self, origin: Any, direction: Any, maxt: Any, active: Any) -> Any:
         """Whether anything lies on the world-space segment ``origin + t·direction``, 0 < t < maxt."""
         return self.mi_scene.ray_test(self._segment(origin, direction, maxt), active)
 
@@ -125,14 +127,14 @@ class ScalarRaycaster:
         ``mitsuba`` with a scalar variant set (its types are looked up once, here).
     """
 
-    def __init__(self, scene: Scene, mi):
+    def __init__(self, scene: Scene, mi: ModuleType) -> None:
         self.mi_scene, self.sensor, self.face_offsets = _visibility_scene(scene, mi)
         self.camera = scene.camera
         self._Ray3f, self._Point3f, self._Vector3f, self._Point2f = mi.Ray3f, mi.Point3f, mi.Vector3f, mi.Point2f
         # the variant's default wavelengths (none in RGB variants), for the rays built here
         self._wavelengths = mi.Ray3f(mi.Point3f(0.0, 0.0, 0.0), mi.Vector3f(0.0, 0.0, 1.0)).wavelengths
 
-    def primary(self, spp: int):
+    def primary(self, spp: int) -> tuple[np.ndarray, np.ndarray]:
         """Cast the sensor ray of every sample: the face each sees and the rays' camera-space directions.
 
         The rays are Mitsuba's own (its sensor's ``sample_ray`` at
@@ -160,7 +162,8 @@ class ScalarRaycaster:
         d = np.asarray(d, dtype=np.float32).reshape(-1, 3)  # world space
         return np.asarray(face, dtype=np.uint32), camera_directions(xp, self.camera, np.ascontiguousarray(d.T))
 
-    def _segments(self, origin, direction, maxt, active):
+    def _segments(self, origin: np.ndarray, direction: np.ndarray, maxt: npt.ArrayLike,
+                  active: np.ndarray) -> tuple[np.ndarray, int, Iterator[Any]]:
         idx = np.flatnonzero(active)
         n = idx.shape[0]
         o = np.broadcast_to(origin, (3, np.shape(active)[0]))[:, idx]
@@ -171,7 +174,8 @@ class ScalarRaycaster:
                 for ox, oy, oz, dx, dy, dz, ti in zip(*o.tolist(), *d.tolist(), t.tolist()))
         return idx, n, rays
 
-    def first_face(self, origin, direction, maxt, active):
+    def first_face(self, origin: np.ndarray, direction: np.ndarray, maxt: npt.ArrayLike,
+                   active: np.ndarray) -> np.ndarray:
         """Global face index of the first hit on each segment ``origin + t·direction``, 0 < t < maxt (uint32)."""
         idx, n, rays = self._segments(origin, direction, maxt, active)
         intersect = self.mi_scene.ray_intersect_preliminary
@@ -181,7 +185,8 @@ class ScalarRaycaster:
         out[idx] = hits
         return out
 
-    def occluded(self, origin, direction, maxt, active):
+    def occluded(self, origin: np.ndarray, direction: np.ndarray, maxt: npt.ArrayLike,
+                 active: np.ndarray) -> np.ndarray:
         """Whether anything lies on each segment ``origin + t·direction``, 0 < t < maxt (bool, False where inactive)."""
         idx, n, rays = self._segments(origin, direction, maxt, active)
         out = np.zeros(np.shape(active)[0], dtype=bool)

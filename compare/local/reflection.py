@@ -25,32 +25,35 @@ from __future__ import annotations
 
 import math
 
+from .arrays import Array, Namespace
+
 INV_PI = 1.0 / math.pi
 
 
-def phong_factor(xp, n, l, v, exponent):
+def phong_factor(xp: Namespace, n: Array, l: Array, v: Array, exponent: Array) -> Array:
     """max(0, r·v)ⁿ with r = 2(l·n)n − l, the mirror direction of l about n (arrays of ``xp``)."""
     r = 2.0 * xp.dot(l, n) * n - l
     return xp.power(xp.maximum(xp.dot(r, v), 0.0), exponent)
 
 
-def blinn_phong_factor(xp, n, l, v, exponent):
+def blinn_phong_factor(xp: Namespace, n: Array, l: Array, v: Array, exponent: Array) -> Array:
     """max(0, n·h)ⁿ with h = (l + v)/‖l + v‖, the half vector (arrays of ``xp``)."""
     h = xp.normalize(l + v)
     return xp.power(xp.maximum(xp.dot(n, h), 0.0), exponent)
 
 
-def phong_normalisation(exponent):
+def phong_normalisation(exponent: Array) -> Array:
     """(n + 2)/(2π): Phong's lobe reflects exactly ρ_s at normal incidence."""
     return (exponent + 2.0) * (0.5 * INV_PI)
 
 
-def blinn_phong_normalisation(exponent):
+def blinn_phong_normalisation(exponent: Array) -> Array:
     """(n + 8)/(8π), the usual approximate normalisation of Blinn-Phong's lobe."""
     return (exponent + 8.0) * (0.125 * INV_PI)
 
 
-def specular_lobe(xp, n, l, v, exponent, blinn, units: str, models: frozenset):
+def specular_lobe(xp: Namespace, n: Array, l: Array, v: Array, exponent: Array, blinn: Array, units: str,
+                  models: frozenset) -> Array:
     """The specular lobe without ρ_s, per sample.
 
     Parameters

@@ -27,12 +27,15 @@ normal, for the specular term too.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from types import ModuleType
 
 import numpy as np
 
 from ..scene import Scene
 from . import arrays
+from .arrays import Array, Namespace
 from .lights import LocalLight, incident
 from .reflection import diffuse_lobe, specular_lobe
 
@@ -125,7 +128,8 @@ class Shader:
         ``"physical"`` or ``"classic"``.
     """
 
-    def __init__(self, xp, materials: MaterialTable, lights: tuple[LocalLight, ...], ambient: np.ndarray, units: str):
+    def __init__(self, xp: Namespace | ModuleType, materials: MaterialTable, lights: tuple[LocalLight, ...],
+                 ambient: np.ndarray, units: str) -> None:
         if not hasattr(xp, "gather"):  # the mitsuba module
             xp = arrays.for_variant(xp)
         self.xp = xp
@@ -145,7 +149,7 @@ class Shader:
         self._any_two_sided = bool(m.two_sided.any())
         self._any_emission = bool((m.emission > 0).any())
 
-    def shade(self, p, n, material, active, *, per_light: bool) -> Shaded:
+    def shade(self, p: Array, n: Array, material: Array, active: Array, *, per_light: bool) -> Shaded:
         """Evaluate the reflection model at camera-space points.
 
         Parameters
@@ -210,6 +214,6 @@ class Shader:
         return out
 
 
-def interpolate(values, lam):
+def interpolate(values: Sequence[Array], lam: Sequence[Array]) -> Array:
     """Σ_i λ_i·values_i for three corner values and perspective-correct barycentrics λ."""
     return values[0] * lam[0] + values[1] * lam[1] + values[2] * lam[2]

@@ -53,9 +53,9 @@ def upload_mesh(mi: ModuleType, name: str, positions: npt.ArrayLike, faces: npt.
                    has_vertex_normals=normals is not None)
     params = mi.traverse(mesh)
 
-    def buffer(key: str, values: np.ndarray, dtype: type) -> Any:
+    def buffer(key: str, values: npt.ArrayLike, dtype: npt.DTypeLike) -> Any:
         # the buffer type differs between variants (a JIT array in LLVM/CUDA, a dynamic array in scalar)
-        flat = np.ascontiguousarray(np.asarray(values).reshape(-1), dtype=dtype)
+        flat: np.ndarray = np.ascontiguousarray(np.asarray(values).reshape(-1), dtype=dtype)
         return type(params[key])(flat)
 
     params["vertex_positions"] = buffer("vertex_positions", positions, np.float32)

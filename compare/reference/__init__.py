@@ -17,18 +17,10 @@ module              what it is for
 ==================  ==========================================================
 """
 
-from .render import (
-    AOVs,
-    ConvergenceStep,
-    ERROR_MEASURES,
-    ReferenceRenderer,
-    ReferenceResult,
-    image_mean_rse,
-    mean_and_stderr,
-    pass_seed,
-    pixel_rms_rse,
-    render_reference,
-)
+from .aovs import AOVs
+from .render import ReferenceRenderer, render_reference
+from .results import ConvergenceStep, ReferenceResult
+from .statistics import ERROR_MEASURES, image_mean_rse, mean_and_stderr, pass_seed, pixel_rms_rse
 
 __all__ = [
     "AOVs",

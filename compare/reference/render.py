@@ -65,7 +65,7 @@ from .options import RunSettings, check_max_depth, run_settings
 from .results import ConvergenceStep, ReferenceResult
 from .statistics import ERROR_MEASURES, RunningError, image_mean_rse, mean_and_stderr, pass_seed, pixel_rms_rse
 
-# the names users import from here (the statistics and results live in modules of their own)
+# the names imported from here before the statistics, results and AOVs got modules of their own
 __all__ = ["AOVs", "ConvergenceStep", "ERROR_MEASURES", "ReferenceRenderer", "ReferenceResult", "image_mean_rse",
            "mean_and_stderr", "pass_seed", "pixel_rms_rse", "render_reference"]
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 import re
-from typing import Any
+from typing import Any, Mapping
 
 from .bounds import MAX_SWEEP_POINTS
 from .messages import describe, quote
@@ -30,7 +30,7 @@ def set_key_path(data: dict, path: str, value: Any) -> dict:
     Raises ``KeyError`` naming the first missing part (arrays must hold the
     index; a table may get a new key, which validation then judges).
     """
-    out = json.loads(json.dumps(data))
+    out = _copied(data)
     tokens = parse_key_path(path)
     target: Any = out
     for i, tok in enumerate(tokens[:-1]):
@@ -51,8 +51,21 @@ def set_key_path(data: dict, path: str, value: Any) -> dict:
             raise KeyError(f"{path}: no such array element")
     elif not isinstance(target, dict):
         raise KeyError(f"{path}: the parent is not a table")
-    target[last] = json.loads(json.dumps(value))
+    target[last] = _copied(value)
     return out
+
+
+def _copied(value: Any) -> Any:
+    """A deep copy of a TOML value: tables and arrays copied (a tuple becomes an array), the rest as is.
+
+    A TOML date or time stays one, and validation judges it as in a file (no
+    scene key takes one); a copy through JSON, which has none, raised TypeError.
+    """
+    if isinstance(value, Mapping):
+        return {k: _copied(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_copied(v) for v in value]
+    return value
 
 
 def read_sweep(c: Checker, data: Any) -> Sweep | None:
@@ -96,8 +109,9 @@ def sweep_label(key: str, value: Any) -> str:
     The one rule for default labels: a scene file's ``[sweep]`` without
     ``labels`` and the command line's ``--sweep`` (:mod:`compare.batch`) both
     use it. The label is the last part of the key path, ``=``, and the value as
-    compact JSON (a string as it is); a text longer than 24 characters is
-    written as ``#`` and the first 6 hex digits of its SHA-256 instead.
+    compact JSON (a string as it is, a TOML date or time as a JSON string); a
+    text longer than 24 characters is written as ``#`` and the first 6 hex
+    digits of its SHA-256 instead.
 
     Parameters
     ----------
@@ -125,7 +139,7 @@ def sweep_label(key: str, value: Any) -> str:
     'shiny=#1d600f'
     """
     last = parse_key_path(key)[-1]
-    text = json.dumps(value, separators=(",", ":")) if not isinstance(value, str) else value
+    text = json.dumps(value, separators=(",", ":"), default=str) if not isinstance(value, str) else value
     if len(text) > 24:
         text = "#" + hashlib.sha256(text.encode()).hexdigest()[:6]
     return f"{last}={text}"

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import datetime
+
 import pytest
 
 from compare.errors import SceneError
@@ -95,3 +97,26 @@ def test_with_value_names_a_key_path_it_cannot_set():
     assert info.value.issues[0].path == "sweep.key"
     assert info.value.issues[0].message == "objects[7]: no such array element"
     assert with_value(scene, "camera.fov", 30.0).camera.fov == 30.0
+
+
+@pytest.mark.parametrize("labels", [None, ["a", "b"]])
+def test_a_toml_date_in_a_sweep_is_a_scene_error(tmp_path, labels):
+    """A date is no scene key's value: the sweep point is invalid, named as in a file (it used to raise TypeError)."""
+    d = base_scene()
+    d["sweep"] = {"key": "camera.fov", "values": [datetime.date(1979, 5, 27), 30.0]}
+    if labels:
+        d["sweep"]["labels"] = labels
+    with pytest.raises(SceneError) as info:
+        scene_from_dict(d, source="s.toml")
+    [issue] = info.value.issues
+    assert issue.path == "sweep.values[0]"
+    assert issue.message == ("makes the scene invalid: camera.fov: expected a number, "
+                             "found datetime.date(1979, 5, 27) (date)")
+    assert sweep_label("camera.fov", datetime.time(7, 30)) == 'fov="07:30:00"'
+
+
+def test_set_key_path_copies_tables_and_arrays():
+    data = {"a": [{"b": (1, 2)}], "when": datetime.date(2000, 1, 1)}
+    out = set_key_path(data, "a[0].c", {"d": [3]})
+    assert out == {"a": [{"b": [1, 2], "c": {"d": [3]}}], "when": datetime.date(2000, 1, 1)}
+    assert out["a"] is not data["a"] and out["a"][0] is not data["a"][0]

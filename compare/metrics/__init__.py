@@ -26,7 +26,7 @@ the registries: :func:`titles`, :func:`help_texts`, :func:`key_names`,
 from ._checks import ImageValueError
 from ._resampling import RESAMPLING_METHODS
 from .colourmaps import COLOURMAPS, ColourMappedImage, diverging, false_colour
-from .components import (COMPONENTS, IMAGES, SUMMARIES, Component, ComponentSpec, SummarySpec, components,
+from .components import (COMPONENTS, IMAGES, SUMMARIES, Component, ComponentSpec, SummarySpec, components_for,
                          help_texts, key_names, register_component, titles, unregister_component)
 from .display import ENCODINGS, LUMINANCE_WEIGHTS, TONE_MAPPERS, DisplayModel, luminance
 from .gap import AmbientFit, GapComponent, GapDecomposition, ObjectInfo, decompose
@@ -45,7 +45,7 @@ __all__ = [
     "DEFAULT_EPSILON", "DisplayModel", "ENCODINGS", "Estimate", "GapComponent", "GapDecomposition", "IMAGES",
     "ImageValueError", "LUMINANCE_WEIGHTS", "METRICS", "MetricResult", "MetricSpec", "NOISE_CORRECTABLE",
     "NULL_DISTRIBUTIONS", "ObjectInfo", "RESAMPLING_METHODS", "SUMMARIES", "SignificanceMap", "SummarySpec",
-    "TONE_MAPPERS", "components", "compute", "compute_all", "compute_all_with_noise", "compute_with_noise",
+    "TONE_MAPPERS", "components_for", "compute", "compute_all", "compute_all_with_noise", "compute_with_noise",
     "decompose", "delta_e_2000", "delta_e_itp", "diverging", "energy_ratio", "false_colour", "flip_hdr", "flip_ldr",
     "help_texts", "key_names", "luminance", "mae", "map_ranges", "mean_and_standard_error", "metric_spec", "mrse",
     "mse", "noise_corrected_mse", "pipeline_metrics", "psnr", "register_component", "register_metric", "relmse",

@@ -28,7 +28,7 @@ The bounce images are named by symbols that each component resolves:
 ``global_k`` and ``global_k-1`` (G_k and G_{k−1} for the bounce k the
 component adds: one component per k whose images exist, k = 2 … K) and
 ``global_K`` (the largest bounce count given).  A component exists in a
-decomposition when every image it needs was given (:func:`components`).
+decomposition when every image it needs was given (:func:`components_for`).
 
 :data:`SUMMARIES` names the decomposition's numbers that are not component
 images (the ambient fit's constant, the total relMSE); :func:`key_names`,
@@ -47,7 +47,7 @@ from typing import Iterable, Mapping
 import numpy as np
 
 __all__ = ["BOUNCE_SYMBOLS", "COMPONENTS", "Component", "ComponentSpec", "FIT_IMAGES", "IMAGES", "ImageSpec",
-           "SUMMARIES", "SummarySpec", "TOTAL", "bounce_image", "combine", "components", "help_texts", "key_names",
+           "SUMMARIES", "SummarySpec", "TOTAL", "bounce_image", "combine", "components_for", "help_texts", "key_names",
            "register_component", "titles", "unregister_component"]
 
 #: Name of the total gap, the component the shares divide by (its T = G − L weighs every share).
@@ -409,7 +409,7 @@ def unregister_component(name: str) -> None:
     del _COMPONENTS[name]
 
 
-def components(bounces: int = 0, *, ambient_fit: bool = False) -> tuple[Component, ...]:
+def components_for(bounces: int = 0, *, ambient_fit: bool = False) -> tuple[Component, ...]:
     """The components of a decomposition with ``bounces`` bounce counts (K), in report order.
 
     Parameters

@@ -69,7 +69,7 @@ from ._checks import ImageValueError, check_channels, check_epsilon
 from ._gap_shares import Shares
 from ._gap_sweep import reduce
 from ._resampling import Resampling
-from .components import COMPONENTS, FIT_IMAGES, TOTAL, Component, ComponentSpec, bounce_image, combine, components
+from .components import COMPONENTS, FIT_IMAGES, TOTAL, Component, ComponentSpec, bounce_image, combine, components_for
 from .display import LUMINANCE_WEIGHTS, luminance
 from .pair import DEFAULT_EPSILON
 from .results import Estimate, freeze
@@ -211,7 +211,7 @@ class GapDecomposition:
     ----------
     parts : tuple of GapComponent
         Every component, in the registry's order
-        (:func:`~compare.metrics.components.components`): the total, the
+        (:func:`~compare.metrics.components.components_for`): the total, the
         additive parts, the bounces, beyond-K, the ambient residual, then
         components registered later.  The main ones are also attributes
         (:attr:`total`, :attr:`shadowing`, …).
@@ -573,7 +573,7 @@ def decompose(*, local: ArrayLike, local_shadowed: ArrayLike, direct_passes: Arr
     shape, n_passes, K = given.shape, given.passes, given.bounce_counts
     labels, names = _object_labels(object_id, object_names, shape[:-1])
     specs = tuple(COMPONENTS.values())
-    parts = components(K, ambient_fit=given.rho is not None)  # what the registry holds, for these inputs
+    parts = components_for(K, ambient_fit=given.rho is not None)  # what the registry holds, for these inputs
     total = next(c for c in parts if c.name == TOTAL)
 
     # ---- flatten pixels: (N, 3) images, (P, N, 3) passes; their values are checked in the sweep

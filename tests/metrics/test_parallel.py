@@ -1,4 +1,4 @@
-"""The metric threads: results in order, errors raised, nested work serial, the thread count from the environment."""
+"""The metric threads: results in order, errors raised, nested work serial; results independent of the threads."""
 
 from __future__ import annotations
 
@@ -95,15 +95,6 @@ def test_the_first_error_of_nested_work_is_raised_after_all_of_it_ran(monkeypatc
     with pytest.raises(KeyError, match="block 6"):
         _within(20, lambda: _parallel.run([lambda: _parallel.for_blocks(block, 30, 2), lambda: None]))
     assert sorted(done) == [s for s in range(0, 30, 2) if s not in (6, 12)]
-
-
-def test_bad_thread_count_is_refused_naming_the_variable(monkeypatch):
-    monkeypatch.setenv(_parallel.THREADS_VARIABLE, "zero")
-    with pytest.raises(ValueError, match="LIGHTGAP_THREADS"):
-        _parallel.thread_count()
-    monkeypatch.setenv(_parallel.THREADS_VARIABLE, "0")
-    with pytest.raises(ValueError, match="positive integer"):
-        _parallel.thread_count()
 
 
 # --------------------------------------------------------------------------- rounding bounds

@@ -103,6 +103,7 @@ def _read_lights(c: Checker, top: Table, base_dir: Path, materials: dict[str, Ma
     """
     lights: list[Light] = []
     lseen: dict[str, str] = {}
+    emitters: dict[str, str] = {}  # object → key path of its area light
     for i, (lpath, ldata) in enumerate(array_of_tables(top, "lights")):
         light = read_light(c, lpath, ldata, i, base_dir, materials, objects)
         if light is not None:
@@ -110,6 +111,12 @@ def _read_lights(c: Checker, top: Table, base_dir: Path, materials: dict[str, Ma
                 c.error(join_path(lpath, "name"), f"duplicate light name {light.name!r} (first at {lseen[light.name]})")
             if isinstance(light, AreaLight) and light.name in object_paths and light.object == light.name:
                 c.error(join_path(lpath, "name"), f"light name {light.name!r} is also an object's name")
+            if isinstance(light, AreaLight) and light.object in emitters:
+                # the reference gives an object one emitter; the local renderer would add each light
+                c.error(join_path(lpath, "object"), f"object {light.object!r} is already the area light at "
+                                                    f"{emitters[light.object]}: an object emits once")
+            if isinstance(light, AreaLight):
+                emitters.setdefault(light.object, lpath)
             lseen[light.name] = lpath
             lights.append(light)
     # every emissive object is an area light, listed or not

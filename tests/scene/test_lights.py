@@ -68,10 +68,27 @@ def test_every_emissive_object_is_an_area_light_listed_or_not():
     ({"type": "area", "object": "nothing"}, "lights[2].object", "unknown object"),
     ({"type": "area", "name": "ball", "shape": "disk", "radiance": 1.0}, "lights[2].name", "also an object's name"),
     ({"type": "point", "name": "light0", "position": [0, 3, 0], "intensity": 1}, "lights[2].name", "duplicate"),
+    ({"type": "area", "name": "also-panel", "object": "panel"}, "lights[2].object", "already the area light at lights[1]"),
 ])
 def test_bad_area_lights_and_names_are_rejected(light, where, words):
+    """Each is refused at its key path; an object named by two area lights would be lit twice by the local
+    renderer and once by the reference."""
     d = base_scene()
+    if light.get("object") == "panel":  # a second light for an object that already is one
+        d["lights"][1] = {"type": "area", "name": "panel", "shape": "disk", "radiance": 2.0}
     d["lights"].append(light)
     with pytest.raises(SceneError) as info:
         scene_from_dict(d, source="s.toml")
     assert any(i.path == where and words in i.message for i in info.value.issues), str(info.value)
+
+
+def test_an_emissive_object_named_by_two_area_lights_is_rejected():
+    d = base_scene()
+    d["materials"]["lamp"] = {"emission": 3.0}
+    d["objects"].append({"name": "lamp", "shape": "disk", "material": "lamp"})
+    d["lights"] += [{"type": "area", "object": "lamp", "name": "a"}, {"type": "area", "object": "lamp", "name": "b"}]
+    with pytest.raises(SceneError) as info:
+        scene_from_dict(d, source="s.toml")
+    [issue] = info.value.issues
+    assert (issue.path, issue.message) == ("lights[3].object", "object 'lamp' is already the area light at lights[2]: "
+                                                              "an object emits once")

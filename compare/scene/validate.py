@@ -162,8 +162,10 @@ def with_value(scene: Scene, key: str, value: Any) -> Scene:
     data = {k: v for k, v in scene.raw.items() if k != "sweep"}
     try:
         data = set_key_path(data, key, value)
-    except (KeyError, ValueError) as e:
-        raise SceneError.single(scene.source, "sweep.key", str(e).strip("'\"")) from None
+    except KeyError as e:  # its message is args[0] (str() would quote it)
+        raise SceneError.single(scene.source, "sweep.key", e.args[0]) from None
+    except ValueError as e:
+        raise SceneError.single(scene.source, "sweep.key", str(e)) from None
     return scene_from_dict(data, source=scene.source, base_dir=scene.base_dir)
 
 

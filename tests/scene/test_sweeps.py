@@ -96,6 +96,9 @@ def test_with_value_names_a_key_path_it_cannot_set():
         with_value(scene, "objects[7].material", "white")
     assert info.value.issues[0].path == "sweep.key"
     assert info.value.issues[0].message == "objects[7]: no such array element"
+    with pytest.raises(SceneError) as info:
+        with_value(scene, "camera..fov", 30.0)
+    assert info.value.issues[0].message == "malformed key path 'camera..fov'; expected e.g. 'lights[0].position'"
     assert with_value(scene, "camera.fov", 30.0).camera.fov == 30.0
 
 

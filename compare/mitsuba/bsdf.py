@@ -209,6 +209,7 @@ def _plugin_class() -> type:
     def _opaque(value: float):
         return dr.opaque(mi.Float, value) if jit else float(value)
 
+    # defined here, not at module level: its base class is the current variant's mi.BSDF (see the docstring)
     class LightgapPhongBSDF(mi.BSDF):
         """Lambert + energy-normalised Phong / Blinn-Phong; see :mod:`compare.mitsuba.bsdf`."""
 

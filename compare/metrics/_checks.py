@@ -8,7 +8,10 @@ and where the first one is.
 
 from __future__ import annotations
 
+from typing import Iterable
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 
 class ImageValueError(ValueError):
@@ -30,7 +33,7 @@ def _dtype_check(name: str, array: np.ndarray) -> None:
         )
 
 
-def check_channels(name: str, value, *, leading: int = 0) -> np.ndarray:
+def check_channels(name: str, value: ArrayLike, *, leading: int = 0) -> np.ndarray:
     """Return ``value`` as an array whose last axis holds 3 RGB channels.
 
     Parameters
@@ -109,12 +112,12 @@ def check_values(name: str, array: np.ndarray, *, allow_negative: bool = False,
     return np.asarray(array, dtype=np.float64) if convert else array
 
 
-def check_radiance(name: str, value) -> np.ndarray:
+def check_radiance(name: str, value: ArrayLike) -> np.ndarray:
     """Shape, dtype and value checks for one radiance image ``(..., 3)``; returns float64."""
     return check_values(name, check_channels(name, value))
 
 
-def check_pair(reference, test) -> tuple[np.ndarray, np.ndarray]:
+def check_pair(reference: ArrayLike, test: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Check a reference/test pair: shapes first, then values; returns float64 arrays."""
     ref = check_channels("reference", reference)
     tst = check_channels("test", test)
@@ -125,7 +128,7 @@ def check_pair(reference, test) -> tuple[np.ndarray, np.ndarray]:
     return check_values("reference", ref), check_values("test", tst)
 
 
-def check_passes(name: str, value, *, image_shape: tuple[int, ...] | None = None,
+def check_passes(name: str, value: ArrayLike, *, image_shape: tuple[int, ...] | None = None,
                  leading: int = 1, convert: bool = True) -> np.ndarray:
     """Check independent passes ``(P, ..., 3)`` (or ``(K, P, ..., 3)`` with ``leading=2``).
 
@@ -164,7 +167,7 @@ def check_passes(name: str, value, *, image_shape: tuple[int, ...] | None = None
     return check_values(name, array, convert=convert)
 
 
-def check_choice(name: str, value: str, valid) -> str:
+def check_choice(name: str, value: str, valid: Iterable[str]) -> str:
     """Return ``value`` if it is one of ``valid``; otherwise raise naming the valid ones."""
     if value not in valid:
         raise ValueError(f"unknown {name} {value!r}; valid: {', '.join(repr(v) for v in valid)}")

@@ -34,7 +34,7 @@ Row = tuple[tuple[str, float], ...]
 class _BadPasses(Exception):
     """Raised inside a block when an input holds NaN/±inf or negative values (the caller reports it)."""
 
-    def __init__(self, name: str):
+    def __init__(self, name: str) -> None:
         super().__init__(name)
         self.name = name
 
@@ -110,7 +110,7 @@ class _Blocks:
                 raise _BadPasses(name)
         per_label = self._per_label(b, nb)
         means, dev = self._stacks(b, nb)
-        S, P, dtype = len(self.stacks), self.P, self.dtype
+        S, P = len(self.stacks), self.P
         out: dict = {}
         # Per-pass sums as Σ a·m (the same for every pass) + Σ a·δ_p: the part that differs between
         # passes, which the intervals are made of, is summed apart from the large common part.

@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ._checks import check_choice, check_confidence
 from .results import Estimate
@@ -63,7 +64,7 @@ class Resampling:
         c = self.counts(passes).astype(np.float64)
         return c / c.sum(axis=1, keepdims=True)
 
-    def interval(self, value, replicates) -> Estimate | np.ndarray:
+    def interval(self, value: ArrayLike, replicates: ArrayLike) -> Estimate | np.ndarray:
         """Estimate(s) from the full-sample ``value`` and the replicate values.
 
         Parameters
@@ -87,7 +88,7 @@ class Resampling:
             out[index] = Estimate(value[index], low[index], high[index], se[index], self.confidence, self.method)
         return out
 
-    def bounds(self, value: np.ndarray, reps: np.ndarray):
+    def bounds(self, value: np.ndarray, reps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(ci_low, ci_high, standard_error) arrays for ``value`` (...) and replicates (R, ...)."""
         r = reps.shape[0]
         with np.errstate(invalid="ignore"):

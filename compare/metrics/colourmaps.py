@@ -18,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ._checks import check_choice
 
@@ -100,7 +101,7 @@ def _values(values) -> np.ndarray:
     return v
 
 
-def false_colour(values, *, vmin: float | None = None, vmax: float | None = None,
+def false_colour(values: ArrayLike, *, vmin: float | None = None, vmax: float | None = None,
                  colourmap: str = "magma", log: bool = False) -> ColourMappedImage:
     """Sequential false-colour picture of a scalar map.
 
@@ -141,7 +142,7 @@ def false_colour(values, *, vmin: float | None = None, vmax: float | None = None
     return ColourMappedImage(_lookup(table, t), lo, hi, colourmap, "log" if log else "linear")
 
 
-def diverging(values, *, limit: float | None = None) -> ColourMappedImage:
+def diverging(values: ArrayLike, *, limit: float | None = None) -> ColourMappedImage:
     """Blue–white–red picture of a signed scalar map, with a symmetric range.
 
     Parameters

@@ -495,15 +495,15 @@ def _builtin() -> list[ComponentSpec]:
                       "#ccbb44", layer="gap_light_shape", additive=True, key_rank=30),
         ComponentSpec("gap.indirect", (("global", 1.0), ("direct", -1.0)), "indirect", "G − D",
                       "Σ Y(G − D) / Σ Y(G): interreflection, colour bleeding, indirect specular "
-                      f"[fraction of the reference energy, ≥ 0]; larger is worse",
+                      "[fraction of the reference energy, ≥ 0]; larger is worse",
                       "#ee6677", layer="gap_indirect", additive=True, key_rank=40),
         ComponentSpec("gap.bounce", (("global_k", 1.0), ("global_k-1", -1.0)), "bounce", "G_k − G_{k−1}",
                       "Σ Y(G_k − G_{k−1}) / Σ Y(G): the light bounce k adds "
-                      f"[fraction of the reference energy, ≥ 0]; larger is worse",
+                      "[fraction of the reference energy, ≥ 0]; larger is worse",
                       "#66ccee", list_name="gap.bounces"),
         ComponentSpec("gap.bounces_beyond", (("global", 1.0), ("global_K", -1.0)), "beyond K bounces", "G − G_K",
                       "Σ Y(G − G_K) / Σ Y(G): light of more bounces than were rendered one by one "
-                      f"[fraction of the reference energy, ≥ 0]; larger is worse",
+                      "[fraction of the reference energy, ≥ 0]; larger is worse",
                       "#aa3377"),
         ComponentSpec("ambient_fit.residual", (("global", 1.0), ("local", -1.0)), "ambient-fit residual",
                       "G − (L + c·ρa)",

@@ -23,8 +23,10 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import asdict, dataclass
+from typing import Collection
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 with warnings.catch_warnings():
     # colour-science warns at import time about optional plotting support.
@@ -82,7 +84,7 @@ def channel_mean(values: np.ndarray) -> np.ndarray:
     return values @ np.full(3, 1.0 / 3.0, dtype=np.result_type(values.dtype, np.float32))
 
 
-def luminance(image) -> np.ndarray:
+def luminance(image: ArrayLike) -> np.ndarray:
     """Rec. 709 relative luminance of linear RGB values.
 
     Parameters
@@ -163,7 +165,7 @@ class DisplayModel:
         """Linear exposure factor ``2**exposure`` (dimensionless)."""
         return float(2.0 ** self.exposure)
 
-    def tone_map(self, radiance) -> np.ndarray:
+    def tone_map(self, radiance: ArrayLike) -> np.ndarray:
         """Display-linear values in [0, 1] (relative to display white) of ``radiance``.
 
         Parameters
@@ -185,7 +187,7 @@ class DisplayModel:
             return x / (1.0 + x)
         return _aces_narkowicz(x)
 
-    def encode(self, radiance) -> np.ndarray:
+    def encode(self, radiance: ArrayLike) -> np.ndarray:
         """Encoded display values in [0, 1] (sRGB transfer function) of ``radiance``."""
         return np.asarray(colour.cctf_encoding(self.tone_map(radiance), function=self.encoding),
                           dtype=np.float64)
@@ -216,12 +218,12 @@ class DisplayImage:
     #: Every layer, in dependency order.
     LAYERS = ("display_linear", "encoded", "xyz", "lab", "ictcp")
 
-    def __init__(self, radiance: np.ndarray, model: DisplayModel):
+    def __init__(self, radiance: np.ndarray, model: DisplayModel) -> None:
         self.radiance = radiance
         self.model = model
         self._layers: dict[str, np.ndarray] = {}
 
-    def prepare(self, names) -> None:
+    def prepare(self, names: Collection[str]) -> None:
         """Compute the layers ``names`` not computed yet, in one blockwise sweep."""
         from . import _parallel
 

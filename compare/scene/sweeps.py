@@ -108,10 +108,9 @@ def sweep_label(key: str, value: Any) -> str:
 
     The one rule for default labels: a scene file's ``[sweep]`` without
     ``labels`` and the command line's ``--sweep`` (:mod:`compare.batch`) both
-    use it. The label is the last part of the key path, ``=``, and the value as
-    compact JSON (a string as it is, a TOML date or time as a JSON string); a
-    text longer than 24 characters is written as ``#`` and the first 6 hex
-    digits of its SHA-256 instead.
+    use it. The label is the last part of the key path, ``=``, and the value's
+    :func:`sweep_value_text`; a text longer than 24 characters is written as
+    ``#`` and the first 6 hex digits of its SHA-256 instead.
 
     Parameters
     ----------
@@ -139,7 +138,18 @@ def sweep_label(key: str, value: Any) -> str:
     'shiny=#1d600f'
     """
     last = parse_key_path(key)[-1]
-    text = json.dumps(value, separators=(",", ":"), default=str) if not isinstance(value, str) else value
+    text = sweep_value_text(value)
     if len(text) > 24:
         text = "#" + hashlib.sha256(text.encode()).hexdigest()[:6]
     return f"{last}={text}"
+
+
+def sweep_value_text(value: Any) -> str:
+    """A sweep value as labels and tables write it: compact JSON, a string as it is.
+
+    A TOML date or time is written as a JSON string.
+
+    >>> sweep_value_text([0, 3.5, 0]), sweep_value_text({"type": "ambient"}), sweep_value_text("phong")
+    ('[0,3.5,0]', '{"type":"ambient"}', 'phong')
+    """
+    return value if isinstance(value, str) else json.dumps(value, separators=(",", ":"), default=str)

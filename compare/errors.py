@@ -94,3 +94,7 @@ class ConfigError(ValueError):
 
 class VariantError(RuntimeError):
     """A requested Mitsuba variant is unknown or does not work on this machine."""
+
+
+class PipelineError(RuntimeError):
+    """A scene could not be rendered or measured; the message says which step failed and why."""

@@ -25,6 +25,7 @@ magma (:mod:`compare.metrics.colourmaps`).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import hashlib
 import json
@@ -33,9 +34,10 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
+from ..rows import Row, Status
 from ..exr import write_bytes_atomic, write_text_atomic
 from ..text import page_safe
-from ..pipeline import GAP_COMPONENTS, KEY_METRICS, METRIC_MAP_RANGES, SceneResult, layer_order
+from ..comparison import GAP_COMPONENTS, KEY_METRICS, METRIC_MAP_RANGES, SceneResult, layer_order
 from .charts import _fmt, _pct, convergence_plot, gap_chart, line_plot
 from .pictures import (_PALETTE, TONE_MAPPERS, _colour_tables, data_script, display_ranges, encode_png,
                        layer_picture, script_json, viewer_data)
@@ -252,7 +254,7 @@ def write_index(out: Path, rows: Sequence[Mapping[str, Any]], *, settings: Mappi
     return path
 
 
-def write_report(out: Path, entries: Sequence[Any], outcomes: Mapping[str, Any], *, options: Any,
+def write_report(out: Path, rows: Sequence[Row], *, settings: Mapping[str, Any],
                  read: Callable[[Path, Any], SceneResult]) -> Path:
     """Write every scene page whose inputs changed, and the index.
 
@@ -260,74 +262,70 @@ def write_report(out: Path, entries: Sequence[Any], outcomes: Mapping[str, Any],
     ----------
     out : Path
         The batch's output folder.
-    entries : sequence
-        Every entry of the batch (``id``, ``name``, ``stem``, ``label``, ``key``, ...).
-    outcomes : mapping of entry id to outcome
-        With ``status`` (``rendered``, ``cached``, ``failed``) and ``reason``.
-    options : RenderOptions
+    rows : sequence of Row
+        Every entry of the batch with what happened to it and its summary
+        (:func:`compare.batch.build_rows`).
+    settings : mapping
+        The batch's render options (``RenderOptions.to_dict()``), stated on the pages.
     read : callable
-        ``read(out, entry)`` → the entry's :class:`SceneResult` (from its files).
+        ``read(out, entry)`` → the entry's :class:`SceneResult` (its layers, from its files).
     """
     out = Path(out)
-    settings = options.to_dict() if hasattr(options, "to_dict") else dict(options or {})
     source_digest = report_source_digest()
-    by_scene: dict[str, list[Any]] = {}
-    for e in entries:
-        by_scene.setdefault(e.name, []).append(e)
-    rows = []
+    by_scene: dict[str, list[Row]] = {}
+    for r in rows:
+        by_scene.setdefault(r.entry.name, []).append(r)
+    shown: list[Row] = []
     for name, group in by_scene.items():
-        done = [e for e in group if e.id in outcomes and outcomes[e.id].status in ("rendered", "cached", "kept")]
-        failed = [(e, outcomes[e.id].reason) for e in group if e.id in outcomes and outcomes[e.id].status == "failed"]
-        page_key = hashlib.sha256(json.dumps({"src": source_digest, "done": [(e.stem, e.key) for e in done],
-                                              "failed": [(e.stem, r) for e, r in failed],
-                                              "settings": settings}, default=str).encode()).hexdigest()
-        folder = out / name
-        marker = folder / ".page.json"
-        summaries: dict[str, Mapping] = {}
-        for e in done:
-            try:
-                summaries[e.stem] = json.loads((folder / f"{e.stem}.json").read_text(encoding="utf-8"))
-            except (OSError, ValueError):
-                pass
-        if done:
-            current = None
-            try:
-                current = json.loads(marker.read_text(encoding="utf-8")).get("key")
-            except (OSError, ValueError):
-                pass
-            files = [folder / "index.html"] + [folder / "data" / f"{e.stem}.js" for e in done] + \
-                [folder / "thumbs" / e.stem / "global.png" for e in done]
-            if current != page_key or not all(f.is_file() for f in files):
-                try:
-                    items = [(e, read(out, e)) for e in done]
-                    write_scene_page(out, name, items, failures=[_Failure(e, r) for e, r in failed],
-                                     settings=settings)
-                    write_text_atomic(marker, json.dumps({"key": page_key}) + "\n")
-                except OSError:
-                    raise  # the folder cannot be written: the caller says so
-                except Exception as err:  # noqa: BLE001 - one scene's page must not take down the index
-                    log.error("the page of scene %s could not be written: %s: %s", name, type(err).__name__, err)
-                    broken = f"its page could not be written: {type(err).__name__}: {err}"
-                    failed += [(e, broken) for e in done]
-                    done, summaries = [], {}
-        reasons = dict((e.id, r) for e, r in failed)
-        for e in group:
-            o = outcomes.get(e.id)
-            row: dict[str, Any] = {"scene": e.name, "label": e.label, "stem": e.stem, "source": e.source,
-                                   "description": e.description,
-                                   "status": "pending" if o is None else ("failed" if e.id in reasons else "ok")}
-            if e.id in reasons:
-                row["reason"] = reasons[e.id]
-            elif o is not None:
-                s = summaries.get(e.stem, {})
-                row.update(metrics=s.get("metrics", {}), page=f"{e.name}/index.html#{e.stem}",
-                           thumb_global=f"{e.name}/thumbs/{e.stem}/global.png",
-                           thumb_local=f"{e.name}/thumbs/{e.stem}/local.png",
-                           render_seconds=s.get("metadata", {}).get("timings", {}).get("total"),
-                           resolution=s.get("metadata", {}).get("render", {}).get("resolution"),
-                           cached=o.status == "cached", kept=o.status == "kept")
-            rows.append(row)
-    return write_index(out, rows, settings=settings)
+        shown += _scene_page(out, name, group, settings, source_digest, read)
+    return write_index(out, [_index_row(r) for r in shown], settings=settings)
+
+
+def _scene_page(out: Path, name: str, group: Sequence[Row], settings: Mapping[str, Any], source_digest: str,
+                read: Callable[[Path, Any], SceneResult]) -> list[Row]:
+    """Write one scene's page unless it is current; the scene's rows (failed if its page cannot be built)."""
+    done = [r for r in group if r.finished]
+    failed = [r for r in group if r.state == "failed"]
+    if not done:
+        return list(group)
+    page_key = hashlib.sha256(json.dumps({"src": source_digest, "done": [(r.entry.stem, r.entry.key) for r in done],
+                                          "failed": [(r.entry.stem, r.reason) for r in failed],
+                                          "settings": settings}, default=str).encode()).hexdigest()
+    folder = out / name
+    marker = folder / ".page.json"
+    try:
+        current = json.loads(marker.read_text(encoding="utf-8")).get("key")
+    except (OSError, ValueError, AttributeError):
+        current = None
+    files = [folder / "index.html"] + [folder / "data" / f"{r.entry.stem}.js" for r in done] + \
+        [folder / "thumbs" / r.entry.stem / "global.png" for r in done]
+    if current == page_key and all(f.is_file() for f in files):
+        return list(group)
+    try:
+        items = [(r.entry, read(out, r.entry)) for r in done]
+        write_scene_page(out, name, items, failures=[_Failure(r.entry, r.reason) for r in failed], settings=settings)
+        write_text_atomic(marker, json.dumps({"key": page_key}) + "\n")
+    except OSError:
+        raise  # the folder cannot be written: the caller says so
+    except Exception as err:  # noqa: BLE001 - one scene's page must not take down the index
+        log.error("the page of scene %s could not be written: %s: %s", name, type(err).__name__, err)
+        broken = f"its page could not be written: {type(err).__name__}: {err}"
+        return [dataclasses.replace(r, status=Status.FAILED, reason=broken) if r.finished else r for r in group]
+    return list(group)
+
+
+def _index_row(r: Row) -> dict[str, Any]:
+    """A row as the index template reads it."""
+    e = r.entry
+    row: dict[str, Any] = {"scene": e.name, "label": e.label, "stem": e.stem, "source": e.source,
+                           "description": e.description, "status": r.state}
+    if r.state == "failed":
+        row["reason"] = r.reason
+    elif r.finished:
+        row.update(metrics=r.metrics, page=f"{r.page}#{e.stem}", thumb_global=f"{e.name}/thumbs/{e.stem}/global.png",
+                   thumb_local=f"{e.name}/thumbs/{e.stem}/local.png", render_seconds=r.render_seconds,
+                   resolution=r.resolution, cached=r.cached, kept=r.kept)
+    return row
 
 
 class _Failure:

@@ -12,7 +12,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from ..pipeline import GAP_COMPONENTS
+from ..comparison import GAP_COMPONENTS
 from ..text import page_safe
 
 

@@ -18,7 +18,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..pipeline import SceneResult, layer_kind, layer_order, stderr_layer_of, to_json
+from ..comparison import SceneResult, layer_kind, layer_order, stderr_layer_of, to_json
 from ..text import page_safe
 
 #: The tone mappers of the viewer (those of :class:`compare.metrics.DisplayModel`).
@@ -182,7 +182,7 @@ def layer_picture(name: str, a: np.ndarray, display: Mapping[str, Any]) -> np.nd
 
 def metric_range(name: str) -> tuple[float, float]:
     """(value shown dark, value shown bright) of a ``map_<metric>`` layer (:data:`~compare.pipeline.METRIC_MAP_RANGES`)."""
-    from ..pipeline import METRIC_MAP_RANGES
+    from ..comparison import METRIC_MAP_RANGES
 
     return METRIC_MAP_RANGES.get(name[len("map_"):], (0.0, 1.0))
 

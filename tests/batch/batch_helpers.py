@@ -108,7 +108,7 @@ def assert_same_results(a: dict, b: dict) -> None:
 # --------------------------------------------------------------------------- the documented layers
 
 #: Every layer the pipeline documents (compare/pipeline.py, module notes) but the per-bounce ones, with its
-#: kind (compare.pipeline.layer_kind) and its channel count (1: an (H, W) image).
+#: kind (compare.comparison.layer_kind) and its channel count (1: an (H, W) image).
 DOCUMENTED_LAYERS = {
     **{name: ("radiance", 3) for name in ("local", "local_gouraud", "local_flat", "local_shadowed",
                                            "local_gouraud_shadowed", "local_flat_shadowed", "direct", "global")},
@@ -140,7 +140,7 @@ def assert_documented_layers(layers: dict, height: int, width: int, *, bounces: 
     Radiance, gaps, errors, maps, significance, depth and normals are float32 (the renderers' precision),
     the object ids uint32; every value finite; radiance of the local and reference images, standard errors
     and depths ≥ 0; significance in {−1, 0, +1}; ids in [0, objects]; normals of unit length or 0."""
-    from compare.pipeline import layer_kind
+    from compare.comparison import layer_kind
 
     expected = documented_layers(bounces)
     missing = sorted(set(expected) - set(layers))

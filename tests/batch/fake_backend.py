@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from compare.pipeline import LocalRender, ReferenceRender
+from compare.backends import LocalRender, ReferenceRender
 
 
 def _seed(scene) -> int:

@@ -15,7 +15,7 @@ if str(HERE) not in sys.path:
     sys.path.insert(0, str(HERE))
 
 from compare.batch import cache_key, plan, run_batch  # noqa: E402
-from compare.pipeline import RenderOptions  # noqa: E402
+from compare.presets import RenderOptions  # noqa: E402
 
 
 def _counts(summary):
@@ -86,12 +86,12 @@ def test_cache_key_covers_scene_options_label_variant_and_backend(tmp_path):
 
 def test_changed_renderer_code_changes_the_cache_key(tmp_path, monkeypatch):
     """A result is only as good as the code that made it: a code change renders it again."""
-    from compare import batch
+    from compare.batch import planning
     from compare.scene import load_scene
 
     scene = load_scene(write_scene(tmp_path / "a.toml", tiny_scene("a")))
     base = cache_key(scene, RenderOptions(), "", "llvm_ad_rgb", "mitsuba")
-    monkeypatch.setattr(batch, "code_fingerprint", lambda: "another version of the renderers")
+    monkeypatch.setattr(planning, "code_fingerprint", lambda: "another version of the renderers")
     assert cache_key(scene, RenderOptions(), "", "llvm_ad_rgb", "mitsuba") != base
 
 

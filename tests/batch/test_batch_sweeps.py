@@ -12,7 +12,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from batch_helpers import FAKE, scene_dir, tiny_scene, write_scene  # noqa: E402
 
 from compare.batch import parse_sweep, plan, run_batch  # noqa: E402
-from compare.pipeline import PREVIEW, RenderOptions, prepare_scene  # noqa: E402
+from compare.presets import PREVIEW, RenderOptions, prepare_scene  # noqa: E402
 from compare.scene import load_scene  # noqa: E402
 
 

@@ -173,7 +173,7 @@ def test_pixel_inspector_shows_the_exr_values(page, report_dir):
 
 def test_metric_maps_and_the_significance_map_show_their_values_on_their_own_scales(page, report_dir):
     """map_* layers: magma over the metric's fixed range, not exposed; significance: blue/white/red at −1/0/+1."""
-    from compare.pipeline import METRIC_MAP_RANGES
+    from compare.comparison import METRIC_MAP_RANGES
     from compare.report.pictures import _colour_tables
 
     _open(page, report_dir / "plain" / "index.html")

@@ -8,7 +8,7 @@ from compare.report import write_report
 def test_a_scene_whose_results_cannot_be_read_fails_alone_in_the_index(tmp_path):
     from batch_helpers import FAKE, scene_dir
 
-    from compare.batch import read_result, run_batch
+    from compare.batch import build_rows, read_result, run_batch
 
     scenes = scene_dir(tmp_path, ("a", "b"))
     out = tmp_path / "out"
@@ -22,7 +22,7 @@ def test_a_scene_whose_results_cannot_be_read_fails_alone_in_the_index(tmp_path)
             raise ValueError("a damaged result")
         return read_result(folder, entry)
 
-    index = write_report(out, entries, outcomes, options={}, read=read).read_text()
+    index = write_report(out, build_rows(out, entries, outcomes), settings={}, read=read).read_text()
     assert "its page could not be written: ValueError: a damaged result" in index
     assert 'href="b/index.html' in index and not (out / "a" / "index.html").exists()
     assert (out / "b" / "index.html").is_file()

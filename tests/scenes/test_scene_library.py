@@ -14,7 +14,8 @@ import pytest
 from scipy import ndimage
 
 from compare import metrics
-from compare.pipeline import RenderOptions, render_scene
+from compare.pipeline import render_scene
+from compare.presets import RenderOptions
 from compare.scene import load_scene, scene_files, scene_from_dict, set_key_path
 
 ROOT = Path(__file__).resolve().parents[2]

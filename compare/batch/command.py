@@ -1,0 +1,120 @@
+"""``lightgap run``: its arguments, its log lines on the terminal, and its exit codes."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+from typing import Sequence, TextIO
+
+from ..presets import RenderOptions
+from ..text import terminal_safe
+from .outcomes import BatchError, OutputError
+from .planning import DEFAULT_SCENES, expand_files
+from .run import _duration, run_batch
+from .store import DEFAULT_OUT
+from .sweeps import check_sweep_product, parse_sweep
+
+log = logging.getLogger("compare.batch")
+
+#: ``lightgap run``'s exit codes: every point rendered or cached; some failed (or the folder could not be
+#: written); bad arguments or nothing to render; interrupted (the finished points are kept).
+EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the options of ``lightgap run`` to ``parser``."""
+    parser.add_argument("files", nargs="*", metavar="FILE",
+                        help=f"scene files or directories of them (default: every scene in {DEFAULT_SCENES}/)")
+    parser.add_argument("--quality", choices=("preview", "final"), default="preview",
+                        help="preview: at most 160 px on the long side, few samples (default); "
+                             "final: the scenes' own [render] settings")
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--spp", type=int, default=None, metavar="N",
+                       help="reference samples per pixel per pass (overrides the preset and the scenes)")
+    group.add_argument("--target-error", type=float, default=None, metavar="X",
+                       help="render reference passes until their relative standard error is below X")
+    parser.add_argument("--sweep", action="append", default=[], metavar="KEY=V1,V2,...",
+                        help="sweep a scene key path over TOML values, e.g. materials.white.exponent=1,4,16 "
+                             "(repeat for a Cartesian product; replaces the scenes' own [sweep])")
+    parser.add_argument("--out", default=str(DEFAULT_OUT), metavar="DIR",
+                        help=f"output folder (default: {DEFAULT_OUT})")
+    parser.add_argument("--jobs", type=int, default=1, metavar="N",
+                        help="scenes rendered in parallel processes (default 1: each render uses every core)")
+    parser.add_argument("--variant", default="auto", help="Mitsuba variant (default: auto)")
+    parser.add_argument("--no-report", action="store_true", help="write the EXR and metrics files only")
+    parser.add_argument("-q", "--quiet", action="store_true", help="only warnings and errors")
+    parser.add_argument("--backend", default=None, help=argparse.SUPPRESS)  # module:factory, for tests
+
+
+class _TerminalFormatter(logging.Formatter):
+    """Log lines with every control character of scene text (names, paths, reasons) made visible."""
+
+    def format(self, record: logging.LogRecord) -> str:
+        return terminal_safe(super().format(record))
+
+
+def run_command(args: argparse.Namespace, *, stream: TextIO | None = None) -> int:
+    """Run ``lightgap run`` with parsed ``args``; returns the exit code.
+
+    0: every scene point rendered or cached; 1: some failed (each reported
+    with its reason) or a file given does not exist; 2: bad arguments or no
+    scene files at all; 130: interrupted (the finished points are kept).
+    """
+    stream = stream if stream is not None else sys.stderr
+    handler = logging.StreamHandler(stream)
+    handler.setFormatter(_TerminalFormatter("lightgap: %(message)s"))
+    root = logging.getLogger("compare")
+    old_level = root.level
+    root.addHandler(handler)
+    root.setLevel(logging.WARNING if getattr(args, "quiet", False) else logging.INFO)
+    try:
+        try:
+            options = RenderOptions(quality=args.quality, spp=args.spp, target_error=args.target_error,
+                                    variant=args.variant)
+            sweeps = [parse_sweep(s) for s in args.sweep]
+            check_sweep_product(sweeps)
+        except ValueError as e:
+            log.error("%s", e)
+            return EXIT_USAGE
+        files = list(args.files)
+        found, issues = expand_files(files)
+        if not found:  # nothing to render at all: a usage error, and no output folder is made
+            for issue in issues:
+                log.error("%s", issue)
+            log.error("no scene files to render%s", "" if files else f" (looked in {DEFAULT_SCENES}/)")
+            return EXIT_USAGE
+        try:
+            summary = run_batch(files, out=args.out,
+                                options=options, sweeps=sweeps, jobs=args.jobs, backend=args.backend,
+                                stream=stream, report=not args.no_report)
+        except OutputError as e:
+            log.error("%s", e)
+            return EXIT_FAILED
+        except BatchError as e:
+            log.error("%s", e)
+            return EXIT_USAGE
+        if not summary.outcomes and not summary.interrupted:
+            log.error("no scene files to render%s", "" if files else f" (looked in {DEFAULT_SCENES}/)")
+            return EXIT_USAGE
+        kept = f", {summary.kept} kept from earlier runs" if summary.kept else ""
+        log.info("%d rendered, %d cached%s, %d failed in %s (render time %s); report: %s",
+                 summary.rendered, summary.cached, kept, summary.failed, _duration(summary.wall_seconds),
+                 _duration(summary.render_seconds), Path(args.out) / "index.html")
+        if summary.interrupted:
+            return EXIT_INTERRUPTED
+        return EXIT_OK if summary.ok else EXIT_FAILED
+    finally:
+        root.removeHandler(handler)
+        root.setLevel(old_level)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m compare.batch``: the same as ``lightgap run``."""
+    parser = argparse.ArgumentParser(prog="lightgap run", description="render, compare and report a batch of scenes")
+    add_arguments(parser)
+    return run_command(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,175 @@
+"""The layer catalogue: every image a comparison writes, with its kind, group, title and help text.
+
+Every layer of a result's EXR file is declared here once (a name, or a family
+of names such as ``bounce{k}``), and everything else is derived from the
+table: how the report shows a layer (:func:`layer_kind`), in which order and
+group (:func:`layer_order`, :func:`layer_group`), which standard-error layer
+goes with it (:func:`stderr_layer_of`), and its label and explanation.
+
+Layers hold linear radiance in W·m⁻²·sr⁻¹ per RGB channel unless their kind
+says otherwise (docs/design.md §5).
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from typing import Iterable, Mapping
+
+#: Local renders: layer name → (shading, shadow rays).
+LOCAL_MODES: Mapping[str, tuple[str, bool]] = {
+    "local": ("phong", False),
+    "local_gouraud": ("gouraud", False),
+    "local_flat": ("flat", False),
+    "local_shadowed": ("phong", True),
+    "local_gouraud_shadowed": ("gouraud", True),
+    "local_flat_shadowed": ("flat", True),
+}
+
+#: How a layer is shown, by kind.
+KINDS = {
+    "radiance": "linear radiance: exposure and a tone mapper apply",
+    "signed": "a signed difference of radiances: a symmetric blue–white–red scale",
+    "error": "a standard error (radiance): its own range",
+    "metric": "a metric's per-pixel map, over the metric's own range",
+    "significance": "-1, 0 or +1: where a component differs from 0 beyond the noise",
+    "depth": "distance from the eye, scene units",
+    "id": "object ids",
+    "normal": "a world-space unit normal",
+}
+
+
+@dataclass(frozen=True)
+class LayerSpec:
+    """One layer, or a family of them (``{k}``, ``{metric}``, ``{layer}`` in the name).
+
+    Attributes
+    ----------
+    name : str
+        The layer's name, or a pattern: ``bounce{k}`` (k a number),
+        ``map_{metric}``, ``significance_{layer}``, ``stderr_{layer}``.
+    kind : str
+        How it is shown (:data:`KINDS`).
+    group : str
+        The report's group: ``local``, ``reference``, ``gaps``, ``metric maps``,
+        ``standard errors`` or ``geometry``.
+    title : str
+        A short human label.
+    help : str
+        One line: what it holds.
+    stderr : str or None
+        The standard-error layer that goes with it (``{layer}``: the same family member).
+    """
+
+    name: str
+    kind: str
+    group: str
+    title: str
+    help: str
+    stderr: str | None = None
+
+    def match(self, name: str) -> dict[str, str] | None:
+        """The pattern's fields for ``name`` (``{}`` for an exact name), or None if it is not this layer."""
+        if "{" not in self.name:
+            return {} if name == self.name else None
+        pattern = re.escape(self.name).replace(r"\{k\}", r"(?P<k>\d+)")
+        for field in ("metric", "layer"):
+            pattern = pattern.replace(re.escape("{" + field + "}"), f"(?P<{field}>.+)")
+        m = re.fullmatch(pattern, name)
+        return m.groupdict() if m else None
+
+
+def _local(name: str, title: str, what: str) -> LayerSpec:
+    return LayerSpec(name, "radiance", "local", title, what)
+
+
+#: Every layer, in report order (a family's members in the order of their number or name).
+LAYERS: tuple[LayerSpec, ...] = (
+    _local("local", "local (Phong shading)", "L: local illumination, the normal interpolated per pixel"),
+    _local("local_gouraud", "local, Gouraud", "local illumination, one colour per vertex, interpolated"),
+    _local("local_flat", "local, flat", "local illumination, one colour per triangle (its face normal)"),
+    _local("local_shadowed", "local + shadow rays", "Lv: local illumination with hard shadow rays to the lights"),
+    _local("local_gouraud_shadowed", "local, Gouraud + shadow rays", "Gouraud shading with shadow rays"),
+    _local("local_flat_shadowed", "local, flat + shadow rays", "flat shading with shadow rays"),
+    LayerSpec("direct", "radiance", "reference", "Mitsuba direct", "D: Mitsuba, direct illumination "
+              "(mean of the passes)", stderr="stderr_direct"),
+    LayerSpec("global", "radiance", "reference", "Mitsuba global", "G: Mitsuba, global illumination "
+              "(path tracing; mean of the passes)", stderr="stderr_global"),
+    LayerSpec("bounce{k}", "radiance", "reference", "bounce {k}", "what bounce k adds, G_k − G_(k−1) "
+              "(G_k: at most k bounces; bounce 1 is the direct light)", stderr="stderr_bounce{k}"),
+    LayerSpec("gap_total", "signed", "gaps", "total gap", "G − L: everything local illumination misses",
+              stderr="stderr_global"),
+    LayerSpec("gap_shadowing", "signed", "gaps", "shadowing", "Lv − L: light the local model adds where "
+              "lights are occluded"),
+    LayerSpec("gap_light_shape", "signed", "gaps", "light shape", "D − Lv: soft shadows, area-light shape, "
+              "occluded sky", stderr="stderr_direct"),
+    LayerSpec("gap_indirect", "signed", "gaps", "indirect", "G − D: interreflection, colour bleeding, "
+              "indirect specular", stderr="stderr_gap_indirect"),
+    LayerSpec("significance_gap_total", "significance", "gaps", "where G − L is significant",
+              "+1 where local is significantly too dark, −1 too bright, 0 elsewhere (Benjamini–Hochberg, "
+              "false discovery rate 5 %)"),
+    LayerSpec("significance_gap_light_shape", "significance", "gaps", "where D − Lv is significant",
+              "+1 / −1 where the light-shape component differs from 0 beyond the noise"),
+    LayerSpec("significance_gap_indirect", "significance", "gaps", "where G − D is significant",
+              "+1 / −1 where the indirect component differs from 0 beyond the noise"),
+    LayerSpec("gap_{layer}", "signed", "gaps", "gap {layer}", "a component of the gap (a signed difference)"),
+    LayerSpec("significance_{layer}", "significance", "gaps", "where {layer} is significant",
+              "+1 / −1 where a component differs from 0 beyond the noise"),
+    LayerSpec("map_{metric}", "metric", "metric maps", "{metric} map", "the per-pixel map of a display metric "
+              "of local against global"),
+    LayerSpec("stderr_{layer}", "error", "standard errors", "std. error of {layer}", "per-pixel standard error "
+              "of the mean of the passes"),
+    LayerSpec("depth", "depth", "geometry", "depth", "distance from the eye, scene units (0: background)"),
+    LayerSpec("object_id", "id", "geometry", "object id", "0: background, i + 1: the scene's object i"),
+    LayerSpec("normal", "normal", "geometry", "normal", "shading normal, world space (Mitsuba)"),
+)
+
+
+def layer_spec(name: str) -> LayerSpec | None:
+    """The catalogue entry of a layer name, or None for a layer the catalogue does not know."""
+    for spec in LAYERS:
+        if spec.match(name) is not None:
+            return spec
+    return None
+
+
+def layer_kind(name: str) -> str:
+    """How a layer is shown: a key of :data:`KINDS` (``radiance`` for a layer the catalogue does not know)."""
+    spec = layer_spec(name)
+    return spec.kind if spec is not None else "radiance"
+
+
+def layer_group(name: str) -> str:
+    """The report's group of a layer (``other`` for one the catalogue does not know)."""
+    spec = layer_spec(name)
+    return spec.group if spec is not None else "other"
+
+
+def stderr_layer_of(layer: str, layers: Iterable[str]) -> str | None:
+    """The name of the standard-error layer that goes with ``layer``, if there is one in ``layers``."""
+    spec = layer_spec(layer)
+    if spec is None or spec.stderr is None:
+        return None
+    name = spec.stderr.format(**(spec.match(layer) or {}))
+    return name if name in layers else None
+
+
+def layer_order(names: Iterable[str], *, metric_order: Iterable[str] = ()) -> list[str]:
+    """Layers in report order: the catalogue's, a family's members by number (``map_*`` in ``metric_order``,
+    ``stderr_*`` by name), layers the catalogue does not know last, by name."""
+    names = list(names)
+    metric_rank = {m: i for i, m in enumerate(metric_order)}
+
+    def rank(name: str) -> tuple:
+        for i, spec in enumerate(LAYERS):
+            fields = spec.match(name)
+            if fields is None:
+                continue
+            if "k" in fields:
+                return (i, int(fields["k"]), "")
+            if "metric" in fields:
+                return (i, metric_rank.get(fields["metric"], len(metric_rank)), fields["metric"])
+            return (i, 0, fields.get("layer", ""))
+        return (len(LAYERS), 0, name)
+
+    return sorted(names, key=rank)

@@ -1,0 +1,210 @@
+"""One comparison: local frames and reference passes in, layers and metrics out.
+
+:func:`compare` assembles the layers of a scene point (the local images, the
+reference's means and standard errors, the gap images, the AOVs) and measures
+them: the gap decomposition with confidence intervals, the image metrics of
+each local image against the reference, the significance maps.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping
+
+import numpy as np
+
+from ..backends import LocalRender, ReferenceRender
+from ..errors import PipelineError
+from ..scene import Scene
+from .layers import LOCAL_MODES, stderr_layer_of
+from .result import to_json
+
+#: The gap components of DESIGN.md §4, in the order they are stacked.
+GAP_COMPONENTS = ("gap.shadowing", "gap.light_shape", "gap.indirect")
+GAP_NAMES = ("gap.total",) + GAP_COMPONENTS + ("gap.bounces", "ambient_fit")
+
+#: Linear metrics of each local image against the reference (with noise-aware intervals).
+LINEAR_METRICS = ("mse", "relmse", "smape", "energy_ratio")
+#: Display metrics of the Phong local image against the global reference.
+DISPLAY_METRICS = ("ssim", "flip_hdr", "flip_ldr", "delta_e_2000", "delta_e_itp")
+
+#: Shown range of each metric map (value at the dark end, value at the bright end of the colour map).
+METRIC_MAP_RANGES = {"ssim": (1.0, 0.0), "flip_hdr": (0.0, 1.0), "flip_ldr": (0.0, 1.0),
+                     "delta_e_2000": (0.0, 10.0), "delta_e_itp": (0.0, 20.0)}
+
+#: Why every energy fraction of a black reference is undefined (its ``undefined`` entry).
+NO_REFERENCE_ENERGY = "the reference has no energy (Σ Y(G) = 0): fractions of it are undefined"
+#: Significance level (Benjamini–Hochberg false discovery rate) of the significance map.
+SIGNIFICANCE_ALPHA = 0.05
+
+#: Metrics shown in the report's index table, in order.
+KEY_METRICS = GAP_NAMES[:4] + ("ambient_fit", "relmse", "flip_hdr", "energy_ratio")
+
+
+def _stderr(passes: np.ndarray) -> np.ndarray:
+    p = passes.shape[0]
+    return (np.std(passes.astype(np.float64), axis=0, ddof=1) / math.sqrt(p)).astype(np.float32)
+
+
+def _mean(passes: np.ndarray) -> np.ndarray:
+    return passes.astype(np.float64).mean(axis=0).astype(np.float32)
+
+
+def assemble_layers(scene: Scene, local: Mapping[str, LocalRender], ref: ReferenceRender) -> dict[str, np.ndarray]:
+    h, w = scene.camera.height, scene.camera.width
+    layers: dict[str, np.ndarray] = {}
+    for name in LOCAL_MODES:
+        if name in local:
+            layers[name] = np.asarray(local[name].total, dtype=np.float32)
+    gp, dp = ref.global_passes, ref.direct_passes
+    layers["direct"] = _mean(dp)
+    layers["global"] = _mean(gp)
+    layers["stderr_direct"] = _stderr(dp)
+    layers["stderr_global"] = _stderr(gp)
+    if ref.bounce_passes is not None and len(ref.bounce_passes):
+        # bounce_passes are cumulative (G_k: at most k bounces); layer bounce k = G_k − G_{k−1}
+        cumulative = np.asarray(ref.bounce_passes, dtype=np.float64)
+        previous = np.zeros_like(cumulative[0])
+        for k, passes in enumerate(cumulative):
+            layers[f"bounce{k + 1}"] = _mean(passes - previous)
+            layers[f"stderr_bounce{k + 1}"] = _stderr(passes - previous)
+            previous = passes
+    L, Lv = layers["local"], layers.get("local_shadowed", layers["local"])
+    layers["gap_total"] = (layers["global"].astype(np.float64) - L).astype(np.float32)
+    layers["gap_shadowing"] = (Lv.astype(np.float64) - L).astype(np.float32)
+    layers["gap_light_shape"] = (layers["direct"].astype(np.float64) - Lv).astype(np.float32)
+    layers["gap_indirect"] = (layers["global"].astype(np.float64) - layers["direct"]).astype(np.float32)
+    if gp.shape == dp.shape:
+        layers["stderr_gap_indirect"] = _stderr(gp.astype(np.float64) - dp)
+    # object ids from the local renderer (the object most of a pixel's samples see: what the per-object
+    # table uses); depth and world-space normal from the reference's AOVs, else from the local renderer
+    base = local.get("local")
+    aov = ref.aov
+    object_id = base.object_id if base is not None and base.object_id is not None else aov.get("object_id")
+    depth = aov.get("depth") if aov.get("depth") is not None else (base.depth if base is not None else None)
+    normal = aov.get("normal") if aov.get("normal") is not None else (base.normal if base is not None else None)
+    if depth is not None:
+        layers["depth"] = np.nan_to_num(np.asarray(depth, dtype=np.float32).reshape(h, w), nan=0.0, posinf=0.0)
+    if object_id is not None:
+        layers["object_id"] = np.asarray(object_id).reshape(h, w).astype(np.uint32)
+    if normal is not None:
+        layers["normal"] = np.nan_to_num(np.asarray(normal, dtype=np.float32).reshape(h, w, 3))
+    for name, a in layers.items():
+        if a.shape[:2] != (h, w):
+            raise PipelineError(f"layer {name!r} has shape {a.shape}, expected ({h}, {w}, ...)")
+    return layers
+
+
+def convergence_from_passes(ref: ReferenceRender) -> list[dict]:
+    """Per-pixel relative standard error after 2, 3, … passes: √(mean over pixels of stderr²) / image mean.
+
+    Averaged over every pixel, this estimate is steady even from two passes and
+    falls as 1/√spp for an unbiased renderer; the image-mean error, with only
+    P − 1 degrees of freedom, jumps about and would make a poor plot.
+    """
+    from ..reference.render import pixel_rms_rse
+
+    gp = ref.global_passes
+    return [to_json({"passes": p, "spp": p * (ref.spp or 1), "error": pixel_rms_rse(gp[:p]),
+                     "measure": "pixel-rms relative standard error"}) for p in range(2, gp.shape[0] + 1)]
+
+
+def measure(scene: Scene, layers: Mapping[str, np.ndarray], local: Mapping[str, LocalRender],
+             ref: ReferenceRender) -> tuple[dict, list[dict], dict[str, np.ndarray]]:
+    """Gap decomposition, image metrics, significance; the per-pixel maps as extra layers."""
+    metrics: dict[str, Any] = {}
+    maps: dict[str, np.ndarray] = {}
+    from .. import metrics as m
+
+    object_id = layers.get("object_id")
+    rho_a = local["local"].ambient_reflectance if "local" in local else None
+    gap, per_object = _decompose(scene, layers, ref, object_id, rho_a)
+    metrics.update(gap)
+    gp, dp = ref.global_passes, ref.direct_passes
+    pairs = {"": ("local", gp), "local_gouraud": ("local_gouraud", gp), "local_flat": ("local_flat", gp),
+             "local_shadowed|direct": ("local_shadowed", dp)}
+    for suffix, (test_name, passes) in pairs.items():
+        if test_name not in layers:
+            continue
+        test = layers[test_name]
+        if passes.shape[0] >= 3:
+            results = m.compute_all_with_noise(passes, test, names=LINEAR_METRICS)
+        else:
+            results = m.compute_all(_mean(passes), test, names=LINEAR_METRICS)
+        for name, res in results.items():
+            metrics[name if not suffix else f"{name}[{suffix}]"] = _metric_dict(res)
+    # Mitsuba's direct illumination against its global illumination, both noisy (paired passes): what
+    # a perfect local model with exact shadows and light shapes would still miss.
+    if gp.shape[0] >= 3 and dp.shape == gp.shape:
+        for name, res in m.compute_all_with_noise(gp, test_passes=dp, names=LINEAR_METRICS).items():
+            metrics[f"{name}[direct|global]"] = _metric_dict(res)
+    # The display metrics' intervals recompute them on every jackknife replicate (P + 1 evaluations).
+    for name, res in m.compute_all_with_noise(gp, layers["local"], names=DISPLAY_METRICS,
+                                              display=m.DisplayModel()).items():
+        metrics[name] = _metric_dict(res)
+        if res.map is not None:
+            maps[f"map_{name}"] = np.asarray(res.map, dtype=np.float32)
+    # Where each noisy component differs from 0 beyond the noise: G − L, D − Lv, and G − D (both noisy), each
+    # against the standard-error layer that goes with it (for G − D, that of the paired passes' differences).
+    Lv = layers.get("local_shadowed", layers["local"])
+    components = {"gap_total": ("global", layers["local"], gp, "G − L"),
+                  "gap_light_shape": ("direct", Lv, dp, "D − Lv"),
+                  "gap_indirect": ("global", layers["direct"], gp, "G − D")}
+    for name, (upper, lower, passes, what) in components.items():
+        se = stderr_layer_of(name, layers)
+        if se is None:
+            continue
+        sig = m.significance_from_standard_error(layers[upper], lower, standard_error=layers[se],
+                                                 passes=passes.shape[0], alpha=SIGNIFICANCE_ALPHA)
+        brighter = (layers[upper].astype(np.float64) - lower) @ m.LUMINANCE_WEIGHTS
+        maps[f"significance_{name}"] = np.where(sig.significant, np.sign(brighter), 0.0).astype(np.float32)
+        metrics[f"significance.{name}"] = to_json({
+            "value": sig.fraction, "count": sig.count, "explained_by_noise": sig.explained_by_noise,
+            "unit": f"fraction of pixels where {what} differs from 0 beyond the noise",
+            "parameters": {**dict(sig.parameters), "threshold_p": sig.threshold}})
+    return metrics, per_object, maps
+
+
+def _metric_dict(res: Any) -> dict:
+    if hasattr(res, "to_dict"):
+        d = res.to_dict()
+    else:
+        d = {"value": float(res)}
+    d.pop("name", None)
+    return to_json(d)
+
+
+def _decompose(scene: Scene, layers, ref: ReferenceRender, object_id, rho_a) -> tuple[dict, list[dict]]:
+    """:func:`compare.metrics.decompose` → the ``gap.*`` metrics and the per-object table."""
+    from ..metrics import decompose
+    from ..metrics.display import luminance
+
+    names = {i + 1: o.name for i, o in enumerate(scene.objects)}
+    bounce = np.asarray(ref.bounce_passes) if ref.bounce_passes is not None else None
+    d = decompose(local=layers["local"], local_shadowed=layers.get("local_shadowed", layers["local"]),
+                  direct_passes=ref.direct_passes, global_passes=ref.global_passes, bounce_passes=bounce,
+                  object_id=object_id, object_names=names, ambient_reflectance=rho_a).to_dict()
+    per_object = d.pop("per_object", {}) or {}
+    out: dict[str, Any] = {}
+    # a black reference (lights off, camera looking away) is a valid scene; fractions of its energy are not
+    undefined = {} if d.get("reference_energy", 0.0) > 0 else {"undefined": NO_REFERENCE_ENERGY}
+    for key in ("gap.total", "gap.shadowing", "gap.light_shape", "gap.indirect"):
+        out[key] = {**d[key], "unit": "fraction of the reference energy", **undefined}
+    out["gap.bounces"] = [{**b, **undefined} for b in d.get("gap.bounces") or []]
+    if d.get("gap.bounces_beyond"):
+        out["gap.bounces_beyond"] = {**d["gap.bounces_beyond"], **undefined}
+    fit = d.get("ambient_fit")
+    if fit:
+        # the scalar of the fit: the luminance of the best constant ambient radiance c
+        y = [float(luminance(np.asarray(fit[k], dtype=np.float64))) for k in ("radiance", "radiance_ci_low", "radiance_ci_high")]
+        out["ambient_fit"] = {"value": y[0], "ci_low": min(y[1], y[2]), "ci_high": max(y[1], y[2]),
+                              "unit": "W·m⁻²·sr⁻¹ (Rec. 709 luminance of c)", **fit}
+        out["ambient_fit.residual"] = {**fit["residual"], "unit": "fraction of the reference energy", **undefined}
+    out["gap.relmse"] = {"value": d.get("relmse"), "parameters": {**d.get("parameters", {}),
+                                                                 "reference_energy": d.get("reference_energy")}}
+    objects = []
+    materials = {o.name: o.material for o in scene.objects}
+    for name, entry in per_object.items():
+        objects.append({"name": name, "material": materials.get(name, ""), **entry})
+    objects.sort(key=lambda e: e.get("id", 0))
+    return to_json(out), to_json(objects)

@@ -1,3 +1,5 @@
+"""``python -m compare``: the ``lightgap`` command line."""
+
 import sys
 
 from .cli import main

@@ -99,7 +99,7 @@ from .model import (
     Vec3,
 )
 from .sweeps import parse_key_path, set_key_path, sweep_label, sweep_value_text
-from .validate import scene_from_dict, with_value
+from .validate import scene_from_dict, sweep_points, with_value
 
 __all__ = [
     # the dataclasses (model)
@@ -109,7 +109,7 @@ __all__ = [
     # files and validation (files, validate)
     "load_scene", "read_scene_file", "scene_from_dict", "scene_files", "expand_scene_paths",
     # key paths and sweeps (sweeps, validate)
-    "parse_key_path", "set_key_path", "with_value", "sweep_label", "sweep_value_text",
+    "parse_key_path", "set_key_path", "sweep_points", "with_value", "sweep_label", "sweep_value_text",
     # bounds
     "COORDINATE_LIMIT", "FLOAT32_EPS", "FAR_CLIP_MAX", "NEAR_CLIP_MIN", "PIXEL_FOOTPRINT_MIN", "MAX_SWEEP_POINTS",
     "SCENE_FILE_MAX_BYTES", "SettingRange", "RENDER_LIMITS", "check_render_setting", "pixel_footprint", "fov_range",

@@ -270,12 +270,3 @@ class Scene:
     def material_of(self, obj: Object) -> Material:
         """The material of ``obj``."""
         return self.materials[obj.material]
-
-    def sweep_points(self) -> list[tuple[str, "Scene"]]:
-        """Every point of the scene's sweep as (label, scene); ``[("", self)]`` without one."""
-        from .validate import with_value  # each point is validated again (validate builds Scenes)
-
-        if self.sweep is None:
-            return [("", self)]
-        return [(label, with_value(self, self.sweep.key, value))
-                for label, value in zip(self.sweep.labels, self.sweep.values)]

@@ -180,3 +180,11 @@ def _check_sweep_points(scene: Scene, sweep: Sweep) -> None:
                                      f"makes the scene invalid: {e.issues[0].path}: {e.issues[0].message}"))
     if issues:
         raise SceneError(issues)
+
+
+def sweep_points(scene: Scene) -> list[tuple[str, Scene]]:
+    """Every point of a scene's sweep as (label, scene), each validated again; ``[("", scene)]`` without one."""
+    if scene.sweep is None:
+        return [("", scene)]
+    return [(label, with_value(scene, scene.sweep.key, value))
+            for label, value in zip(scene.sweep.labels, scene.sweep.values)]

@@ -7,7 +7,7 @@ import datetime
 import pytest
 
 from compare.errors import SceneError
-from compare.scene import parse_key_path, scene_from_dict, set_key_path, sweep_label, with_value
+from compare.scene import parse_key_path, scene_from_dict, set_key_path, sweep_label, sweep_points, with_value
 
 from .helpers import assert_rejected, base_scene
 
@@ -16,7 +16,7 @@ def test_sweep_points_replace_the_swept_value():
     d = base_scene()
     d["sweep"] = {"key": "materials.shiny.exponent", "values": [1.0, 8.0, 64.0]}
     scene = scene_from_dict(d, source="s.toml")
-    points = scene.sweep_points()
+    points = sweep_points(scene)
     assert [label for label, _ in points] == ["exponent=1.0", "exponent=8.0", "exponent=64.0"]
     assert [p.materials["shiny"].exponent for _, p in points] == [1.0, 8.0, 64.0]
     assert len({p.digest for _, p in points}) == 3
@@ -28,7 +28,7 @@ def test_sweep_can_replace_whole_tables():
         {"type": "point", "position": [0, 3, 0], "intensity": 5},
         {"type": "directional", "direction": [0, -1, 0], "irradiance": 2},
     ]}
-    points = scene_from_dict(d).sweep_points()
+    points = sweep_points(scene_from_dict(d))
     assert [type(p.lights[0]).__name__ for _, p in points] == ["PointLight", "DirectionalLight"]
 
 
@@ -75,7 +75,7 @@ def test_a_sweep_without_labels_gets_the_default_labels():
     d = base_scene()
     values = [[0, 3, 0], [1.25, 3.5, 0.125], [10.0625, 30.03125, 0.0078125]]
     d["sweep"] = {"key": "lights[0].position", "values": values}
-    labels = [label for label, _ in scene_from_dict(d).sweep_points()]
+    labels = [label for label, _ in sweep_points(scene_from_dict(d))]
     assert labels == [sweep_label("lights[0].position", v) for v in values]
     assert labels[:2] == ["position=[0,3,0]", "position=[1.25,3.5,0.125]"] and labels[2].startswith("position=#")
 

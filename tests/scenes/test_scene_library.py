@@ -16,7 +16,7 @@ from scipy import ndimage
 from compare import metrics
 from compare.pipeline import render_scene
 from compare.presets import RenderOptions
-from compare.scene import load_scene, scene_files, scene_from_dict, set_key_path
+from compare.scene import load_scene, scene_files, scene_from_dict, set_key_path, sweep_points
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENES = ROOT / "scenes"
@@ -36,7 +36,7 @@ def _small(scene, long_side: int, **render):
 @lru_cache(maxsize=None)
 def _result(name: str, point: int = 0, long_side: int = 64, spp: int = 32, passes: int = 4, bounces: int = 3):
     scene = load_scene(SCENES / f"{name}.toml")
-    label, point_scene = scene.sweep_points()[point]
+    label, point_scene = sweep_points(scene)[point]
     small = _small(point_scene, long_side, spp=spp, passes=passes, bounces=bounces, local_spp=4)
     return render_scene(small, RenderOptions(quality="final"), label=label)
 
@@ -56,7 +56,7 @@ def _points():
     out = []
     for f in scene_files(SCENES):
         scene = load_scene(f)
-        out += [(scene.name, i) for i in range(len(scene.sweep_points()))]
+        out += [(scene.name, i) for i in range(len(sweep_points(scene)))]
     return out
 
 

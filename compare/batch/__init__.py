@@ -71,14 +71,14 @@ from .planning import (CACHE_FORMAT, DEFAULT_SCENES, Entry, cache_key, code_fing
 from .run import run_batch
 from .store import (DEFAULT_OUT, MANIFEST, MARKER, entry_paths, file_digest, is_cached, kept_entries,
                     prepare_output, read_manifest, read_result, write_result)
-from .sweeps import SweepSpec, check_sweep_product, default_label, parse_sweep
+from .sweeps import SweepSpec, check_sweep_product, parse_sweep
 from .tables import build_rows, write_tables
 
 __all__ = [
     "BatchError", "BatchSummary", "CACHE_FORMAT", "DEFAULT_OUT", "DEFAULT_SCENES", "EXIT_FAILED",
     "EXIT_INTERRUPTED", "EXIT_OK", "EXIT_USAGE", "Entry", "FINISHED", "MANIFEST", "MARKER", "Outcome",
     "OutputError", "Row", "Status", "SweepSpec", "add_arguments", "build_rows", "cache_key",
-    "check_sweep_product", "code_fingerprint", "default_label", "entry_paths", "expand_files", "file_digest",
+    "check_sweep_product", "code_fingerprint", "entry_paths", "expand_files", "file_digest",
     "is_cached", "kept_entries", "main", "parse_sweep", "plan", "point_scene", "prepare_output", "read_manifest",
     "read_result", "run_batch", "run_command", "safe_stem", "write_result", "write_tables",
 ]

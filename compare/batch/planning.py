@@ -16,7 +16,8 @@ from typing import Any, Sequence
 from .. import __version__
 from ..errors import SceneError, SceneIssue
 from ..presets import RenderOptions
-from .sweeps import SweepSpec, _value_text
+from ..scene import sweep_value_text
+from .sweeps import SweepSpec
 
 log = logging.getLogger("compare.batch")
 
@@ -123,7 +124,7 @@ def point_scene(source: str, assignments: Sequence[tuple[str, Any]], label: str 
         try:
             scene = with_value(scene, key, value)
         except SceneError as e:
-            where = f"{source} [sweep point {label or f'{key}={_value_text(value)}'}]"
+            where = f"{source} [sweep point {label or f'{key}={sweep_value_text(value)}'}]"
             raise SceneError([SceneIssue(where, i.path if i.path != "sweep.key" else key, i.message)
                               for i in e.issues]) from None
     return scene

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
 import re
 import tomllib
 from dataclasses import dataclass
 from typing import Any, Sequence
+
+from ..scene import MAX_SWEEP_POINTS, parse_key_path, sweep_label
+
 
 @dataclass(frozen=True)
 class SweepSpec:
@@ -17,21 +18,6 @@ class SweepSpec:
     key: str
     values: tuple[Any, ...]
     labels: tuple[str, ...]
-
-
-def _value_text(value: Any) -> str:
-    return value if isinstance(value, str) else json.dumps(value, separators=(",", ":"))
-
-
-def default_label(key: str, value: Any) -> str:
-    """``materials.shiny.exponent``, 16 → ``exponent=16`` (the last part of the key path)."""
-    from ..scene import parse_key_path
-
-    last = parse_key_path(key)[-1]
-    text = _value_text(value)
-    if len(text) > 24:
-        text = "#" + hashlib.sha256(text.encode()).hexdigest()[:6]
-    return f"{last}={text}"
 
 
 def _split_top_level(text: str) -> list[str]:
@@ -81,13 +67,10 @@ def parse_sweep(text: str) -> SweepSpec:
     ValueError
         Malformed key path or value list; the message quotes the bad part.
     """
-    from ..scene import parse_key_path
-
     key, sep, rest = text.partition("=")
     key = key.strip()
     if not sep or not key or not rest.strip():
         raise ValueError(f"--sweep {_short(text)}: expected KEY=V1,V2,... (e.g. materials.white.exponent=1,4,16)")
-    parse_key_path(key)
     if parse_key_path(key)[0] in ("name", "sweep"):
         raise ValueError(f"--sweep {_short(text)}: {key!r} cannot be swept")
     try:
@@ -111,7 +94,7 @@ def parse_sweep(text: str) -> SweepSpec:
         values = tuple(values)
     if not values:
         raise ValueError(f"--sweep {_short(text)}: no values")
-    labels = tuple(default_label(key, v) for v in values)
+    labels = tuple(sweep_label(key, v) for v in values)
     if len(set(labels)) != len(labels):
         labels = tuple(f"{lab}#{i}" for i, lab in enumerate(labels))
     return SweepSpec(key, values, labels)
@@ -125,8 +108,6 @@ def check_sweep_product(sweeps: Sequence[SweepSpec]) -> None:
     ValueError
         Naming the product's size and :data:`compare.scene.MAX_SWEEP_POINTS`.
     """
-    from ..scene import MAX_SWEEP_POINTS
-
     points = math.prod(len(s.values) for s in sweeps) if sweeps else 1
     if points > MAX_SWEEP_POINTS:
         sizes = " × ".join(str(len(s.values)) for s in sweeps)

@@ -17,7 +17,7 @@ from ..rows import Row, Status
 from .outcomes import Outcome
 from .planning import Entry
 from .store import entry_paths
-from .sweeps import _value_text
+from ..scene import sweep_value_text
 
 
 def build_rows(out: Path, entries: Sequence[Entry], outcomes: Mapping[str, Outcome]) -> list[Row]:
@@ -103,7 +103,7 @@ def write_tables(out: Path, rows: Sequence[Row], options: RenderOptions) -> None
                              "render_seconds": r.render_seconds if r.finished else "", "reason": r.reason}
         if e.sweep:
             c["sweep_key"] = json.dumps(e.sweep["key"]) if not isinstance(e.sweep["key"], str) else e.sweep["key"]
-            c["sweep_value"] = _value_text(e.sweep["value"])
+            c["sweep_value"] = sweep_value_text(e.sweep["value"])
         for name in columns:
             if name in r.metrics:
                 c.update(_flatten_metric(name, r.metrics[name]))

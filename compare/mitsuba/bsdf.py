@@ -209,7 +209,8 @@ def _plugin_class() -> type:
     def _opaque(value: float):
         return dr.opaque(mi.Float, value) if jit else float(value)
 
-    # defined here, not at module level: its base class is the current variant's mi.BSDF (see the docstring)
+    # long: the class is defined here, not at module level, for its base class is the current variant's
+    # mi.BSDF (see the docstring); its methods are the plugin's kernel code
     class LightgapPhongBSDF(mi.BSDF):
         """Lambert + energy-normalised Phong / Blinn-Phong; see :mod:`compare.mitsuba.bsdf`."""
 

@@ -65,7 +65,7 @@ class MitsubaBackend:
         self.choice = None
 
     def activate(self, variant: str) -> dict[str, str]:
-        from . import variants
+        from .mitsuba import variants
 
         self.choice = variants.activate(variant)
         return variants.versions(self.choice)

@@ -149,7 +149,7 @@ def _check_writable(out: Path) -> None:
 def _cmd_render(args) -> int:
     import numpy as np
 
-    from . import bridge, variants
+    from .mitsuba import bridge, variants
     from .exr import write_exr
     from .scene import load_scene
 
@@ -199,7 +199,7 @@ def _cmd_render(args) -> int:
 
 
 def _cmd_variant(args) -> int:
-    from . import variants
+    from .mitsuba import variants
 
     choice = variants.activate(args.variant)
     for k, v in variants.versions(choice).items():

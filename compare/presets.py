@@ -36,7 +36,7 @@ class RenderOptions:
         Relative standard error at which the reference stops adding passes
         (passed to the reference renderer); mutually exclusive with ``spp``.
     variant : str
-        Mitsuba variant requested (``"auto"``: see :mod:`compare.variants`).
+        Mitsuba variant requested (``"auto"``: see :mod:`compare.mitsuba.variants`).
     """
 
     quality: str = "preview"

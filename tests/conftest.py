@@ -1,4 +1,4 @@
-"""Shared fixtures: one Mitsuba variant for the whole session, chosen by compare.variants.
+"""Shared fixtures: one Mitsuba variant for the whole session, chosen by compare.mitsuba.variants.
 
 What the suite needs
 --------------------
@@ -64,7 +64,7 @@ def _session_variant(config):
     """The session's variant choice, made once (the ``variant_choice`` fixture returns the same)."""
     choice = getattr(config, "_lightgap_variant", None)
     if choice is None:
-        from compare import variants
+        from compare.mitsuba import variants
 
         choice = variants.activate(os.environ.get("LIGHTGAP_VARIANT", "auto"))
         config._lightgap_variant = choice

@@ -72,7 +72,7 @@ apt_install() {
   [ -n "$apt_updated" ] || { apt-get update -qq >/dev/null 2>&1 || true; apt_updated=1; }
   DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "$@" >/dev/null 2>&1
 }
-have_llvm() { .venv/bin/python -c 'from compare.variants import find_libllvm; import sys; sys.exit(0 if find_libllvm()[0] else 1)'; }
+have_llvm() { .venv/bin/python -c 'from compare.mitsuba.variants import find_libllvm; import sys; sys.exit(0 if find_libllvm()[0] else 1)'; }
 if ! have_llvm; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
     for pkg in libllvm19 libllvm18 libllvm17; do

@@ -1,6 +1,6 @@
 """The energy of the Phong and Blinn-Phong lobes: their directional albedo by quadrature, in NumPy.
 
-The lobes are the energy-normalised ones of DESIGN.md §1 with ρ_s = 1:
+The lobes are the energy-normalised ones of docs/design.md §1 with ρ_s = 1:
 
 .. math::
 
@@ -85,7 +85,7 @@ def lobe_albedo_max(model: str, exponent: float) -> float:
 
     Phong's (n+2)/(2π)·(r·v)ⁿ reflects exactly 1 at normal incidence and less
     elsewhere; Blinn-Phong's (n+8)/(8π)·(n·h)ⁿ is an approximation that
-    reflects slightly more than 1 at some angles (DESIGN.md §1). The
+    reflects slightly more than 1 at some angles (docs/design.md §1). The
     quadrature (:func:`directional_albedo`) is accurate to about 1e-4.
     """
     best = 0.0

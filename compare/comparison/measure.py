@@ -19,7 +19,7 @@ from ..scene import Scene
 from .layers import LOCAL_MODES, stderr_layer_of
 from .result import to_json
 
-#: The gap components of DESIGN.md §4, in the order they are stacked.
+#: The gap components of docs/design.md §4, in the order they are stacked.
 GAP_COMPONENTS = ("gap.shadowing", "gap.light_shape", "gap.indirect")
 GAP_NAMES = ("gap.total",) + GAP_COMPONENTS + ("gap.bounces", "ambient_fit")
 

@@ -14,7 +14,7 @@ with a box filter, both renderers then integrate each pixel over the same
 points.
 
 For film position (x, y), with a = W/H and t_x = ``tan_half_fov_x``, the
-camera-space direction is (DESIGN.md §2)
+camera-space direction is (docs/design.md §2)
 
     d_cam = normalize((1 − 2x/W)·t_x, (1 − 2y/H)·t_x/a, 1),
 

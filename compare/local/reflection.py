@@ -17,7 +17,7 @@ Blinn-Phong     ρ_s (n+8)/(8π) max(0, n·h)ⁿ,       k_s·max(0, n·h)ⁿ
 ==============  =================================  ==================================
 
 Physical radiance is f·E·(l·n) with E the irradiance on a surface facing the
-light (DESIGN.md §1); classic radiance is the lecture's
+light (docs/design.md §1); classic radiance is the lecture's
 k_d(l·n)L + k_s(·)ⁿL, with k_d = ρ_d and k_s = ρ_s.
 """
 

@@ -285,7 +285,7 @@ class LocalRenderer:
             Multiply each point, spot, directional and area-as-point light
             by a hard shadow ray from the sample's surface point; the ambient
             term stays unshadowed. Not local illumination: it only splits
-            the gap (DESIGN.md §4).
+            the gap (docs/design.md §4).
 
         Returns
         -------

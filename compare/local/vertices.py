@@ -2,7 +2,7 @@
 
 Every object's object-space mesh is carried to camera space by its
 model-view matrix ``camera_from_object = camera_from_world · world_from_object``;
-vertex normals by that matrix's normal matrix (M⁻¹)ᵀ (DESIGN.md §2: a
+vertex normals by that matrix's normal matrix (M⁻¹)ᵀ (docs/design.md §2: a
 non-uniform scale must keep normals perpendicular to the surface). All objects
 end up in one :class:`VertexBuffer` with global vertex and face indices, the
 face order of the scene's objects kept (faces of object i follow those of

@@ -1,6 +1,6 @@
 """The ``lightgap_phong`` Mitsuba BSDF: the local renderer's physical BRDF, importance-sampled.
 
-The BRDF is exactly the one of DESIGN.md §1 (and of :mod:`compare.mitsuba.mapping`):
+The BRDF is exactly the one of docs/design.md §1 (and of :mod:`compare.mitsuba.mapping`):
 
 .. math::
 

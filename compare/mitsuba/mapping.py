@@ -1,4 +1,4 @@
-"""The Phong-term → Mitsuba mapping (DESIGN.md §1), in one place.
+"""The Phong-term → Mitsuba mapping (docs/design.md §1), in one place.
 
 ==============================  ==============================  =============================
 lecture term (shader uniform)   physical meaning                Mitsuba counterpart

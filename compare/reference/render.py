@@ -32,7 +32,7 @@ any callable on the partial :class:`ReferenceResult` (the hook for a later
 metric's confidence interval). The history of every run is recorded.
 
 Determinism and kernel reuse. The same seed gives bit-identical images (box
-filter, DESIGN.md §2). The seed, and the plugin's exponent and normalisation,
+filter, docs/design.md §2). The seed, and the plugin's exponent and normalisation,
 reach the kernel as opaque Dr.Jit values, so the kernels compiled during the
 first pass serve every later pass, and a later scene of the same structure
 once the earlier one is freed (Dr.Jit numbers the instances of a virtual call

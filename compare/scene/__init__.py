@@ -3,7 +3,7 @@
 A scene file is read by :func:`load_scene` (or a parsed dict by
 :func:`scene_from_dict`). Every problem of a file is collected and raised at
 once as a :class:`~compare.errors.SceneError` naming the file, the key path and
-what was expected. The physical meaning of every field is in DESIGN.md §1.
+what was expected. The physical meaning of every field is in docs/design.md §1.
 Command-line arguments become scene files through :func:`expand_scene_paths`;
 the ``[render]`` settings' bounds are :data:`RENDER_LIMITS`, checked by
 :func:`check_render_setting` for files and command-line flags alike.

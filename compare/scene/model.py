@@ -64,7 +64,7 @@ class Camera:
 class Material:
     """A Phong or Blinn-Phong material with the lecture's uniforms.
 
-    Physical meaning (DESIGN.md §1): ρ_d = k_diffuse·color_diffuse is the
+    Physical meaning (docs/design.md §1): ρ_d = k_diffuse·color_diffuse is the
     diffuse albedo (BRDF ρ_d/π), ρ_s = k_specular·color_specular the specular
     albedo of the energy-normalised lobe, ρ_a = k_ambient·color_ambient the
     ambient reflectance (default ρ_d + ρ_s).

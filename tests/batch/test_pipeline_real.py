@@ -41,7 +41,7 @@ def test_real_batch_writes_consistent_layers_and_reruns_identically(tmp_path, mi
     # products' K_DOT·ε (10 ε) times (1 + n) through the specular lobe (n = 20), of the largest value
     eps = float(np.finfo(np.float32).eps)
     assert np.all(Lv <= L + 10.0 * (1 + 20.0) * eps * L.max())
-    # the gap images are the differences they are named after (DESIGN.md §4): float64 differences of the float32
+    # the gap images are the differences they are named after (docs/design.md §4): float64 differences of the float32
     # layers, rounded once to float32 (half an ulp of the difference)
     np.testing.assert_allclose(layers["gap_total"], G - L, rtol=eps, atol=0)
     np.testing.assert_allclose(layers["gap_shadowing"], Lv - L, rtol=eps, atol=0)

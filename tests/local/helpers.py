@@ -52,7 +52,7 @@ def quad_scene(lights, *, material=None, resolution=(9, 9), fov=53.1301023541559
 def quad_hits(scene):
     """World-space hit points on the plane z = 0 of every pixel centre (spp = 1), and unit view vectors.
 
-    Independent of the renderer: the camera formula of DESIGN.md §2 in
+    Independent of the renderer: the camera formula of docs/design.md §2 in
     float64, intersected with the plane analytically.
     """
     cam = scene.camera

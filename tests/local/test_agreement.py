@@ -1,6 +1,6 @@
 """Local illumination (physical units) against Mitsuba's direct illumination on unoccluded convex scenes.
 
-Where every light reaches a point unoccluded, the local model is exact (DESIGN.md §1), so the local
+Where every light reaches a point unoccluded, the local model is exact (docs/design.md §1), so the local
 image must equal Mitsuba's ``direct`` integrator there up to the reference's Monte Carlo noise.
 
 On a *tessellated* sphere, Mitsuba's shadow rays find the mesh itself in a thin band along the

@@ -1,6 +1,6 @@
 """Closed-form physics of the local model (physical units), within 1e-4 relative.
 
-Every expected value is computed here from the formula it tests (DESIGN.md §1),
+Every expected value is computed here from the formula it tests (docs/design.md §1),
 from hit points found analytically (``helpers.quad_hits``), never from the
 renderer's own intermediate results.
 """

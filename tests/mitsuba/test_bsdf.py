@@ -350,7 +350,7 @@ def _blinn_normal_albedo(n: float) -> float:
 
 @pytest.mark.parametrize("lobe, exponent, expected", [
     ("phong", 1.0, 1.0), ("phong", 10.0, 1.0), ("phong", 100.0, 1.0), ("phong", 1000.0, 1.0),
-    # Blinn-Phong: the (n+8)/(8π) normalisation is approximate (DESIGN.md §1); a 1-D quadrature
+    # Blinn-Phong: the (n+8)/(8π) normalisation is approximate (docs/design.md §1); a 1-D quadrature
     # gives 1.02426 (n = 1), 1.07478 (n = 10), 1.01810 (n = 100)
     ("blinn-phong", 1.0, _blinn_normal_albedo(1.0)), ("blinn-phong", 10.0, _blinn_normal_albedo(10.0)),
     ("blinn-phong", 100.0, _blinn_normal_albedo(100.0)),

@@ -10,7 +10,7 @@ import numpy as np
 def furnace_scene(*, smooth: bool = False, two_sided: bool = False, rho_d: float = 1.0, rho_s: float = 0.0,
                   model: str = "phong", exponent: float = 10.0, radiance: float = 0.5, resolution: int = 16,
                   spp: int = 64, passes: int = 4) -> dict:
-    """A sphere of albedo ρ_d (+ a ρ_s lobe) inside a uniform emitter (DESIGN.md §1, white furnace)."""
+    """A sphere of albedo ρ_d (+ a ρ_s lobe) inside a uniform emitter (docs/design.md §1, white furnace)."""
     return {
         "name": "furnace",
         "camera": {"origin": [0.0, 0.0, 4.0], "target": [0.0, 0.0, 0.0], "fov": 35.0,
@@ -77,7 +77,7 @@ def quad_scene(*, distance: float = 5.0, resolution: int = 17, material: dict | 
 
 
 def pixel_directions(camera, offset=(0.5, 0.5)) -> np.ndarray:
-    """(H, W, 3) world directions of the rays through pixel (i + ox, j + oy) (DESIGN.md §2, measured formula).
+    """(H, W, 3) world directions of the rays through pixel (i + ox, j + oy) (docs/design.md §2, measured formula).
 
     ``offset`` (0.5, 0.5) is the pixel centre; j = 0 is the top row.
     """

@@ -73,7 +73,7 @@ def test_different_pass_seeds_are_independent(calibration_pair):
 def test_images_of_one_pass_share_its_seed(calibration_pair):
     """Global and direct of the same pass share their first bounce: their errors are strongly correlated.
 
-    That is by design (DESIGN.md §3): differences such as G − D are less noisy
+    That is by design (docs/design.md §3): differences such as G − D are less noisy
     than either image, and their standard error comes from per-pass differences.
     """
     low, high = calibration_pair
@@ -387,7 +387,7 @@ def test_bad_renderer_arguments_raise_clear_errors(ball, variant_choice):
 
 @pytest.mark.slow
 def test_same_seed_is_bit_identical_across_processes(variant_choice):
-    """A fresh process renders the very same bits (box filter; DESIGN.md §2)."""
+    """A fresh process renders the very same bits (box filter; docs/design.md §2)."""
     import hashlib
     import subprocess
     import sys

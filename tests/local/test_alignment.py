@@ -130,7 +130,7 @@ def test_sample_grid_is_stratum_centres():
 
 
 def test_rays_follow_the_design_camera_formula(mi):
-    """The rays the renderer takes from Mitsuba's sensor are docs/design.md's camera formula (§3) (to 1e-6)."""
+    """The rays the renderer takes from Mitsuba's sensor are docs/design.md's camera formula (§2) (to 1e-6)."""
     for fov_axis, res in (("x", (31, 17)), ("y", (20, 33))):
         scene = load(three_objects(resolution=res, fov_axis=fov_axis, spp=4))
         r = LocalRenderer(scene, mi=mi)

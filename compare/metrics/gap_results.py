@@ -245,7 +245,9 @@ class GapDecomposition:
         return self.parts
 
     def _by_spec(self) -> list[tuple[ComponentSpec, list[GapComponent]]]:
-        return [(spec, [c for c in self.parts if c.name == spec.name]) for spec in self.specs]
+        """Each spec (those recorded, else the registry's) with its instances here."""
+        specs = self.specs or tuple(COMPONENTS.values())
+        return [(spec, [c for c in self.parts if c.name == spec.name]) for spec in specs]
 
     def to_dict(self) -> dict:
         """Plain floats, lists and dicts for the JSON report.

@@ -16,8 +16,9 @@ import time
 from typing import Any, Mapping
 
 from .backends import Backend, MitsubaBackend
-from .comparison import LOCAL_MODES, SceneResult, convergence_from_passes, measure, assemble_layers, to_json
+from .comparison import LOCAL_MODES, SceneResult, assemble_layers, convergence_from_passes, measure
 from .errors import PipelineError, SceneError
+from .jsonable import plain
 from .limits import require_render_memory
 from .presets import MIN_ADAPTIVE_PASSES, RenderOptions, prepare_scene
 from .scene import Scene
@@ -121,4 +122,4 @@ def render_scene(scene: Scene, options: RenderOptions | None = None, *, backend:
         "reference_history": ref.convergence,
     }
     return SceneResult(scene=effective.name, label=label, layers=layers, metrics=metrics, objects=objects,
-                       convergence=convergence, metadata=to_json(metadata))
+                       convergence=convergence, metadata=plain(metadata, finite=True))

@@ -92,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
     differences = compare_folders(a.old, a.new)
     for line in differences:
         print(line)
-    points = len(list(a.old.glob("*/*.json")))
+    points = len([p for p in a.old.glob("*/*.json") if not p.name.startswith(".")])
     print(f"{points} scene points compared: " + ("identical" if not differences else f"{len(differences)} differences"))
     return 1 if differences else 0
 

@@ -218,7 +218,7 @@ def run_batch(files: Sequence[str | Path], *, out: str | Path = DEFAULT_OUT, opt
         parent = _Worker(backend, options, out)  # the variant and versions that the cache keys name
         versions = parent.activate()
         summary.phases["activate"] = time.perf_counter() - t
-        from ..metrics._parallel import thread_count
+        from ..threads import thread_count
 
         pool = WorkerPool(jobs, _worker_init, (backend, options, str(out), max(1, thread_count() // jobs)),
                           _worker_render)

@@ -18,7 +18,8 @@ from typing import Any, Mapping, Sequence
 
 from .. import __version__
 from ..exr import read_exr, remove_stale_temporaries, write_exr, write_text_atomic
-from ..comparison import SceneResult, to_json
+from ..comparison import SceneResult
+from ..jsonable import plain
 from ..rows import FINISHED, Status
 from .outcomes import BatchError, BatchSummary, Outcome, OutputError
 from .planning import Entry
@@ -256,4 +257,4 @@ def _write_manifest(out: Path, entries, outcomes: Mapping[str, Outcome], summary
         "render_counts": counts,
         "runs": (runs + [run])[-50:],
     }
-    write_text_atomic(path, json.dumps(to_json(doc), indent=1, sort_keys=True) + "\n")
+    write_text_atomic(path, json.dumps(plain(doc, finite=True), indent=1, sort_keys=True) + "\n")

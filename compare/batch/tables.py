@@ -10,7 +10,8 @@ from typing import Any, Mapping, Sequence
 
 from .. import __version__
 from ..exr import atomic_file, write_text_atomic
-from ..comparison import KEY_METRICS, to_json
+from ..jsonable import plain
+from ..metrics.components import key_names
 from ..presets import RenderOptions
 from ..text import csv_safe
 from ..rows import Row, Status
@@ -59,7 +60,7 @@ def _metric_columns(rows: Sequence[Row]) -> list[str]:
         for k in r.metrics:
             if k not in names:
                 names.append(k)
-    first = [k for k in KEY_METRICS if k in names]
+    first = [k for k in key_names() if k in names]
     return first + [k for k in names if k not in first]
 
 
@@ -93,7 +94,7 @@ def write_tables(out: Path, rows: Sequence[Row], options: RenderOptions) -> None
                      for r in rows if r.state == "failed"],
         "pending": [r.entry.stem for r in rows if r.state == "pending"],
     }
-    write_text_atomic(out / "metrics.json", json.dumps(to_json(doc), indent=1, sort_keys=True) + "\n")
+    write_text_atomic(out / "metrics.json", json.dumps(plain(doc, finite=True), indent=1, sort_keys=True) + "\n")
     columns = _metric_columns(done)
     cells = []
     for r in rows:

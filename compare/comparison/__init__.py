@@ -11,13 +11,12 @@ module          job
 
 from .layers import (LAYERS, LOCAL_MODES, LayerSpec, layer_group, layer_kind, layer_order, layer_spec,
                      stderr_layer_of)
-from .measure import (DISPLAY_METRICS, GAP_COMPONENTS, GAP_NAMES, KEY_METRICS, LINEAR_METRICS, METRIC_MAP_RANGES,
-                      NO_REFERENCE_ENERGY, SIGNIFICANCE_ALPHA, assemble_layers, convergence_from_passes, measure)
-from .result import SceneResult, to_json
+from .measure import (NO_REFERENCE_ENERGY, SIGNIFICANCE_ALPHA, assemble_layers, convergence_from_passes, gap_layers,
+                      measure, significance_layers)
+from .result import SceneResult
 
 __all__ = [
-    "DISPLAY_METRICS", "GAP_COMPONENTS", "GAP_NAMES", "KEY_METRICS", "LAYERS", "LINEAR_METRICS", "LOCAL_MODES",
-    "LayerSpec", "METRIC_MAP_RANGES", "NO_REFERENCE_ENERGY", "SIGNIFICANCE_ALPHA", "SceneResult",
-    "assemble_layers", "convergence_from_passes", "layer_group", "layer_kind", "layer_order", "layer_spec",
-    "measure", "stderr_layer_of", "to_json",
+    "LAYERS", "LOCAL_MODES", "LayerSpec", "NO_REFERENCE_ENERGY", "SIGNIFICANCE_ALPHA", "SceneResult",
+    "assemble_layers", "convergence_from_passes", "gap_layers", "layer_group", "layer_kind", "layer_order",
+    "layer_spec", "measure", "significance_layers", "stderr_layer_of",
 ]

@@ -154,9 +154,13 @@ def stderr_layer_of(layer: str, layers: Iterable[str]) -> str | None:
     return name if name in layers else None
 
 
-def layer_order(names: Iterable[str], *, metric_order: Iterable[str] = ()) -> list[str]:
+def layer_order(names: Iterable[str], *, metric_order: Iterable[str] | None = None) -> list[str]:
     """Layers in report order: the catalogue's, a family's members by number (``map_*`` in ``metric_order``,
-    ``stderr_*`` by name), layers the catalogue does not know last, by name."""
+    default the metric registry's order; ``stderr_*`` by name), layers the catalogue does not know last."""
+    if metric_order is None:
+        from ..metrics.registry import METRICS
+
+        metric_order = list(METRICS)
     names = list(names)
     metric_rank = {m: i for i, m in enumerate(metric_order)}
 

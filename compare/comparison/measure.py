@@ -1,9 +1,14 @@
 """One comparison: local frames and reference passes in, layers and metrics out.
 
-:func:`compare` assembles the layers of a scene point (the local images, the
-reference's means and standard errors, the gap images, the AOVs) and measures
-them: the gap decomposition with confidence intervals, the image metrics of
-each local image against the reference, the significance maps.
+:func:`assemble_layers` builds the layers of a scene point (the local images,
+the reference's means and standard errors, the per-bounce images, the gap
+images, the AOVs) and :func:`measure` measures them: the gap decomposition
+with confidence intervals, the image metrics of each local image against the
+reference, the significance maps. What is computed and stored comes from the
+registries (docs/design.md §4): the gap components and their layers from
+:data:`compare.metrics.COMPONENTS`, the image metrics and their maps from
+:data:`compare.metrics.METRICS` (read when a comparison runs, so an entry
+registered later is computed too).
 """
 
 from __future__ import annotations
@@ -15,30 +20,18 @@ import numpy as np
 
 from ..backends import LocalRender, ReferenceRender
 from ..errors import PipelineError
+from ..jsonable import plain
 from ..scene import Scene
 from .layers import LOCAL_MODES, stderr_layer_of
-from .result import to_json
-
-#: The gap components of docs/design.md §4, in the order they are stacked.
-GAP_COMPONENTS = ("gap.shadowing", "gap.light_shape", "gap.indirect")
-GAP_NAMES = ("gap.total",) + GAP_COMPONENTS + ("gap.bounces", "ambient_fit")
-
-#: Linear metrics of each local image against the reference (with noise-aware intervals).
-LINEAR_METRICS = ("mse", "relmse", "smape", "energy_ratio")
-#: Display metrics of the Phong local image against the global reference.
-DISPLAY_METRICS = ("ssim", "flip_hdr", "flip_ldr", "delta_e_2000", "delta_e_itp")
-
-#: Shown range of each metric map (value at the dark end, value at the bright end of the colour map).
-METRIC_MAP_RANGES = {"ssim": (1.0, 0.0), "flip_hdr": (0.0, 1.0), "flip_ldr": (0.0, 1.0),
-                     "delta_e_2000": (0.0, 10.0), "delta_e_itp": (0.0, 20.0)}
 
 #: Why every energy fraction of a black reference is undefined (its ``undefined`` entry).
 NO_REFERENCE_ENERGY = "the reference has no energy (Σ Y(G) = 0): fractions of it are undefined"
 #: Significance level (Benjamini–Hochberg false discovery rate) of the significance map.
 SIGNIFICANCE_ALPHA = 0.05
 
-#: Metrics shown in the report's index table, in order.
-KEY_METRICS = GAP_NAMES[:4] + ("ambient_fit", "relmse", "flip_hdr", "energy_ratio")
+
+def _json(value: Any) -> Any:
+    return plain(value, finite=True)
 
 
 def _stderr(passes: np.ndarray) -> np.ndarray:
@@ -69,11 +62,7 @@ def assemble_layers(scene: Scene, local: Mapping[str, LocalRender], ref: Referen
             layers[f"bounce{k + 1}"] = _mean(passes - previous)
             layers[f"stderr_bounce{k + 1}"] = _stderr(passes - previous)
             previous = passes
-    L, Lv = layers["local"], layers.get("local_shadowed", layers["local"])
-    layers["gap_total"] = (layers["global"].astype(np.float64) - L).astype(np.float32)
-    layers["gap_shadowing"] = (Lv.astype(np.float64) - L).astype(np.float32)
-    layers["gap_light_shape"] = (layers["direct"].astype(np.float64) - Lv).astype(np.float32)
-    layers["gap_indirect"] = (layers["global"].astype(np.float64) - layers["direct"]).astype(np.float32)
+    layers.update(gap_layers(layers))
     if gp.shape == dp.shape:
         layers["stderr_gap_indirect"] = _stderr(gp.astype(np.float64) - dp)
     # object ids from the local renderer (the object most of a pixel's samples see: what the per-object
@@ -95,6 +84,26 @@ def assemble_layers(scene: Scene, local: Mapping[str, LocalRender], ref: Referen
     return layers
 
 
+def gap_layers(layers: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The image of every registered gap component that has a layer, from the mean images, float32.
+
+    Each is its registry coefficients over the images in float64
+    (:func:`compare.metrics.components.combine`), rounded once to float32;
+    without shadow rays Lv is L.
+    """
+    from ..metrics.components import COMPONENTS, IMAGES, combine
+
+    images = dict(layers)
+    images.setdefault("local_shadowed", images["local"])
+    out = {}
+    for spec in COMPONENTS.values():
+        if spec.layer is None or not all(name in images for name in spec.coefficients):
+            continue
+        values = {name: np.asarray(images[name]).astype(np.float64) for name in spec.coefficients if name in IMAGES}
+        out[spec.layer] = combine(spec.terms, values).astype(np.float32)
+    return out
+
+
 def convergence_from_passes(ref: ReferenceRender) -> list[dict]:
     """Per-pixel relative standard error after 2, 3, … passes: √(mean over pixels of stderr²) / image mean.
 
@@ -105,21 +114,22 @@ def convergence_from_passes(ref: ReferenceRender) -> list[dict]:
     from ..reference.render import pixel_rms_rse
 
     gp = ref.global_passes
-    return [to_json({"passes": p, "spp": p * (ref.spp or 1), "error": pixel_rms_rse(gp[:p]),
+    return [_json({"passes": p, "spp": p * (ref.spp or 1), "error": pixel_rms_rse(gp[:p]),
                      "measure": "pixel-rms relative standard error"}) for p in range(2, gp.shape[0] + 1)]
 
 
 def measure(scene: Scene, layers: Mapping[str, np.ndarray], local: Mapping[str, LocalRender],
-             ref: ReferenceRender) -> tuple[dict, list[dict], dict[str, np.ndarray]]:
+            ref: ReferenceRender) -> tuple[dict, list[dict], dict[str, np.ndarray]]:
     """Gap decomposition, image metrics, significance; the per-pixel maps as extra layers."""
-    metrics: dict[str, Any] = {}
-    maps: dict[str, np.ndarray] = {}
     from .. import metrics as m
 
+    metrics: dict[str, Any] = {}
+    maps: dict[str, np.ndarray] = {}
     object_id = layers.get("object_id")
     rho_a = local["local"].ambient_reflectance if "local" in local else None
     gap, per_object = _decompose(scene, layers, ref, object_id, rho_a)
     metrics.update(gap)
+    linear, display = m.pipeline_metrics("linear"), m.pipeline_metrics("display")
     gp, dp = ref.global_passes, ref.direct_passes
     pairs = {"": ("local", gp), "local_gouraud": ("local_gouraud", gp), "local_flat": ("local_flat", gp),
              "local_shadowed|direct": ("local_shadowed", dp)}
@@ -128,41 +138,58 @@ def measure(scene: Scene, layers: Mapping[str, np.ndarray], local: Mapping[str, 
             continue
         test = layers[test_name]
         if passes.shape[0] >= 3:
-            results = m.compute_all_with_noise(passes, test, names=LINEAR_METRICS)
+            results = m.compute_all_with_noise(passes, test, names=linear)
         else:
-            results = m.compute_all(_mean(passes), test, names=LINEAR_METRICS)
+            results = m.compute_all(_mean(passes), test, names=linear)
         for name, res in results.items():
             metrics[name if not suffix else f"{name}[{suffix}]"] = _metric_dict(res)
     # Mitsuba's direct illumination against its global illumination, both noisy (paired passes): what
     # a perfect local model with exact shadows and light shapes would still miss.
     if gp.shape[0] >= 3 and dp.shape == gp.shape:
-        for name, res in m.compute_all_with_noise(gp, test_passes=dp, names=LINEAR_METRICS).items():
+        for name, res in m.compute_all_with_noise(gp, test_passes=dp, names=linear).items():
             metrics[f"{name}[direct|global]"] = _metric_dict(res)
     # The display metrics' intervals recompute them on every jackknife replicate (P + 1 evaluations).
-    for name, res in m.compute_all_with_noise(gp, layers["local"], names=DISPLAY_METRICS,
-                                              display=m.DisplayModel()).items():
+    stored = m.map_ranges()
+    for name, res in m.compute_all_with_noise(gp, layers["local"], names=display, display=m.DisplayModel()).items():
         metrics[name] = _metric_dict(res)
-        if res.map is not None:
+        if res.map is not None and name in stored:
             maps[f"map_{name}"] = np.asarray(res.map, dtype=np.float32)
-    # Where each noisy component differs from 0 beyond the noise: G − L, D − Lv, and G − D (both noisy), each
-    # against the standard-error layer that goes with it (for G − D, that of the paired passes' differences).
-    Lv = layers.get("local_shadowed", layers["local"])
-    components = {"gap_total": ("global", layers["local"], gp, "G − L"),
-                  "gap_light_shape": ("direct", Lv, dp, "D − Lv"),
-                  "gap_indirect": ("global", layers["direct"], gp, "G − D")}
-    for name, (upper, lower, passes, what) in components.items():
-        se = stderr_layer_of(name, layers)
-        if se is None:
-            continue
-        sig = m.significance_from_standard_error(layers[upper], lower, standard_error=layers[se],
-                                                 passes=passes.shape[0], alpha=SIGNIFICANCE_ALPHA)
-        brighter = (layers[upper].astype(np.float64) - lower) @ m.LUMINANCE_WEIGHTS
-        maps[f"significance_{name}"] = np.where(sig.significant, np.sign(brighter), 0.0).astype(np.float32)
-        metrics[f"significance.{name}"] = to_json({
-            "value": sig.fraction, "count": sig.count, "explained_by_noise": sig.explained_by_noise,
-            "unit": f"fraction of pixels where {what} differs from 0 beyond the noise",
-            "parameters": {**dict(sig.parameters), "threshold_p": sig.threshold}})
+    significance, sig_metrics = significance_layers(layers, gp.shape[0])
+    maps.update(significance)
+    metrics.update(sig_metrics)
     return metrics, per_object, maps
+
+
+def significance_layers(layers: Mapping[str, np.ndarray], passes: int) -> tuple[dict[str, np.ndarray], dict]:
+    """Where each noisy gap component differs from 0 beyond the noise, and the fraction of pixels where it does.
+
+    A component with a layer and a standard-error layer (docs/design.md §4;
+    G − L, D − Lv, G − D: for G − D that of the paired passes' differences),
+    as (noisy image) − (the other): +1 where it is significantly positive,
+    −1 negative (Benjamini–Hochberg over every pixel and channel).
+    """
+    from .. import metrics as m
+    from ..metrics.components import COMPONENTS
+
+    maps, metrics = {}, {}
+    images = dict(layers)
+    images.setdefault("local_shadowed", images["local"])
+    for spec in COMPONENTS.values():
+        se = stderr_layer_of(spec.layer, layers) if spec.layer is not None else None
+        if se is None or len(spec.terms) != 2 or not all(name in images for name, _ in spec.terms):
+            continue
+        (upper, c_up), (lower, c_low) = spec.terms
+        if (c_up, c_low) != (1.0, -1.0):
+            continue
+        sig = m.significance_from_standard_error(images[upper], images[lower], standard_error=layers[se],
+                                                 passes=passes, alpha=SIGNIFICANCE_ALPHA)
+        brighter = (images[upper].astype(np.float64) - images[lower]) @ m.LUMINANCE_WEIGHTS
+        maps[f"significance_{spec.layer}"] = np.where(sig.significant, np.sign(brighter), 0.0).astype(np.float32)
+        metrics[f"significance.{spec.layer}"] = _json({
+            "value": sig.fraction, "count": sig.count, "explained_by_noise": sig.explained_by_noise,
+            "unit": f"fraction of pixels where {spec.formula} differs from 0 beyond the noise",
+            "parameters": {**dict(sig.parameters), "threshold_p": sig.threshold}})
+    return maps, metrics
 
 
 def _metric_dict(res: Any) -> dict:
@@ -171,12 +198,13 @@ def _metric_dict(res: Any) -> dict:
     else:
         d = {"value": float(res)}
     d.pop("name", None)
-    return to_json(d)
+    return _json(d)
 
 
 def _decompose(scene: Scene, layers, ref: ReferenceRender, object_id, rho_a) -> tuple[dict, list[dict]]:
     """:func:`compare.metrics.decompose` → the ``gap.*`` metrics and the per-object table."""
     from ..metrics import decompose
+    from ..metrics.components import COMPONENTS
     from ..metrics.display import luminance
 
     names = {i + 1: o.name for i, o in enumerate(scene.objects)}
@@ -188,11 +216,12 @@ def _decompose(scene: Scene, layers, ref: ReferenceRender, object_id, rho_a) -> 
     out: dict[str, Any] = {}
     # a black reference (lights off, camera looking away) is a valid scene; fractions of its energy are not
     undefined = {} if d.get("reference_energy", 0.0) > 0 else {"undefined": NO_REFERENCE_ENERGY}
-    for key in ("gap.total", "gap.shadowing", "gap.light_shape", "gap.indirect"):
-        out[key] = {**d[key], "unit": "fraction of the reference energy", **undefined}
-    out["gap.bounces"] = [{**b, **undefined} for b in d.get("gap.bounces") or []]
-    if d.get("gap.bounces_beyond"):
-        out["gap.bounces_beyond"] = {**d["gap.bounces_beyond"], **undefined}
+    for spec in COMPONENTS.values():
+        if spec.list_name is not None:  # one entry per bounce
+            out[spec.list_name] = [{**b, **undefined} for b in d.get(spec.list_name) or []]
+        elif spec.fit is None and d.get(spec.name):
+            unit = {"unit": spec.unit} if spec.layer is not None else {}
+            out[spec.name] = {**d[spec.name], **unit, **undefined}
     fit = d.get("ambient_fit")
     if fit:
         # the scalar of the fit: the luminance of the best constant ambient radiance c
@@ -207,4 +236,4 @@ def _decompose(scene: Scene, layers, ref: ReferenceRender, object_id, rho_a) -> 
     for name, entry in per_object.items():
         objects.append({"name": name, "material": materials.get(name, ""), **entry})
     objects.sort(key=lambda e: e.get("id", 0))
-    return to_json(out), to_json(objects)
+    return _json(out), _json(objects)

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 import numpy as np
+
+from ..jsonable import plain
 
 @dataclass
 class SceneResult:
@@ -50,16 +51,17 @@ class SceneResult:
         """EXR header attributes: every metadata entry as an exact string (JSON for structures)."""
         attrs = {}
         for key, value in self.metadata.items():
-            attrs[f"lightgap.{key}"] = value if isinstance(value, str) else json.dumps(to_json(value), sort_keys=True)
+            text = value if isinstance(value, str) else json.dumps(plain(value, finite=True), sort_keys=True)
+            attrs[f"lightgap.{key}"] = text
         attrs["lightgap.scene"] = self.scene
         attrs["lightgap.label"] = self.label
         return attrs
 
     def summary(self) -> dict:
         """The JSON document of this result without the images (what ``SCENE.json`` holds)."""
-        return to_json({"scene": self.scene, "label": self.label, "metrics": self.metrics,
+        return plain({"scene": self.scene, "label": self.label, "metrics": self.metrics,
                         "objects": self.objects, "convergence": self.convergence, "metadata": self.metadata,
-                        "layers": {n: list(np.shape(a)) for n, a in self.layers.items()}})
+                      "layers": {n: list(np.shape(a)) for n, a in self.layers.items()}}, finite=True)
 
     @classmethod
     def from_files(cls, layers: dict[str, np.ndarray], summary: Mapping[str, Any]) -> "SceneResult":
@@ -67,22 +69,3 @@ class SceneResult:
         return cls(scene=summary["scene"], label=summary.get("label", ""), layers=dict(layers),
                    metrics=dict(summary.get("metrics", {})), objects=list(summary.get("objects", [])),
                    convergence=list(summary.get("convergence", [])), metadata=dict(summary.get("metadata", {})))
-
-
-def to_json(value: Any) -> Any:
-    """Plain JSON values: numpy scalars/arrays to Python, non-finite floats to None, keys to str."""
-    if isinstance(value, Mapping):
-        return {str(k): to_json(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [to_json(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return to_json(value.tolist())
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, (str, int, float, bool)) or value is None:
-        return value
-    if hasattr(value, "to_dict"):
-        return to_json(value.to_dict())
-    return str(value)

@@ -34,10 +34,10 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
-from ..rows import Row, Status
 from ..exr import write_bytes_atomic, write_text_atomic
+from ..rows import Row, Status
 from ..text import page_safe
-from ..comparison import GAP_COMPONENTS, KEY_METRICS, METRIC_MAP_RANGES, SceneResult, layer_order
+from ..comparison import SceneResult, layer_order
 from .charts import _fmt, _pct, convergence_plot, gap_chart, line_plot
 from .pictures import (_PALETTE, TONE_MAPPERS, _colour_tables, data_script, display_ranges, encode_png,
                        layer_picture, script_json, viewer_data)
@@ -47,22 +47,13 @@ log = logging.getLogger("compare.report")
 __all__ = ["write_report", "write_scene_page", "write_index", "report_source_digest", "script_json", "encode_png",
            "gap_chart", "line_plot", "convergence_plot", "layer_picture", "viewer_data", "display_ranges"]
 
-#: Short names of the key metrics in the index table.
-METRIC_TITLES = {
-    "gap.total": "total gap", "gap.shadowing": "shadowing", "gap.light_shape": "light shape",
-    "gap.indirect": "indirect", "ambient_fit": "ambient fit", "relmse": "relMSE", "flip_hdr": "HDR-FLIP",
-    "energy_ratio": "energy ratio",
-}
-METRIC_HELP = {
-    "gap.total": "Σ Y(G − L) / Σ Y(G): share of the reference's energy that local illumination misses",
-    "gap.shadowing": "Σ Y(Lv − L) / Σ Y(G): light the local model adds where lights are occluded",
-    "gap.light_shape": "Σ Y(D − Lv) / Σ Y(G): soft shadows and area-light shape",
-    "gap.indirect": "Σ Y(G − D) / Σ Y(G): interreflection, colour bleeding",
-    "ambient_fit": "luminance of the best constant ambient radiance c, argmin ‖L + c·ρa − G‖ [W·m⁻²·sr⁻¹]",
-    "relmse": "relative MSE of the local image against the global reference (noise-corrected)",
-    "flip_hdr": "HDR-FLIP of the local image against the global reference",
-    "energy_ratio": "Σ Y(local) / Σ Y(global)",
-}
+def _vocabulary() -> dict[str, Any]:
+    """What the pages say of metrics and components, read from the registries when a report is written."""
+    from ..metrics import COMPONENTS, help_texts, key_names, map_ranges, titles
+
+    return {"metric_titles": titles(), "metric_help": help_texts(), "key_metrics": list(key_names()),
+            "gap_components": ["gap.total"] + [n for n, s in COMPONENTS.items() if s.additive],
+            "metric_map_ranges": map_ranges()}
 
 
 # --------------------------------------------------------------------------- pages
@@ -142,7 +133,7 @@ def _metric_value(m: Mapping[str, Any], name: str) -> Any:
 
 
 def _ordered_metrics(metrics: Mapping[str, Any]) -> list[str]:
-    first = [k for k in KEY_METRICS if k in metrics]
+    first = [k for k in _vocabulary()["key_metrics"] if k in metrics]
     gaps = [k for k in metrics if k.startswith(("gap.", "ambient_fit")) and k not in first]
     return first + gaps + sorted(k for k in metrics if k not in first and k not in gaps)
 
@@ -165,6 +156,7 @@ def sweep_plots(points: Sequence[Mapping[str, Any]]) -> list[str]:
     key = sweeps[0].get("key", "")
     xlabel = key if isinstance(key, str) else ", ".join(map(str, key))
     labels = [p["label"] for p in points]
+    titles = _vocabulary()["metric_titles"]
     plots = []
     for name in _scalar_metrics(points):
         ys, lo, hi = [], [], []
@@ -173,7 +165,7 @@ def sweep_plots(points: Sequence[Mapping[str, Any]]) -> list[str]:
             ys.append(e.get("value"))
             lo.append(e.get("ci_low"))
             hi.append(e.get("ci_high"))
-        plots.append(line_plot(METRIC_TITLES.get(name, name), xs, labels, ys, lo, hi, xlabel=xlabel))
+        plots.append(line_plot(titles.get(name, name), xs, labels, ys, lo, hi, xlabel=xlabel))
     return plots
 
 
@@ -234,9 +226,8 @@ def write_scene_page(out: Path, name: str, items: Sequence[tuple[Any, SceneResul
         name=name, description=getattr(first, "description", "") if first else "",
         source=getattr(first, "source", "") if first else "", points=points,
         plots=[Markup(s) for s in sweep_plots(points)], failures=list(failures), meta=meta,
-        settings=settings or {}, metric_titles=METRIC_TITLES, metric_help=METRIC_HELP, gap_components=("gap.total",) + GAP_COMPONENTS,
-        markup=Markup, css=_inline_static("report.css"), js=_inline_static("viewer.js"),
-        key_metrics=KEY_METRICS, metric_map_ranges=METRIC_MAP_RANGES,
+        settings=settings or {}, markup=Markup, css=_inline_static("report.css"), js=_inline_static("viewer.js"),
+        **_vocabulary(),
     )
     path = folder / "index.html"
     write_text_atomic(path, page)
@@ -246,8 +237,7 @@ def write_scene_page(out: Path, name: str, items: Sequence[tuple[Any, SceneResul
 def write_index(out: Path, rows: Sequence[Mapping[str, Any]], *, settings: Mapping[str, Any] | None = None) -> Path:
     """Write ``out/index.html``: the sortable table of every scene point (failures with their reason)."""
     page = _templates().get_template("index.html.j2").render(
-        rows=list(rows), key_metrics=[k for k in KEY_METRICS], metric_titles=METRIC_TITLES,
-        metric_help=METRIC_HELP, settings=settings or {}, value=_metric_value,
+        rows=list(rows), settings=settings or {}, value=_metric_value, **_vocabulary(),
         css=_inline_static("report.css"), js=_inline_static("table.js"))
     path = out / "index.html"
     write_text_atomic(path, page)

@@ -12,7 +12,6 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from ..comparison import GAP_COMPONENTS
 from ..text import page_safe
 
 
@@ -37,7 +36,11 @@ def _pct(v: Any) -> str:
     return "—" if not isinstance(v, (int, float)) or not math.isfinite(v) else f"{100 * v:+.1f} %"
 
 
-_GAP_COLOURS = {"gap.shadowing": "#4477aa", "gap.light_shape": "#ccbb44", "gap.indirect": "#ee6677"}
+def _parts() -> dict[str, str]:
+    """The additive gap components and their colours (the component registry's), in stacking order."""
+    from ..metrics.components import COMPONENTS
+
+    return {name: spec.colour for name, spec in COMPONENTS.items() if spec.additive}
 
 
 def gap_chart(metrics: Mapping[str, Any], objects: Sequence[Mapping[str, Any]]) -> str:
@@ -46,19 +49,23 @@ def gap_chart(metrics: Mapping[str, Any], objects: Sequence[Mapping[str, Any]]) 
     Positive components stack to the right of 0, negative ones to the left; the
     black tick with whiskers is the total gap and its confidence interval.
     """
+    from ..metrics.components import COMPONENTS, TOTAL
+
+    colours = _parts()
+    parts_names = tuple(colours)
     rows = [("whole image", metrics)] + [(str(o.get("name", "?")), o) for o in objects if o.get("pixels", 1)]
     vals = []
     for _, m in rows:
-        for k in GAP_COMPONENTS + ("gap.total",):
+        for k in parts_names + (TOTAL,):
             e = m.get(k) or {}
             for f in ("value", "ci_low", "ci_high"):
                 if isinstance(e.get(f), (int, float)):
                     vals.append(e[f])
-    pos = sum(max(0.0, (m.get(k) or {}).get("value") or 0.0) for _, m in rows[:1] for k in GAP_COMPONENTS)
+    pos = sum(max(0.0, (m.get(k) or {}).get("value") or 0.0) for _, m in rows[:1] for k in parts_names)
     lim = max([abs(v) for v in vals] + [pos, 1e-6])
     for _, m in rows:
-        p = sum(max(0.0, (m.get(k) or {}).get("value") or 0.0) for k in GAP_COMPONENTS)
-        n = sum(min(0.0, (m.get(k) or {}).get("value") or 0.0) for k in GAP_COMPONENTS)
+        p = sum(max(0.0, (m.get(k) or {}).get("value") or 0.0) for k in parts_names)
+        n = sum(min(0.0, (m.get(k) or {}).get("value") or 0.0) for k in parts_names)
         lim = max(lim, p, -n)
     lim *= 1.1
     left, width, bar, gap_y = 150, 420, 18, 10
@@ -77,7 +84,7 @@ def gap_chart(metrics: Mapping[str, Any], objects: Sequence[Mapping[str, Any]]) 
         y = 30 + i * (bar + gap_y)
         parts.append(f'<text x="{left - 8}" y="{y + bar * 0.7:.1f}" text-anchor="end" class="label">{_text(name[:24])}</text>')
         pos_at, neg_at = 0.0, 0.0
-        for k in GAP_COMPONENTS:
+        for k in parts_names:
             v = (m.get(k) or {}).get("value")
             if not isinstance(v, (int, float)) or not math.isfinite(v) or v == 0:
                 continue
@@ -89,18 +96,18 @@ def gap_chart(metrics: Mapping[str, Any], objects: Sequence[Mapping[str, Any]]) 
                 neg_at += v
             tip = f"{name}: {k} = {_pct(v)}"
             parts.append(f'<rect x="{x0:.1f}" y="{y}" width="{max(x1 - x0, 0.5):.1f}" height="{bar}" '
-                         f'fill="{_GAP_COLOURS[k]}"><title>{_text(tip)}</title></rect>')
-        t = m.get("gap.total") or {}
+                         f'fill="{colours[k]}"><title>{_text(tip)}</title></rect>')
+        t = m.get(TOTAL) or {}
         if isinstance(t.get("value"), (int, float)):
             tx = x(t["value"])
             lo, hi = t.get("ci_low"), t.get("ci_high")
             if isinstance(lo, (int, float)) and isinstance(hi, (int, float)):
-                parts.append(f'<line x1="{x(lo):.1f}" y1="{y + bar / 2}" x2="{x(hi):.1f}" y2="{y + bar / 2}" stroke="#000"/>')
+                parts.append(f'<line x1="{x(lo):.1f}" y1="{y + bar / 2}" x2="{x(hi):.1f}" y2="{y + bar / 2}" stroke="{COMPONENTS[TOTAL].colour}"/>')
             tip = f"{name}: total gap {_pct(t['value'])} [{_pct(lo)}, {_pct(hi)}]"
-            parts.append(f'<rect x="{tx - 1.5:.1f}" y="{y - 3}" width="3" height="{bar + 6}" fill="#000">'
+            parts.append(f'<rect x="{tx - 1.5:.1f}" y="{y - 3}" width="3" height="{bar + 6}" fill="{COMPONENTS[TOTAL].colour}">'
                          f'<title>{_text(tip)}</title></rect>')
     lx = left
-    for k, c in list(_GAP_COLOURS.items()) + [("gap.total (CI)", "#000")]:
+    for k, c in list(colours.items()) + [(f"{TOTAL} (CI)", COMPONENTS[TOTAL].colour)]:
         parts.append(f'<rect x="{lx}" y="4" width="10" height="10" fill="{c}"/><text x="{lx + 14}" y="13" class="tick">'
                      f'{_text(k)}</text>')
         lx += 120

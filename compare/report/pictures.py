@@ -18,7 +18,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..comparison import SceneResult, layer_kind, layer_order, stderr_layer_of, to_json
+from ..comparison import SceneResult, layer_kind, layer_order, stderr_layer_of
+from ..jsonable import plain
 from ..text import page_safe
 
 #: The tone mappers of the viewer (those of :class:`compare.metrics.DisplayModel`).
@@ -31,7 +32,7 @@ REC709 = np.array([0.2126, 0.7152, 0.0722])
 def script_json(value: Any) -> str:
     """JSON safe to put inside ``<script>``: ``<``, ``>``, ``&``, U+2028/9 as ``\\u`` escapes."""
     # bidi and control characters of scene text shown visibly wherever the page puts the data
-    text = page_safe(json.dumps(to_json(value), ensure_ascii=False, separators=(",", ":"), allow_nan=False))
+    text = page_safe(json.dumps(plain(value, finite=True), ensure_ascii=False, separators=(",", ":"), allow_nan=False))
     return (text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
             .replace("\u2028", "\\u2028").replace("\u2029", "\\u2029"))
 
@@ -181,10 +182,10 @@ def layer_picture(name: str, a: np.ndarray, display: Mapping[str, Any]) -> np.nd
 
 
 def metric_range(name: str) -> tuple[float, float]:
-    """(value shown dark, value shown bright) of a ``map_<metric>`` layer (:data:`~compare.pipeline.METRIC_MAP_RANGES`)."""
-    from ..comparison import METRIC_MAP_RANGES
+    """(value shown dark, value shown bright) of a ``map_<metric>`` layer (its metric's ``map_range``)."""
+    from ..metrics.registry import map_ranges
 
-    return METRIC_MAP_RANGES.get(name[len("map_"):], (0.0, 1.0))
+    return map_ranges().get(name[len("map_"):], (0.0, 1.0))
 
 
 def viewer_data(result: SceneResult, display: Mapping[str, Any]) -> dict:

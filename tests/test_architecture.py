@@ -109,14 +109,13 @@ def test_the_scene_imports_no_renderer_and_nothing_above_it():
 #: What the report may import besides itself: result types, vocabularies, display helpers, atomic writes.
 REPORT_MAY_IMPORT = ("compare.rows", "compare.comparison.result", "compare.comparison.layers",
                      "compare.metrics.registry", "compare.metrics.components", "compare.metrics.display",
-                     "compare.metrics.colourmaps", "compare.text", "compare.jsonable", "compare.exr",
+                     "compare.metrics.colourmaps", "compare.text", "compare.jsonable", "compare.exr", "compare.atomic",
                      "compare.report")
 
 
 def test_the_report_imports_only_result_types_and_vocabularies():
     bad = [f"{m} imports {t}" for m, targets in GRAPH.items() if _in(m, "compare.report")
-           for t in sorted(targets) if not _in(t, *REPORT_MAY_IMPORT) and t not in ("compare", "compare.metrics",
-                                                                                    "compare.comparison")]
+           for t in sorted(targets) if not _in(t, *REPORT_MAY_IMPORT) and t not in ("compare", "compare.metrics")]
     assert bad == []
 
 

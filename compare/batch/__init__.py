@@ -27,7 +27,7 @@ Caching
 
 Interruption
     Every file is written to a temporary name in its directory, fsynced and
-    renamed (:func:`compare.exr.atomic_file`; the report's thumbnails and
+    renamed (:func:`compare.atomic.atomic_file`; the report's thumbnails and
     viewer data, rebuilt from the results when missing, are renamed without
     the fsync); the ``.exr`` of a point is
     written before its ``.json``, so a point is finished exactly when its

@@ -12,7 +12,7 @@ from ..presets import RenderOptions
 from ..text import terminal_safe
 from .outcomes import BatchError, OutputError
 from .planning import DEFAULT_SCENES, expand_files
-from .run import _duration, run_batch
+from .run import duration_text, run_batch
 from .store import DEFAULT_OUT
 from .sweeps import check_sweep_product, parse_sweep
 
@@ -99,8 +99,8 @@ def run_command(args: argparse.Namespace, *, stream: TextIO | None = None) -> in
             return EXIT_USAGE
         kept = f", {summary.kept} kept from earlier runs" if summary.kept else ""
         log.info("%d rendered, %d cached%s, %d failed in %s (render time %s); report: %s",
-                 summary.rendered, summary.cached, kept, summary.failed, _duration(summary.wall_seconds),
-                 _duration(summary.render_seconds), Path(args.out) / "index.html")
+                 summary.rendered, summary.cached, kept, summary.failed, duration_text(summary.wall_seconds),
+                 duration_text(summary.render_seconds), Path(args.out) / "index.html")
         if summary.interrupted:
             return EXIT_INTERRUPTED
         return EXIT_OK if summary.ok else EXIT_FAILED

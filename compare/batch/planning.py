@@ -102,7 +102,7 @@ def safe_stem(name: str, label: str) -> str:
     return f"{name}@{text}"
 
 
-def _load_base(source: str):
+def load_base(source: str):
     """The scene of a file without its own sweep applied (and that sweep)."""
     from ..scene import load_scene
 
@@ -119,7 +119,7 @@ def point_scene(source: str, assignments: Sequence[tuple[str, Any]], label: str 
     """
     from ..scene import with_value
 
-    scene = base if base is not None else _load_base(source)
+    scene = base if base is not None else load_base(source)
     for key, value in assignments:
         try:
             scene = with_value(scene, key, value)
@@ -186,7 +186,7 @@ def plan(files: Sequence[str | Path], options: RenderOptions, *, sweeps: Sequenc
     for path in paths:
         source = str(path)
         try:
-            base = _load_base(source)
+            base = load_base(source)
         except SceneError as e:
             entries.append(Entry(name=path.stem, source=source, stem=path.stem, error=str(e)))
             continue

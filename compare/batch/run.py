@@ -21,8 +21,8 @@ from ..presets import RenderOptions
 from ..text import terminal_safe
 from ..rows import Status
 from .outcomes import BatchError, BatchSummary, Outcome, OutputError
-from .planning import DEFAULT_SCENES, Entry, _load_base, cache_key, plan, point_scene
-from .store import (DEFAULT_OUT, LOCK, _clean_temporaries, _os_reason, _warn_replaced, _write_manifest,
+from .planning import DEFAULT_SCENES, Entry, load_base, cache_key, plan, point_scene
+from .store import (DEFAULT_OUT, LOCK, clean_temporaries, os_reason, warn_replaced, write_manifest,
                     is_cached, kept_entries, prepare_output, read_manifest, read_result, write_result)
 from .sweeps import SweepSpec
 from .tables import build_rows, write_tables
@@ -49,7 +49,7 @@ class _Worker:
         """Render and write one entry; returns (status, seconds, reason)."""
         versions = self.activate()
         try:
-            scene = point_scene(entry.source, entry.assignments, entry.label) if entry.assignments else _load_base(entry.source)
+            scene = point_scene(entry.source, entry.assignments, entry.label) if entry.assignments else load_base(entry.source)
             fixed = tuple(k for k, _ in entry.assignments)
             result = render_scene(scene, self.options, backend=self.backend, label=entry.label,
                                   sweep=entry.sweep, versions=versions, fixed_keys=fixed)
@@ -116,14 +116,14 @@ class _Progress:
                 self.bar.write(terminal_safe(f"failed: {entry.stem}: {reason.splitlines()[0] if reason else ''}"))
         else:
             what = f"rendered in {seconds:.1f} s" if status == Status.RENDERED else str(status)
-            log.info("[%d/%d] %s: %s (ETA %s)", self.done, self.total, entry.stem, what, _duration(eta))
+            log.info("[%d/%d] %s: %s (ETA %s)", self.done, self.total, entry.stem, what, duration_text(eta))
 
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
 
 
-def _duration(seconds: float) -> str:
+def duration_text(seconds: float) -> str:
     if not math.isfinite(seconds):
         return "?"
     seconds = int(round(seconds))
@@ -135,7 +135,7 @@ def _locked(out: Path):
     try:
         lock = open(out / LOCK, "w")  # noqa: SIM115 - held for the whole run
     except OSError as e:
-        raise OutputError(f"{out / LOCK}: {_os_reason(e)}") from None
+        raise OutputError(f"{out / LOCK}: {os_reason(e)}") from None
     try:
         try:
             fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -211,7 +211,7 @@ def run_batch(files: Sequence[str | Path], *, out: str | Path = DEFAULT_OUT, opt
     with _locked(out), _sigterm_as_interrupt():
         manifest = read_manifest(out)
         earlier_names = [str(k).partition("/")[0] for k in manifest.get("entries", {}) or {}]
-        stale = _clean_temporaries(out, earlier_names)
+        stale = clean_temporaries(out, earlier_names)
         if stale:
             log.info("removed %d temporary file(s) left by an interrupted run", len(stale))
         t = time.perf_counter()
@@ -228,7 +228,7 @@ def run_batch(files: Sequence[str | Path], *, out: str | Path = DEFAULT_OUT, opt
             entries = plan(files, options, sweeps=sweeps, variant=versions.get("variant", options.variant),
                            backend=parent.backend.name)
             summary.phases["plan"] = time.perf_counter() - t
-            _warn_replaced(entries, manifest)
+            warn_replaced(entries, manifest)
             todo, outcomes = _triage(out, entries, files)
             kept = kept_entries(out, entries, manifest)
             if kept:
@@ -239,9 +239,9 @@ def run_batch(files: Sequence[str | Path], *, out: str | Path = DEFAULT_OUT, opt
 
             def checkpoint() -> None:  # batch.json after every point: a killed run's log shows how far it got
                 try:
-                    _write_manifest(out, entries, outcomes, summary, t0, partial=True)
+                    write_manifest(out, entries, outcomes, summary, t0, partial=True)
                 except OSError as e:
-                    log.warning("batch.json could not be updated: %s: %s", e.filename or out, _os_reason(e))
+                    log.warning("batch.json could not be updated: %s: %s", e.filename or out, os_reason(e))
 
             _render_all(pool, todo, outcomes, stream, progress, checkpoint, summary)
             summary.phases["render"] = time.perf_counter() - t_loop
@@ -260,16 +260,16 @@ def run_batch(files: Sequence[str | Path], *, out: str | Path = DEFAULT_OUT, opt
         except KeyboardInterrupt:
             summary.interrupted = True
         except OSError as e:  # a full or read-only disk: the finished results stay as they are
-            summary.report_error = f"{e.filename or out}: {_os_reason(e)}"
+            summary.report_error = f"{e.filename or out}: {os_reason(e)}"
             log.error("the report could not be written: %s", summary.report_error)
         summary.phases["report"] = time.perf_counter() - t
         summary.wall_seconds = time.perf_counter() - t0
         try:
-            _write_manifest(out, entries, outcomes, summary, t0, partial=False)
+            write_manifest(out, entries, outcomes, summary, t0, partial=False)
         except OSError as e:
-            summary.report_error = summary.report_error or f"{e.filename or out}: {_os_reason(e)}"
+            summary.report_error = summary.report_error or f"{e.filename or out}: {os_reason(e)}"
             log.error("the manifest could not be written: %s", summary.report_error)
-        _clean_temporaries(out, [e.name for e in entries] + earlier_names)
+        clean_temporaries(out, [e.name for e in entries] + earlier_names)
     return summary
 
 

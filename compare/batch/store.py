@@ -17,7 +17,8 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from .. import __version__
-from ..exr import read_exr, remove_stale_temporaries, write_exr, write_text_atomic
+from ..atomic import remove_stale_temporaries, write_text_atomic
+from ..exr import read_exr, write_exr
 from ..comparison import SceneResult
 from ..jsonable import plain
 from ..rows import FINISHED, Status
@@ -97,7 +98,7 @@ def read_result(out: Path, entry: Entry, *, with_layers: bool = True) -> SceneRe
 # --------------------------------------------------------------------------- the folder
 
 
-def _os_reason(e: OSError) -> str:
+def os_reason(e: OSError) -> str:
     return e.strerror or str(e)
 
 
@@ -130,7 +131,7 @@ def prepare_output(out: Path) -> None:
             "lightgap": __version__,
             "note": "a lightgap output folder: lightgap writes, replaces and deletes only its own files here"}) + "\n")
     except OSError as e:
-        raise OutputError(f"{e.filename or out}: {_os_reason(e)}") from None
+        raise OutputError(f"{e.filename or out}: {os_reason(e)}") from None
 
 
 def _written_by_lightgap(out: Path) -> bool:
@@ -153,7 +154,7 @@ def _own_folders(out: Path, names: Sequence[str]) -> list[Path]:
     return folders
 
 
-def _clean_temporaries(out: Path, names: Sequence[str]) -> list[Path]:
+def clean_temporaries(out: Path, names: Sequence[str]) -> list[Path]:
     """Remove the temporaries of lightgap's own files that an interrupted run left in its own folders."""
     return remove_stale_temporaries(_own_folders(out, names), targets=OUTPUT_SUFFIXES)
 
@@ -195,7 +196,7 @@ def kept_entries(out: Path, entries: Sequence[Entry], manifest: Mapping[str, Any
     return kept
 
 
-def _warn_replaced(entries: Sequence[Entry], manifest: Mapping[str, Any]) -> None:
+def warn_replaced(entries: Sequence[Entry], manifest: Mapping[str, Any]) -> None:
     """Say so when a scene replaces the results of another file's scene of the same name in this folder."""
     records = manifest.get("entries") if isinstance(manifest.get("entries"), dict) else {}
     earlier: dict[str, str] = {}
@@ -218,7 +219,7 @@ def _same_file(a: str, b: str) -> bool:
         return a == b
 
 
-def _write_manifest(out: Path, entries, outcomes: Mapping[str, Outcome], summary: BatchSummary, t0: float,
+def write_manifest(out: Path, entries, outcomes: Mapping[str, Outcome], summary: BatchSummary, t0: float,
                     *, partial: bool) -> None:
     """``DIR/batch.json``: every entry's key and status, and a log of the runs (what each rendered)."""
     path = out / MANIFEST

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from .. import __version__
-from ..exr import atomic_file, write_text_atomic
+from ..atomic import atomic_file, write_text_atomic
 from ..jsonable import plain
 from ..metrics.components import key_names
 from ..presets import RenderOptions

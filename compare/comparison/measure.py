@@ -13,7 +13,6 @@ registered later is computed too).
 
 from __future__ import annotations
 
-import math
 from typing import Any, Mapping
 
 import numpy as np
@@ -21,6 +20,7 @@ import numpy as np
 from ..backends import LocalRender, ReferenceRender
 from ..errors import PipelineError
 from ..jsonable import plain
+from ..reference.statistics import mean_and_stderr
 from ..scene import Scene
 from .layers import LOCAL_MODES, stderr_layer_of
 
@@ -34,13 +34,8 @@ def _json(value: Any) -> Any:
     return plain(value, finite=True)
 
 
-def _stderr(passes: np.ndarray) -> np.ndarray:
-    p = passes.shape[0]
-    return (np.std(passes.astype(np.float64), axis=0, ddof=1) / math.sqrt(p)).astype(np.float32)
-
-
 def _mean(passes: np.ndarray) -> np.ndarray:
-    return passes.astype(np.float64).mean(axis=0).astype(np.float32)
+    return mean_and_stderr(passes)[0]
 
 
 def assemble_layers(scene: Scene, local: Mapping[str, LocalRender], ref: ReferenceRender) -> dict[str, np.ndarray]:
@@ -50,21 +45,18 @@ def assemble_layers(scene: Scene, local: Mapping[str, LocalRender], ref: Referen
         if name in local:
             layers[name] = np.asarray(local[name].total, dtype=np.float32)
     gp, dp = ref.global_passes, ref.direct_passes
-    layers["direct"] = _mean(dp)
-    layers["global"] = _mean(gp)
-    layers["stderr_direct"] = _stderr(dp)
-    layers["stderr_global"] = _stderr(gp)
+    layers["direct"], layers["stderr_direct"] = mean_and_stderr(dp)
+    layers["global"], layers["stderr_global"] = mean_and_stderr(gp)
     if ref.bounce_passes is not None and len(ref.bounce_passes):
         # bounce_passes are cumulative (G_k: at most k bounces); layer bounce k = G_k − G_{k−1}
         cumulative = np.asarray(ref.bounce_passes, dtype=np.float64)
         previous = np.zeros_like(cumulative[0])
         for k, passes in enumerate(cumulative):
-            layers[f"bounce{k + 1}"] = _mean(passes - previous)
-            layers[f"stderr_bounce{k + 1}"] = _stderr(passes - previous)
+            layers[f"bounce{k + 1}"], layers[f"stderr_bounce{k + 1}"] = mean_and_stderr(passes - previous)
             previous = passes
     layers.update(gap_layers(layers))
     if gp.shape == dp.shape:
-        layers["stderr_gap_indirect"] = _stderr(gp.astype(np.float64) - dp)
+        layers["stderr_gap_indirect"] = mean_and_stderr(gp.astype(np.float64) - dp)[1]
     # object ids from the local renderer (the object most of a pixel's samples see: what the per-object
     # table uses); depth and world-space normal from the reference's AOVs, else from the local renderer
     base = local.get("local")

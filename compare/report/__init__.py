@@ -34,12 +34,13 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
-from ..exr import write_bytes_atomic, write_text_atomic
+from ..atomic import write_bytes_atomic, write_text_atomic
 from ..rows import Row, Status
 from ..text import page_safe
-from ..comparison import SceneResult, layer_order
-from .charts import _fmt, _pct, convergence_plot, gap_chart, line_plot
-from .pictures import (_PALETTE, TONE_MAPPERS, _colour_tables, data_script, display_ranges, encode_png,
+from ..comparison.layers import layer_order
+from ..comparison.result import SceneResult
+from .charts import fmt, pct, convergence_plot, gap_chart, line_plot
+from .pictures import (PALETTE, TONE_MAPPERS, colour_tables, data_script, display_ranges, encode_png,
                        layer_picture, script_json, viewer_data)
 
 log = logging.getLogger("compare.report")
@@ -71,8 +72,8 @@ def _templates():
     # (Markup — the inlined CSS and JavaScript, the SVG charts — is ours, or made safe where it was built)
     env.finalize = lambda value: page_safe(value) if isinstance(value, str) and not hasattr(value, "__html__") \
         else value
-    env.filters["fmt"] = _fmt
-    env.filters["pct"] = _pct
+    env.filters["fmt"] = fmt
+    env.filters["pct"] = pct
     env.filters["script_json"] = lambda v: __import__("markupsafe").Markup(script_json(v))
     env.globals["undefined"] = undefined_reason
     env.globals["undefined_metrics"] = undefined_metrics
@@ -216,8 +217,8 @@ def write_scene_page(out: Path, name: str, items: Sequence[tuple[Any, SceneResul
         "scene": name,
         "points": [{"stem": p["stem"], "label": p["label"], "data": p["data"], "layers": p["layers"],
                     "display": p["display"], "width": p["width"], "height": p["height"]} for p in points],
-        "colourmaps": dict(_colour_tables()),
-        "palette": _PALETTE.tolist(),
+        "colourmaps": dict(colour_tables()),
+        "palette": PALETTE.tolist(),
         "tone_mappers": list(TONE_MAPPERS),
     }
     from markupsafe import Markup

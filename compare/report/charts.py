@@ -19,7 +19,7 @@ def _text(value: Any) -> str:
     """Text for the SVG: bidi and control characters made visible, then HTML-escaped."""
     return html.escape(page_safe(str(value)))
 
-def _fmt(v: Any, digits: int = 3) -> str:
+def fmt(v: Any, digits: int = 3) -> str:
     if v is None or (isinstance(v, float) and not math.isfinite(v)):
         return "—"
     if isinstance(v, (int, float)):
@@ -32,7 +32,7 @@ def _fmt(v: Any, digits: int = 3) -> str:
     return str(v)
 
 
-def _pct(v: Any) -> str:
+def pct(v: Any) -> str:
     return "—" if not isinstance(v, (int, float)) or not math.isfinite(v) else f"{100 * v:+.1f} %"
 
 
@@ -79,7 +79,7 @@ def gap_chart(metrics: Mapping[str, Any], objects: Sequence[Mapping[str, Any]]) 
     parts.append(f'<line x1="{x(0):.1f}" y1="20" x2="{x(0):.1f}" y2="{height - 30}" stroke="#888"/>')
     for t in (-lim / 1.1, -lim / 2.2, lim / 2.2, lim / 1.1):
         parts.append(f'<line x1="{x(t):.1f}" y1="20" x2="{x(t):.1f}" y2="{height - 30}" stroke="#ddd"/>'
-                     f'<text x="{x(t):.1f}" y="{height - 15}" text-anchor="middle" class="tick">{_text(_pct(t))}</text>')
+                     f'<text x="{x(t):.1f}" y="{height - 15}" text-anchor="middle" class="tick">{_text(pct(t))}</text>')
     for i, (name, m) in enumerate(rows):
         y = 30 + i * (bar + gap_y)
         parts.append(f'<text x="{left - 8}" y="{y + bar * 0.7:.1f}" text-anchor="end" class="label">{_text(name[:24])}</text>')
@@ -94,7 +94,7 @@ def gap_chart(metrics: Mapping[str, Any], objects: Sequence[Mapping[str, Any]]) 
             else:
                 x0, x1 = x(neg_at + v), x(neg_at)
                 neg_at += v
-            tip = f"{name}: {k} = {_pct(v)}"
+            tip = f"{name}: {k} = {pct(v)}"
             parts.append(f'<rect x="{x0:.1f}" y="{y}" width="{max(x1 - x0, 0.5):.1f}" height="{bar}" '
                          f'fill="{colours[k]}"><title>{_text(tip)}</title></rect>')
         t = m.get(TOTAL) or {}
@@ -103,7 +103,7 @@ def gap_chart(metrics: Mapping[str, Any], objects: Sequence[Mapping[str, Any]]) 
             lo, hi = t.get("ci_low"), t.get("ci_high")
             if isinstance(lo, (int, float)) and isinstance(hi, (int, float)):
                 parts.append(f'<line x1="{x(lo):.1f}" y1="{y + bar / 2}" x2="{x(hi):.1f}" y2="{y + bar / 2}" stroke="{COMPONENTS[TOTAL].colour}"/>')
-            tip = f"{name}: total gap {_pct(t['value'])} [{_pct(lo)}, {_pct(hi)}]"
+            tip = f"{name}: total gap {pct(t['value'])} [{pct(lo)}, {pct(hi)}]"
             parts.append(f'<rect x="{tx - 1.5:.1f}" y="{y - 3}" width="3" height="{bar + 6}" fill="{COMPONENTS[TOTAL].colour}">'
                          f'<title>{_text(tip)}</title></rect>')
     lx = left
@@ -167,7 +167,7 @@ def line_plot(title: str, xs: Sequence[Any], labels: Sequence[str], ys: Sequence
     for frac in (0.0, 0.5, 1.0):
         v = y0 + frac * (y1 - y0)
         real = 10 ** v if log_y else v
-        parts.append(f'<text x="{l - 4}" y="{py(real) + 4:.1f}" text-anchor="end" class="tick">{_text(_fmt(real))}</text>')
+        parts.append(f'<text x="{l - 4}" y="{py(real) + 4:.1f}" text-anchor="end" class="tick">{_text(fmt(real))}</text>')
     if numeric:
         ticks = sorted(set(xt))
         if len(ticks) > 6:
@@ -175,7 +175,7 @@ def line_plot(title: str, xs: Sequence[Any], labels: Sequence[str], ys: Sequence
         for v in ticks:
             real = 10 ** v if log_x else v
             parts.append(f'<text x="{px(v):.1f}" y="{height - b + 14}" text-anchor="middle" class="tick">'
-                         f'{_text(_fmt(real))}</text>')
+                         f'{_text(fmt(real))}</text>')
     else:
         for i, lab in enumerate(labels):
             parts.append(f'<text x="{px(i):.1f}" y="{height - b + 14}" text-anchor="middle" class="tick">'
@@ -197,7 +197,7 @@ def line_plot(title: str, xs: Sequence[Any], labels: Sequence[str], ys: Sequence
         if isinstance(lo, (int, float)) and isinstance(hi, (int, float)) and math.isfinite(lo) and math.isfinite(hi) \
                 and (not log_y or (lo > 0 and hi > 0)):
             parts.append(f'<line x1="{px(a):.1f}" y1="{py(lo):.1f}" x2="{px(a):.1f}" y2="{py(hi):.1f}" stroke="#1f5fa8"/>')
-        tip = f"{_fmt(10 ** a if log_x else a) if numeric else ''} {_fmt(v, 6)}"
+        tip = f"{fmt(10 ** a if log_x else a) if numeric else ''} {fmt(v, 6)}"
         parts.append(f'<circle cx="{px(a):.1f}" cy="{py(v):.1f}" r="3" fill="#1f5fa8"><title>{_text(tip)}</title></circle>')
     parts.append("</svg>")
     return "".join(parts)

@@ -18,16 +18,18 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..comparison import SceneResult, layer_kind, layer_order, stderr_layer_of
+from ..comparison.layers import layer_kind, layer_order, stderr_layer_of
+from ..comparison.result import SceneResult
 from ..jsonable import plain
+from ..metrics import display as _display
+from ..metrics.display import luminance
 from ..text import page_safe
 
-#: The tone mappers of the viewer (those of :class:`compare.metrics.DisplayModel`).
-TONE_MAPPERS = ("aces", "reinhard", "clip")
+#: The tone mappers of the viewer: :class:`compare.metrics.DisplayModel`'s, its default (ACES) first.
+TONE_MAPPERS = ("aces",) + tuple(t for t in _display.TONE_MAPPERS if t != "aces")
 #: Thumbnails are box-downsampled to at most this many pixels on their long side.
 THUMB_LONG_SIDE = 256
-#: Rec. 709 luminance weights.
-REC709 = np.array([0.2126, 0.7152, 0.0722])
+
 
 def script_json(value: Any) -> str:
     """JSON safe to put inside ``<script>``: ``<``, ``>``, ``&``, U+2028/9 as ``\\u`` escapes."""
@@ -77,11 +79,6 @@ def unpack_layer(text: str, dtype: str, shape) -> np.ndarray:
 # --------------------------------------------------------------------------- display
 
 
-def luminance(image: np.ndarray) -> np.ndarray:
-    """Rec. 709 luminance of (..., 3) linear RGB (float64)."""
-    return np.asarray(image, dtype=np.float64) @ REC709
-
-
 def auto_exposure(image: np.ndarray | None) -> float:
     """Exposure (stops) that maps the 99th percentile of the luminance to 1, rounded to 1/10 stop."""
     if image is None:
@@ -114,17 +111,8 @@ def display_ranges(layers: Mapping[str, np.ndarray]) -> dict:
     return d
 
 
-def srgb_encode(display_linear: np.ndarray) -> np.ndarray:
-    """The sRGB transfer function (IEC 61966-2-1) of display-linear values, clipped to [0, 1].
-
-    The same formula as ``colour.cctf_encoding(x, function="sRGB")`` and the viewer's ``srgb()``.
-    """
-    x = np.clip(display_linear, 0.0, 1.0)
-    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055)
-
-
 @functools.lru_cache(maxsize=1)
-def _colour_tables() -> dict[str, list[list[int]]]:
+def colour_tables() -> dict[str, list[list[int]]]:
     from ..metrics.colourmaps import diverging, false_colour
 
     t = np.linspace(0.0, 1.0, 256)
@@ -132,7 +120,7 @@ def _colour_tables() -> dict[str, list[list[int]]]:
             "rdbu": diverging(2.0 * t - 1.0, limit=1.0).image.tolist()}
 
 
-_PALETTE = np.array([[40, 40, 40], [230, 159, 0], [86, 180, 233], [0, 158, 115], [240, 228, 66], [0, 114, 178],
+PALETTE = np.array([[40, 40, 40], [230, 159, 0], [86, 180, 233], [0, 158, 115], [240, 228, 66], [0, 114, 178],
                      [213, 94, 0], [204, 121, 167], [153, 153, 153], [117, 112, 179], [102, 166, 30],
                      [231, 41, 138], [166, 118, 29]], dtype=np.uint8)
 
@@ -157,11 +145,11 @@ def layer_picture(name: str, a: np.ndarray, display: Mapping[str, Any]) -> np.nd
     kind = layer_kind(name)
     if kind == "id":
         ids = _downsample(np.asarray(a), nearest=True).astype(np.int64)
-        return _PALETTE[np.where(ids == 0, 0, 1 + (ids - 1) % (len(_PALETTE) - 1))]
+        return PALETTE[np.where(ids == 0, 0, 1 + (ids - 1) % (len(PALETTE) - 1))]
     a = _downsample(np.asarray(a, dtype=np.float64))
     if kind == "radiance":
         model = DisplayModel(exposure=display["exposure"], tone_mapper=display.get("tone_mapper", "aces"))
-        return np.rint(srgb_encode(model.tone_map(np.maximum(np.nan_to_num(a), 0.0))) * 255).astype(np.uint8)
+        return np.rint(model.encode(np.maximum(np.nan_to_num(a), 0.0)) * 255).astype(np.uint8)
     if kind == "normal":
         return np.rint(np.clip(np.nan_to_num(a) * 0.5 + 0.5, 0, 1) * 255).astype(np.uint8)
     if kind == "depth":

@@ -12,8 +12,9 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from batch_helpers import FAKE, assert_documented_layers, assert_stored_as_float, exr_channel_types, scene_dir  # noqa: E402
 
-from compare import exr  # noqa: E402
-from compare.exr import ExrError, atomic_file, read_exr, read_exr_attributes, remove_stale_temporaries, write_exr  # noqa: E402
+from compare import atomic  # noqa: E402
+from compare.atomic import atomic_file, remove_stale_temporaries  # noqa: E402
+from compare.exr import ExrError, read_exr, read_exr_attributes, write_exr  # noqa: E402
 
 
 def _layers(h=7, w=9, seed=0):
@@ -144,15 +145,15 @@ def test_failed_write_leaves_the_old_file_and_no_temporary(tmp_path, monkeypatch
 def test_stale_temporaries_are_removed_only_in_the_folders_named_and_only_ours(tmp_path):
     (tmp_path / "s").mkdir()
     (tmp_path / "other").mkdir()
-    stale = tmp_path / "s" / f".a.exr.xyz12345{exr.TMP_SUFFIX}"  # what atomic_file names its temporary
+    stale = tmp_path / "s" / f".a.exr.xyz12345{atomic.TMP_SUFFIX}"  # what atomic_file names its temporary
     stale.write_bytes(b"half")
     keep = tmp_path / "s" / "a.exr"
     keep.write_bytes(b"x")
-    elsewhere = tmp_path / "other" / f".b.exr.abc12345{exr.TMP_SUFFIX}"  # a folder the caller did not name
+    elsewhere = tmp_path / "other" / f".b.exr.abc12345{atomic.TMP_SUFFIX}"  # a folder the caller did not name
     elsewhere.write_bytes(b"x")
-    foreign = tmp_path / "s" / f".notes{exr.TMP_SUFFIX}"  # not atomic_file's pattern
+    foreign = tmp_path / "s" / f".notes{atomic.TMP_SUFFIX}"  # not atomic_file's pattern
     foreign.write_bytes(b"x")
-    not_ours = tmp_path / "s" / f".notes.txt.abc12345{exr.TMP_SUFFIX}"  # a target the caller does not write
+    not_ours = tmp_path / "s" / f".notes.txt.abc12345{atomic.TMP_SUFFIX}"  # a target the caller does not write
     not_ours.write_bytes(b"x")
     assert remove_stale_temporaries([tmp_path / "s"], targets=(".exr",)) == [stale]
     assert keep.exists() and not stale.exists()

@@ -174,11 +174,11 @@ def test_pixel_inspector_shows_the_exr_values(page, report_dir):
 def test_metric_maps_and_the_significance_map_show_their_values_on_their_own_scales(page, report_dir):
     """map_* layers: magma over the metric's fixed range, not exposed; significance: blue/white/red at −1/0/+1."""
     from compare.metrics import map_ranges
-    from compare.report.pictures import _colour_tables
+    from compare.report.pictures import colour_tables
 
     _open(page, report_dir / "plain" / "index.html")
     layers, _ = read_exr(report_dir / "plain" / "plain.exr")
-    tables = {k: np.asarray(v) for k, v in _colour_tables().items()}
+    tables = {k: np.asarray(v) for k, v in colour_tables().items()}
     _set(page, "#mode", "single")
     for metric, (lo, hi) in map_ranges().items():
         name = f"map_{metric}"

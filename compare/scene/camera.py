@@ -9,7 +9,8 @@ import numpy as np
 from .bounds import FAR_CLIP_MAX, NEAR_CLIP_MIN, PIXEL_FOOTPRINT_MIN, fov_range, pixel_footprint
 from .messages import describe
 from .model import Camera
-from .reading import Checker, Table, any_none
+from .reading import Checker, Table
+
 
 def read_camera(c: Checker, data: Any) -> Camera | None:
     """The ``[camera]`` table; None if it is invalid (every problem recorded in ``c``)."""
@@ -44,7 +45,8 @@ def read_camera(c: Checker, data: Any) -> Camera | None:
     if near is not None and far is not None and near >= far:
         c.error("camera.far_clip", f"far_clip {far} must be greater than near_clip {near}")
         return None
-    if any_none(origin, target, up, fov, fov_axis, resolution, near, far):
+    if (origin is None or target is None or up is None or fov is None or fov_axis is None or resolution is None
+            or near is None or far is None):
         return None
     return Camera(origin, target, up, fov, fov_axis, resolution, near, far)
 
@@ -57,6 +59,7 @@ def _check_pixel_footprint(c: Checker, fov: float, fov_axis: str, resolution: tu
     span = fov_range(fov_axis, resolution)
     valid = (f"at {width}x{height} pixels expected fov in [{span[0]:.4g}, {span[1]:.6g}] degrees" if span
              else f"no fov works at {width}x{height} pixels; lower the resolution")
-    c.error("camera.fov", f"{fov:g}° makes the smallest pixel span {pixel_footprint(fov, fov_axis, resolution):.3g} rad, "
+    c.error("camera.fov", f"{fov:g}° makes the smallest pixel span "
+                          f"{pixel_footprint(fov, fov_axis, resolution):.3g} rad, "
                           f"less than {PIXEL_FOOTPRINT_MIN:.3g} (64 float32 steps of a unit ray direction): "
                           f"neighbouring pixels would see the same ray; {valid}")

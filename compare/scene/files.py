@@ -1,18 +1,22 @@
-"""Scene files: read as regular files with a size cap, parsed, validated; and scene files from command-line arguments."""
+"""Scene files: read as regular files with a size cap, parsed, validated.
+
+And scene files from command-line arguments.
+"""
 
 from __future__ import annotations
 
 import os
 import stat
 import tomllib
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Iterable
 
 from .. import limits
 from ..errors import InputFileError, SceneError, SceneIssue
 from .bounds import SCENE_FILE_MAX_BYTES
 from .model import Scene
 from .validate import scene_from_dict
+
 
 def read_scene_file(path: str | Path) -> dict:
     """Parse a TOML scene file; every problem becomes a :class:`SceneError` naming the file.

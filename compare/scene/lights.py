@@ -9,10 +9,20 @@ import numpy as np
 
 from .messages import join_path, quote
 from .model import (
-    IDENT_RE, LIGHT_TYPES, AmbientLight, AreaLight, DirectionalLight, Light, Material, Object, PointLight, SpotLight,
+    IDENT_RE,
+    LIGHT_TYPES,
+    AmbientLight,
+    AreaLight,
+    DirectionalLight,
+    Light,
+    Material,
+    Object,
+    PointLight,
+    SpotLight,
 )
-from .reading import Checker, Table, any_none
+from .reading import Checker, Table
 from .shapes import read_object
+
 
 def read_light(c: Checker, path: str, data: Any, index: int, base_dir: Path, materials: dict[str, Material],
                objects: list[Object | None]) -> Light | None:
@@ -30,7 +40,7 @@ def read_light(c: Checker, path: str, data: Any, index: int, base_dir: Path, mat
         pos = t.vec3("position", required=True)
         inten = t.color("intensity", required=True, what="intensity")
         t.finish()
-        return None if any_none(pos, inten) else PointLight(name, pos, inten)
+        return None if pos is None or inten is None else PointLight(name, pos, inten)
     if ltype == "spot":
         pos = t.vec3("position", required=True)
         target = t.vec3("target", required=True)
@@ -39,7 +49,7 @@ def read_light(c: Checker, path: str, data: Any, index: int, base_dir: Path, mat
         beam = t.number("beam_width", default=None, lo=0.0, hi=90.0) if t.has("beam_width") else (
             None if cutoff is None else 0.75 * cutoff)
         t.finish()
-        if any_none(pos, target, inten, cutoff, beam):
+        if pos is None or target is None or inten is None or cutoff is None or beam is None:
             return None
         if beam > cutoff:
             c.error(join_path(path, "beam_width"), f"beam_width {beam:g}° is wider than cutoff_angle {cutoff:g}°")
@@ -52,7 +62,7 @@ def read_light(c: Checker, path: str, data: Any, index: int, base_dir: Path, mat
         d = t.vec3("direction", required=True, nonzero=True)
         e = t.color("irradiance", required=True, what="irradiance")
         t.finish()
-        return None if any_none(d, e) else DirectionalLight(name, tuple(np.asarray(d) / np.linalg.norm(d)), e)
+        return None if d is None or e is None else DirectionalLight(name, tuple(np.asarray(d) / np.linalg.norm(d)), e)
     if ltype == "ambient":
         r = t.color("radiance", required=True, what="radiance")
         t.finish()
@@ -77,6 +87,7 @@ def _read_area_light(c: Checker, t: Table, path: str, data: Any, name: str, base
             c.error(join_path(path, "object"), f"object {quote(oname)} has no emission "
                                                f"(its material {match[0].material!r} needs emission > 0)")
             return None
+        assert mat.emission is not None  # is_emissive: an emission > 0
         return AreaLight(name, oname, mat.emission)
     radiance = t.color("radiance", required=True, what="radiance")
     t.raw("type")

@@ -7,7 +7,8 @@ from typing import Any
 from .energy import energy_problem
 from .messages import describe, join_path, quote
 from .model import IDENT_RE, MODELS, Material
-from .reading import Checker, Table, any_none
+from .reading import Checker, Table
+
 
 def _read_material(c: Checker, name: str, data: Any) -> Material | None:
     """One ``[materials.NAME]`` table; None if it is invalid (recorded in ``c``)."""
@@ -30,7 +31,7 @@ def _read_material(c: Checker, name: str, data: Any) -> Material | None:
         return None
     if t.has("emission") and emission is None:
         return None
-    if any_none(model, k_d, c_d, k_s, c_s, n, two_sided):
+    if model is None or k_d is None or c_d is None or k_s is None or c_s is None or n is None or two_sided is None:
         return None
     m = Material(name, model, k_a, c_a, k_d, c_d, k_s, c_s, n, emission, two_sided)
     problem = energy_problem(m)  # ρ_d + A_max(n)·ρ_s <= 1 per channel

@@ -40,9 +40,9 @@ def range_text(lo: float | None, hi: float | None, lo_open: bool = False, hi_ope
     >>> range_text(0.0, 180.0, lo_open=True, hi_open=True), range_text(1, None)
     ('(0, 180)', '>= 1')
     """
-    lo, hi = (f"{x:g}" if isinstance(x, float) else x for x in (lo, hi))
-    if lo is not None and hi is not None:
-        return f"{'(' if lo_open else '['}{lo}, {hi}{')' if hi_open else ']'}"
-    if lo is not None:
-        return f"{'>' if lo_open else '>='} {lo}"
-    return f"{'<' if hi_open else '<='} {hi}"
+    lo_text, hi_text = (f"{x:g}" if isinstance(x, float) else x for x in (lo, hi))
+    if lo_text is not None and hi_text is not None:
+        return f"{'(' if lo_open else '['}{lo_text}, {hi_text}{')' if hi_open else ']'}"
+    if lo_text is not None:
+        return f"{'>' if lo_open else '>='} {lo_text}"
+    return f"{'<' if hi_open else '<='} {hi_text}"

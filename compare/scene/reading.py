@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import math
 import re
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 from ..errors import SceneIssue
 from .bounds import COORDINATE_LIMIT
@@ -73,7 +74,8 @@ class Table:
         known = tuple(sorted(self.read)) if known is None else known
         for key in self.data:
             if key not in self.read and key not in known:
-                self.c.error(join_path(self.path, str(key)), f"unknown key; known keys here: {', '.join(sorted(set(known) | self.read))}")
+                self.c.error(join_path(self.path, str(key)),
+                             f"unknown key; known keys here: {', '.join(sorted(set(known) | self.read))}")
 
     # typed getters: return None on error (already recorded)
 
@@ -137,8 +139,9 @@ class Table:
         if not isinstance(v, (list, tuple)) or len(v) != 3:
             self.c.error(p, f"expected an array of 3 numbers, found {describe(v)}")
             return None
-        out = [check_number(self.c, join_path(p, i), x) for i, x in enumerate(v)]
-        if any(x is None for x in out):
+        checked = [check_number(self.c, join_path(p, i), x) for i, x in enumerate(v)]
+        out = [x for x in checked if x is not None]
+        if len(out) != len(checked):
             return None
         for i, x in enumerate(out):
             if abs(x) > COORDINATE_LIMIT:
@@ -167,7 +170,7 @@ class Table:
             self.c.error(p, f"expected a number or an array of 3 numbers (RGB), found {describe(v)}")
             return None
         out: list[float] = []
-        for x, pp in zip(items, paths):
+        for x, pp in zip(items, paths, strict=True):
             y = check_number(self.c, pp, x)
             if y is None:
                 return None
@@ -187,7 +190,10 @@ class Table:
 
 def check_number(c: Checker, path: str, v: Any, lo: float | None = None, hi: float | None = None,
                  lo_open: bool = False, hi_open: bool = False) -> float | None:
-    """``v`` as a float if it is a finite number within [``lo``, ``hi``] (open ends as flagged), else None and an issue."""
+    """``v`` as a float if it is a finite number within [``lo``, ``hi``] (open ends as flagged).
+
+    Else None and an issue.
+    """
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         c.error(path, f"expected a number, found {describe(v)}")
         return None
@@ -204,7 +210,10 @@ def check_number(c: Checker, path: str, v: Any, lo: float | None = None, hi: flo
 
 
 def array_of_tables(t: Table, key: str) -> list[tuple[str, Any]]:
-    """(key path, item) of each item of the array of tables ``key`` (``[[objects]]``); [] and an issue if not an array."""
+    """(key path, item) of each item of the array of tables ``key`` (``[[objects]]``).
+
+    [] and an issue if not an array.
+    """
     v = t.raw(key, [])
     p = join_path(t.path, key)
     if not isinstance(v, list):

@@ -9,6 +9,7 @@ from .messages import join_path
 from .model import RenderSettings
 from .reading import Checker, Table
 
+
 def read_render(c: Checker, data: Any) -> RenderSettings | None:
     """The ``[render]`` table, each setting checked by :func:`check_render_setting`; None if any is invalid."""
     t = Table(c, data, "render")

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import hashlib
 import os
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -14,7 +15,7 @@ from ..errors import InputFileError, MeshError
 from .bounds import COORDINATE_LIMIT
 from .messages import describe, join_path, quote
 from .model import IDENT_RE, SHAPES, Object
-from .reading import Checker, Table, any_none
+from .reading import Checker, Table
 from .transforms import read_transform
 
 #: What a shape table gives: (mesh, the mesh file, its SHA-256), or (None, None, "") when it is invalid.
@@ -32,7 +33,8 @@ _TESSELLATION: dict[str, dict[str, tuple[int, int, int]]] = {
 
 #: Stands in for the objects of a scene whose geometry was refused (too much memory): the rest of the
 #: file is still checked, and the scene is never built from it.
-_PLACEHOLDER = geometry.TriangleMesh([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], [[0, 1, 2]])
+_PLACEHOLDER = geometry.TriangleMesh(np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]),
+                                     np.array([[0, 1, 2]]))
 
 
 def _mesh_path(base_dir: Path, fname: str) -> Path | None:
@@ -75,10 +77,12 @@ def _read_mesh_file(c: Checker, t: Table, path: str, smooth: bool, base_dir: Pat
 
 def _build_shape(c: Checker, t: Table, path: str, shape: str, smooth: bool, base_dir: Path) -> _Shape:
     """Tessellate a built-in shape or read a mesh file; returns (mesh, file, sha256) or (None, None, "")."""
-    params: dict[str, int | None] = {}
+    params: dict[str, int] = {}
     for key, (default, lo, hi) in _TESSELLATION[shape].items():
-        params[key] = t.integer(key, default=default, lo=lo, hi=hi)
-    if any(v is None for v in params.values()):
+        v = t.integer(key, default=default, lo=lo, hi=hi)
+        if v is not None:
+            params[key] = v
+    if len(params) != len(_TESSELLATION[shape]):
         return None, None, ""
     if shape == "mesh":
         return _read_mesh_file(c, t, path, smooth, base_dir)
@@ -151,9 +155,11 @@ def _estimate_shape(table: dict, base_dir: Path) -> tuple[str, int, str] | None:
         what = f"a {shape} of {faces:,} triangles ({settings})"
         return next(iter(params)), limits.mesh_memory(vertices, faces, smooth), what
     fname = table.get("file")
-    file = _mesh_path(base_dir, fname) if isinstance(fname, str) and "\0" not in fname else None
+    if not isinstance(fname, str) or "\0" in fname:
+        return None  # reading it reports why
+    file = _mesh_path(base_dir, fname)
     size = None if file is None else limits.regular_file_size(file)
-    if size is None:
+    if file is None or size is None:
         return None  # reading it reports why
     counts = None
     if fname.lower().endswith(".ply"):
@@ -210,7 +216,8 @@ def read_object(c: Checker, path: str, data: Any, base_dir: Path, materials: Map
     if shape is not None and smooth is not None:
         mesh, file, digest = _build_shape(c, t, path, shape, smooth, base_dir)
     t.finish(("radiance", "type") if for_light else None)
-    if any_none(shape, smooth, world, mesh) or (not for_light and (name is None or material is None)):
+    if (shape is None or smooth is None or world is None or mesh is None
+            or (not for_light and (name is None or material is None))):
         return None
     if not _check_world_extent(c, path, t, mesh, world):
         return None

@@ -12,6 +12,7 @@ from .messages import describe, join_path
 from .model import Vec3
 from .reading import Checker, Table, check_number
 
+
 def read_transform(c: Checker, data: Any, path: str) -> np.ndarray | None:
     """The 4×4 world-from-object matrix of a ``transform`` table: scale, then rotations in order, then translate.
 
@@ -47,7 +48,8 @@ def read_transform(c: Checker, data: Any, path: str) -> np.ndarray | None:
         scale = None if v is None else (v, v, v)
     elif isinstance(s_raw, list) and len(s_raw) == 3:
         vs = [check_number(c, join_path(spath, i), x) for i, x in enumerate(s_raw)]
-        scale = None if None in vs else tuple(vs)
+        numbers = [x for x in vs if x is not None]
+        scale = tuple(numbers) if len(numbers) == len(vs) else None
     else:
         c.error(spath, f"expected a number or an array of 3 numbers, found {describe(s_raw)}")
     if scale is not None and any(abs(s) < 1e-12 for s in scale):

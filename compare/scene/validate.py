@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Sequence
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Sequence
+from typing import Any
 
 from ..errors import SceneError, SceneIssue
 from .camera import read_camera
@@ -54,6 +55,10 @@ def scene_from_dict(data: Any, *, source: str | Path = "<scene>", base_dir: Path
     top.finish()
     if c.issues:
         raise SceneError(c.issues)
+    # a part that failed to read recorded an issue: with none recorded, every part is there
+    assert name is not None and description is not None and camera is not None and render is not None
+    built = [o for o in objects if o is not None]
+    assert len(built) == len(objects)
 
     raw_json = json.dumps(data, sort_keys=True, default=str)
     scene = Scene(
@@ -61,7 +66,7 @@ def scene_from_dict(data: Any, *, source: str | Path = "<scene>", base_dir: Path
         description=description,
         camera=camera,
         materials=MappingProxyType(materials),
-        objects=tuple(objects),
+        objects=tuple(built),
         lights=tuple(lights),
         render=render,
         source=source,
@@ -123,7 +128,9 @@ def _read_lights(c: Checker, top: Table, base_dir: Path, materials: dict[str, Ma
     listed = {light.object for light in lights if isinstance(light, AreaLight)}
     for o in objects:
         if o is not None and o.name not in listed and o.material in materials and materials[o.material].is_emissive:
-            lights.append(AreaLight(f"emitter:{o.name}", o.name, materials[o.material].emission))
+            emission = materials[o.material].emission
+            assert emission is not None  # is_emissive: an emission > 0
+            lights.append(AreaLight(f"emitter:{o.name}", o.name, emission))
     return lights
 
 
@@ -187,4 +194,4 @@ def sweep_points(scene: Scene) -> list[tuple[str, Scene]]:
     if scene.sweep is None:
         return [("", scene)]
     return [(label, with_value(scene, scene.sweep.key, value))
-            for label, value in zip(scene.sweep.labels, scene.sweep.values)]
+            for label, value in zip(scene.sweep.labels, scene.sweep.values, strict=True)]

@@ -7,6 +7,7 @@ codes.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -42,7 +43,7 @@ class SceneError(ValueError):
     ``str(error)`` is one line per problem: ``FILE: key.path: message``.
     """
 
-    def __init__(self, issues: list[SceneIssue] | SceneIssue):
+    def __init__(self, issues: list[SceneIssue] | SceneIssue) -> None:
         if isinstance(issues, SceneIssue):
             issues = [issues]
         if not issues:
@@ -59,7 +60,7 @@ class SceneError(ValueError):
         return tuple(i.path for i in self.issues)
 
     @classmethod
-    def single(cls, file: str | Path, path: str, message: str) -> "SceneError":
+    def single(cls, file: str | Path, path: str, message: str) -> SceneError:
         return cls([SceneIssue(str(file), path, message)])
 
 
@@ -79,7 +80,7 @@ class InputFileError(ValueError):
         regular file"``); ``str(error)`` is ``"PATH: reason"``.
     """
 
-    def __init__(self, path, reason: str):
+    def __init__(self, path: str | os.PathLike[str], reason: str) -> None:
         self.path = path if isinstance(path, str) else str(path)
         self.reason = reason
         super().__init__(f"{self.path}: {reason}")

@@ -33,7 +33,6 @@ import numpy as np
 
 from .atomic import atomic_file
 
-
 #: Channel names by layer kind; a layer's kind is chosen by its name (see :func:`channel_names`).
 _RGB = ("R", "G", "B")
 _XYZ = ("X", "Y", "Z")
@@ -146,9 +145,11 @@ def write_exr(path: str | Path, layers: Mapping[str, np.ndarray], attributes: Ma
         if not isinstance(key, str) or not key:
             raise ExrError(f"attribute name {key!r} must be a non-empty string")
         if key in _STANDARD_ATTRIBUTES:
-            raise ExrError(f"attribute name {key!r} is a standard EXR attribute; use a prefixed name such as 'lightgap.{key}'")
+            raise ExrError(f"attribute name {key!r} is a standard EXR attribute; "
+                           f"use a prefixed name such as 'lightgap.{key}'")
         if not isinstance(value, str):
-            raise ExrError(f"attribute {key!r}: expected a string, got {type(value).__name__} (write numbers as exact strings)")
+            raise ExrError(f"attribute {key!r}: expected a string, got {type(value).__name__} "
+                           f"(write numbers as exact strings)")
         header[key] = value
     try:
         # OpenEXR.File turns the arrays of the dict it is given into Channel objects: hand it a copy
@@ -177,7 +178,8 @@ def _layer_of(channel: str) -> tuple[str, str]:
 _ORDER = {c: i for i, c in enumerate(("R", "G", "B", "A", "X", "Y", "Z"))}
 
 
-def read_exr(path: str | Path, *, layers: tuple[str, ...] | None = None) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+def read_exr(path: str | Path, *,
+             layers: tuple[str, ...] | None = None) -> tuple[dict[str, np.ndarray], dict[str, str]]:
     """Read an EXR written by :func:`write_exr` (or any single-part scanline EXR).
 
     Parameters

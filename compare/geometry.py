@@ -15,10 +15,12 @@ from __future__ import annotations
 
 import io
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import limits
 from .errors import InputFileError, MeshError
@@ -51,7 +53,7 @@ class TriangleMesh:
     faces: np.ndarray
     normals: np.ndarray | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         object.__setattr__(self, "positions", frozen_array(np.asarray(self.positions, dtype=np.float64)))
         object.__setattr__(self, "faces", frozen_array(np.asarray(self.faces, dtype=np.int64)))
         if self.normals is not None:
@@ -76,7 +78,7 @@ class TriangleMesh:
         v = self.positions[self.faces]
         return 0.5 * np.linalg.norm(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), axis=1)
 
-    def transformed(self, world_from_object: np.ndarray) -> "TriangleMesh":
+    def transformed(self, world_from_object: np.ndarray) -> TriangleMesh:
         """The mesh in the frame ``world_from_object`` maps to.
 
         Positions are carried by the matrix, normals by the normal matrix
@@ -90,7 +92,7 @@ class TriangleMesh:
             n /= np.linalg.norm(n, axis=1, keepdims=True)
         return TriangleMesh(p, self.faces, n)
 
-    def with_flipped_winding(self) -> "TriangleMesh":
+    def with_flipped_winding(self) -> TriangleMesh:
         return TriangleMesh(self.positions, self.faces[:, ::-1], self.normals)
 
     def check(self) -> None:
@@ -139,17 +141,17 @@ def vertex_normals_from_faces(positions: np.ndarray, faces: np.ndarray) -> np.nd
 # --------------------------------------------------------------------------- transforms
 
 
-def translation(t) -> np.ndarray:
+def translation(t: ArrayLike) -> np.ndarray:
     m = np.eye(4)
     m[:3, 3] = t
     return m
 
 
-def scaling(s) -> np.ndarray:
+def scaling(s: ArrayLike) -> np.ndarray:
     return np.diag([*np.broadcast_to(np.asarray(s, dtype=np.float64), (3,)), 1.0])
 
 
-def rotation(axis, angle_deg: float) -> np.ndarray:
+def rotation(axis: ArrayLike, angle_deg: float) -> np.ndarray:
     """Right-handed rotation by ``angle_deg`` degrees about ``axis`` (Rodrigues)."""
     a = np.asarray(axis, dtype=np.float64)
     a = a / np.linalg.norm(a)
@@ -160,7 +162,8 @@ def rotation(axis, angle_deg: float) -> np.ndarray:
     return m
 
 
-def world_from_object(translate=(0, 0, 0), rotations=(), scale=1.0) -> np.ndarray:
+def world_from_object(translate: ArrayLike = (0, 0, 0), rotations: Iterable[tuple[ArrayLike, float]] = (),
+                      scale: ArrayLike = 1.0) -> np.ndarray:
     """T·R·S: scale first, then the rotations in the order listed, then translate."""
     r = np.eye(4)
     for axis, angle in rotations:
@@ -168,7 +171,7 @@ def world_from_object(translate=(0, 0, 0), rotations=(), scale=1.0) -> np.ndarra
     return translation(translate) @ r @ scaling(scale)
 
 
-def look_at(origin, target, up) -> np.ndarray:
+def look_at(origin: ArrayLike, target: ArrayLike, up: ArrayLike) -> np.ndarray:
     """Mitsuba's ``look_at``: world_from_camera with +z forward, +x to the left.
 
     fwd = normalize(target − origin), left = normalize(up × fwd),
@@ -185,12 +188,12 @@ def look_at(origin, target, up) -> np.ndarray:
     return m
 
 
-def any_perpendicular(d) -> np.ndarray:
+def any_perpendicular(d: ArrayLike) -> np.ndarray:
     """A unit vector perpendicular to ``d`` (for an up vector that is never parallel)."""
-    d = np.asarray(d, dtype=np.float64)
-    d = d / np.linalg.norm(d)
-    helper = np.array([0.0, 1.0, 0.0]) if abs(d[1]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    p = np.cross(d, helper)
+    u = np.asarray(d, dtype=np.float64)
+    u = u / np.linalg.norm(u)
+    helper = np.array([0.0, 1.0, 0.0]) if abs(u[1]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    p = np.cross(u, helper)
     return p / np.linalg.norm(p)
 
 
@@ -241,19 +244,19 @@ def sphere(segments: int = 64, rings: int = 32, smooth: bool = True) -> Triangle
     positions = np.concatenate([[[0.0, 0.0, 1.0]], ring_pts.reshape(-1, 3), [[0.0, 0.0, -1.0]]])
     top, bottom = 0, positions.shape[0] - 1
 
-    def idx(r, s):
+    def idx(r: int, s: np.ndarray) -> np.ndarray:
         return 1 + r * segments + (s % segments)
 
-    faces = []
+    strips: list[np.ndarray] = []
     s = np.arange(segments)
-    faces.append(np.stack([np.full(segments, top), idx(0, s), idx(0, s + 1)], -1))
+    strips.append(np.stack([np.full(segments, top), idx(0, s), idx(0, s + 1)], -1))
     for r in range(rings - 2):
         a, b, c, d = idx(r, s), idx(r + 1, s), idx(r + 1, s + 1), idx(r, s + 1)
-        faces.append(np.stack([a, b, c], -1))
-        faces.append(np.stack([a, c, d], -1))
+        strips.append(np.stack([a, b, c], -1))
+        strips.append(np.stack([a, c, d], -1))
     last = rings - 2
-    faces.append(np.stack([idx(last, s), np.full(segments, bottom), idx(last, s + 1)], -1))
-    faces = np.concatenate(faces)
+    strips.append(np.stack([idx(last, s), np.full(segments, bottom), idx(last, s + 1)], -1))
+    faces = np.concatenate(strips)
     return TriangleMesh(positions, faces, positions.copy() if smooth else None)
 
 
@@ -288,12 +291,13 @@ def cube(subdivisions: int = 1) -> TriangleMesh:
     face = rectangle(subdivisions)
     parts = []
     # the rectangle faces +z; rotate it onto the six faces, then push it out to distance 1
-    for axis, angle in [((1, 0, 0), 0), ((1, 0, 0), 180), ((1, 0, 0), -90), ((1, 0, 0), 90), ((0, 1, 0), 90), ((0, 1, 0), -90)]:
+    for axis, angle in [((1, 0, 0), 0), ((1, 0, 0), 180), ((1, 0, 0), -90), ((1, 0, 0), 90),
+                        ((0, 1, 0), 90), ((0, 1, 0), -90)]:
         m = translation((0, 0, 0)) @ rotation(axis, angle) @ translation((0, 0, 1))
         parts.append(face.transformed(m))
     positions = np.concatenate([p.positions for p in parts])
     offsets = np.cumsum([0] + [p.vertex_count for p in parts[:-1]])
-    faces = np.concatenate([p.faces + o for p, o in zip(parts, offsets)])
+    faces = np.concatenate([p.faces + o for p, o in zip(parts, offsets, strict=True)])
     return TriangleMesh(np.round(positions, 15), faces, None)
 
 
@@ -350,20 +354,22 @@ def load_mesh(path: Path, smooth: bool, *, data: bytes | None = None,
     return mesh
 
 
-def _beyond(xyz, limit: float | None) -> float | None:
+def _beyond(xyz: Iterable[float], limit: float | None) -> float | None:
     """The first coordinate of ``xyz`` beyond ±``limit`` (infinite ones included), or None."""
     if limit is None:
         return None
     return next((x for x in xyz if abs(x) > limit), None)
 
 
-def _read_obj(data: bytes, name: str, coordinate_limit: float | None = None):
+def _read_obj(data: bytes, name: str,
+              coordinate_limit: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """Wavefront OBJ: ``v``, ``vn`` and ``f`` records; other records are ignored.
 
     Vertices that are referenced with different normals are split, so the
     result has one normal per vertex.
     """
-    positions, normals = [], []
+    positions: list[list[float]] = []
+    normals: list[list[float]] = []
     corners: list[tuple[int, int]] = []  # (position index, normal index or -1)
     polygons: list[list[int]] = []
     key_of: dict[tuple[int, int], int] = {}
@@ -420,7 +426,8 @@ def _read_obj(data: bytes, name: str, coordinate_limit: float | None = None):
     return pos, np.array(tris, dtype=np.int64), nrm
 
 
-def _read_ply(data: bytes, name: str, coordinate_limit: float | None = None):
+def _read_ply(data: bytes, name: str,
+              coordinate_limit: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     from plyfile import PlyData
 
     try:
@@ -451,7 +458,7 @@ def _read_ply(data: bytes, name: str, coordinate_limit: float | None = None):
     key = next((k for k in ("vertex_indices", "vertex_index") if k in fdata.dtype.names), None)
     if key is None:
         raise MeshError(f"{name}: faces need a 'vertex_indices' list property")
-    tris = []
+    tris: list[tuple[int, int, int]] = []
     for poly in fdata[key]:
         poly = [int(i) for i in poly]
         if len(poly) < 3:

@@ -37,9 +37,12 @@ import math
 import os
 import re
 import stat
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .errors import ConfigError, InputFileError, SceneError, SceneIssue
+
+if TYPE_CHECKING:
+    from .scene import Scene
 
 #: Environment variable that overrides the memory limit (bytes, or a number with K, M, G or T).
 MEMORY_LIMIT_ENV = "LIGHTGAP_MEMORY_LIMIT"
@@ -152,7 +155,10 @@ def memory_limit_explained() -> tuple[int, str]:
 
 
 def over_limit_text(need: int, doing: str = "") -> str | None:
-    """None if ``need`` bytes fit the limit, else ``"about X [doing], more than the memory limit of Y (how chosen)"``."""
+    """None if ``need`` bytes fit the limit.
+
+    Else ``"about X [doing], more than the memory limit of Y (how chosen)"``.
+    """
     limit, how = memory_limit_explained()
     if need <= limit:
         return None
@@ -170,7 +176,7 @@ def describe_os_error(e: BaseException) -> str:
     if isinstance(e, ValueError):  # os functions: "embedded null byte"
         return "the path contains a NUL character"
     code = getattr(e, "errno", None)
-    reasons = {
+    reasons: dict[int | None, str] = {
         errno.ENOENT: "file not found",
         errno.ELOOP: "too many levels of symbolic links (a symlink loop?)",
         errno.ENAMETOOLONG: "the file name is too long",
@@ -195,7 +201,7 @@ def _has_nul(path: Any) -> bool:
     return (b"\0" if isinstance(p, bytes) else "\0") in p
 
 
-def _open_regular(path) -> tuple[int, os.stat_result]:
+def _open_regular(path: str | os.PathLike[str]) -> tuple[int, os.stat_result]:
     """Open ``path`` for reading if it is a regular file; (fd, fstat). Raises InputFileError."""
     if _has_nul(path):
         raise InputFileError(path, "the path contains a NUL character")
@@ -221,7 +227,7 @@ def _open_regular(path) -> tuple[int, os.stat_result]:
     return fd, st
 
 
-def read_regular_file(path, max_bytes: int, *, what: str = "the file") -> bytes:
+def read_regular_file(path: str | os.PathLike[str], max_bytes: int, *, what: str = "the file") -> bytes:
     """The bytes of ``path`` if it is a regular file of at most ``max_bytes``.
 
     A symbolic link is followed; a directory, FIFO, device or socket is
@@ -263,7 +269,7 @@ def read_regular_file(path, max_bytes: int, *, what: str = "the file") -> bytes:
         os.close(fd)
 
 
-def read_head(path, n: int) -> bytes:
+def read_head(path: str | os.PathLike[str], n: int) -> bytes:
     """At most the first ``n`` bytes of a regular file (for a header); InputFileError as :func:`read_regular_file`."""
     fd, _ = _open_regular(path)
     try:
@@ -274,7 +280,7 @@ def read_head(path, n: int) -> bytes:
         os.close(fd)
 
 
-def regular_file_size(path) -> int | None:
+def regular_file_size(path: str | os.PathLike[str]) -> int | None:
     """The size of ``path`` if it is a regular file, else None (reading it then says why)."""
     try:
         if _has_nul(path):
@@ -401,7 +407,8 @@ def render_memory_parts(width: int, height: int, *, passes: int, bounces: int, l
         parts["the assembly of the layers"] = kept + stacks + layers + passes * (bounces + 4) * px * 2 * RGB32
         parts["the metrics"] = kept + stacks + layers + px * METRICS_BYTES_PER_PIXEL
     else:
-        parts["writing the image"] = reference + 2 * px * RGB32  # NumPy's copy of the image and the EXR writer's channels
+        # NumPy's copy of the image and the EXR writer's channels
+        parts["writing the image"] = reference + 2 * px * RGB32
     return parts
 
 
@@ -449,12 +456,12 @@ def render_memory(width: int, height: int, *, passes: int, bounces: int, local_s
     return RENDER_OVERHEAD + int(geometry) + max(parts.values())
 
 
-def scene_geometry_memory(scene) -> int:
+def scene_geometry_memory(scene: Scene) -> int:
     """Bytes of a validated scene's objects until a render ends (:func:`mesh_memory` of each)."""
     return sum(mesh_memory(o.mesh.vertex_count, o.mesh.face_count, o.mesh.normals is not None) for o in scene.objects)
 
 
-def check_render_memory(scene, *, passes: int | None = None, bounces: int | None = None,
+def check_render_memory(scene: Scene, *, passes: int | None = None, bounces: int | None = None,
                         local_spp: int | None = None, local_frames: int = 6, measure: bool = True) -> str | None:
     """None if rendering ``scene`` fits the memory limit, else the message (for the key ``camera.resolution``).
 
@@ -486,7 +493,7 @@ def check_render_memory(scene, *, passes: int | None = None, bounces: int | None
     over = over_limit_text(need)
     if over is None:
         return None
-    phase = max(parts, key=parts.get)
+    phase = max(parts, key=parts.__getitem__)
     if measure:
         what = f"{passes} passes, {bounces} bounces and {local_spp} local samples per pixel"
         lower = "the resolution, the passes, the bounces or the local samples"
@@ -496,7 +503,7 @@ def check_render_memory(scene, *, passes: int | None = None, bounces: int | None
             f"lower {lower}, or raise {MEMORY_LIMIT_ENV}")
 
 
-def require_render_memory(scene, **kwargs) -> None:
+def require_render_memory(scene: Scene, **kwargs: Any) -> None:
     """:func:`check_render_memory`, raising a :class:`~compare.errors.SceneError` at ``camera.resolution``."""
     message = check_render_memory(scene, **kwargs)
     if message is not None:

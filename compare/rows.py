@@ -7,10 +7,11 @@ the fields of :class:`Point` (the batch's ``Entry`` is one).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import StrEnum
 from types import MappingProxyType
-from typing import Any, Mapping, Protocol
+from typing import Any, Protocol
 
 
 class Status(StrEnum):

@@ -46,7 +46,8 @@ def sensor_dict(scene: Scene, mi: ModuleType, *, spp: int = 1, sampler: str | di
             "pixel_format": "rgb",
             "component_format": "float32",
         },
-        "sampler": dict(sampler) if isinstance(sampler, dict) else {"type": sampler, "sample_count": int(spp), "seed": int(seed)},
+        "sampler": (dict(sampler) if isinstance(sampler, dict)
+                    else {"type": sampler, "sample_count": int(spp), "seed": int(seed)}),
     }
 
 
@@ -103,7 +104,7 @@ def to_mitsuba_dict(scene: Scene, mi: ModuleType, *, integrator: dict | None = N
         "sensor": sensor_dict(scene, mi, spp=spp or scene.render.spp, sampler=sampler, seed=seed),
         "integrator": integrator or {"type": "path", "max_depth": int(scene.render.max_depth)},
     }
-    emissive = {l.object: l.radiance for l in scene.lights if isinstance(l, AreaLight)}
+    emissive = {light.object: light.radiance for light in scene.lights if isinstance(light, AreaLight)}
     for obj in scene.objects:
         mat = scene.materials[obj.material]
         props: dict[str, Any] = {"bsdf": mi.load_dict(mapping.bsdf_dict(mat, force_plugin=force_plugin))}

@@ -133,20 +133,20 @@ def brdf_cos(model: str, rho_d: npt.ArrayLike, rho_s: npt.ArrayLike, exponent: f
     """
     if model not in LOBES:
         raise ValueError(f"unknown lobe {model!r}; expected one of: {', '.join(LOBES)}")
-    wi = np.asarray(wi, dtype=np.float64)
-    wo = np.asarray(wo, dtype=np.float64)
+    w_i = np.asarray(wi, dtype=np.float64)
+    w_o = np.asarray(wo, dtype=np.float64)
     if two_sided:
-        s = np.where(wi[..., 2:3] < 0, -1.0, 1.0)
-        wi = wi * np.concatenate([np.ones_like(s), np.ones_like(s), s], axis=-1)
-        wo = wo * np.concatenate([np.ones_like(s), np.ones_like(s), s], axis=-1)
+        s = np.where(w_i[..., 2:3] < 0, -1.0, 1.0)
+        w_i = w_i * np.concatenate([np.ones_like(s), np.ones_like(s), s], axis=-1)
+        w_o = w_o * np.concatenate([np.ones_like(s), np.ones_like(s), s], axis=-1)
     n = float(exponent)
-    cos_i, cos_o = wi[..., 2], wo[..., 2]
+    cos_i, cos_o = w_i[..., 2], w_o[..., 2]
     if model == "phong":
-        r = wi * np.array([-1.0, -1.0, 1.0])
-        c = np.sum(r * wo, axis=-1)
+        r = w_i * np.array([-1.0, -1.0, 1.0])
+        c = np.sum(r * w_o, axis=-1)
         d = (n + 2) / (2 * np.pi) * np.maximum(c, 0.0) ** n
     else:
-        h = wi + wo
+        h = w_i + w_o
         length = np.linalg.norm(h, axis=-1)
         c = np.where(length > 0, h[..., 2] / np.where(length > 0, length, 1.0), 0.0)
         d = (n + 8) / (8 * np.pi) * np.maximum(c, 0.0) ** n
@@ -206,7 +206,7 @@ def _plugin_class() -> type:
     Flags = mi.BSDFFlags
     jit = not mi.variant().startswith("scalar")
 
-    def _opaque(value: float):
+    def _opaque(value: float) -> mi.Float | float:
         return dr.opaque(mi.Float, value) if jit else float(value)
 
     # long: the class is defined here, not at module level, for its base class is the current variant's
@@ -214,7 +214,7 @@ def _plugin_class() -> type:
     class LightgapPhongBSDF(mi.BSDF):
         """Lambert + energy-normalised Phong / Blinn-Phong; see :mod:`compare.mitsuba.bsdf`."""
 
-        def __init__(self, props):
+        def __init__(self, props: mi.Properties) -> None:
             mi.BSDF.__init__(self, props)
             self.m_lobe, self.m_exponent, self.m_two_sided = _parameters(props)
             two_sided = self.m_two_sided
@@ -239,7 +239,8 @@ def _plugin_class() -> type:
 
         # ---- frames and lobes (all in the front-side shading frame)
 
-        def _front(self, si_wi, wo=None):
+        def _front(self, si_wi: mi.Vector3f,
+                   wo: mi.Vector3f | None = None) -> tuple[mi.Vector3f, mi.Vector3f | None]:
             """(ω_i, ω_o) mirrored to the front side when two-sided."""
             if not self.m_two_sided:
                 return si_wi, wo
@@ -248,12 +249,13 @@ def _plugin_class() -> type:
                 wo = mi.Vector3f(wo.x, wo.y, dr.mulsign(wo.z, si_wi.z))
             return wi, wo
 
-        def _enabled(self, ctx):
+        def _enabled(self, ctx: mi.BSDFContext) -> tuple[bool, bool]:
             has_d = ctx.is_enabled(Flags.DiffuseReflection, 0)
             has_s = self.m_has_specular and ctx.is_enabled(Flags.GlossyReflection, 1)
             return has_d, has_s
 
-        def _spec_probability(self, rho_d, rho_s, has_d, has_s):
+        def _spec_probability(self, rho_d: mi.Spectrum, rho_s: mi.Spectrum | None, has_d: bool,
+                              has_s: bool) -> mi.Float:
             if not has_s:
                 return mi.Float(0.0)
             if not has_d:
@@ -263,7 +265,7 @@ def _plugin_class() -> type:
             total = w_d + w_s
             return dr.select(total > 0, w_s / dr.maximum(total, 1e-30), 0.0)
 
-        def _lobe_cos(self, wi, wo):
+        def _lobe_cos(self, wi: mi.Vector3f, wo: mi.Vector3f) -> tuple[mi.Float, mi.Float | None]:
             """cos of the lobe angle: r·ω_o (Phong) or n·h (Blinn-Phong), and ω_o·h for the pdf."""
             if self.m_lobe == "phong":
                 r = mi.Vector3f(-wi.x, -wi.y, wi.z)
@@ -274,7 +276,9 @@ def _plugin_class() -> type:
             h = h * inv
             return dr.select(len2 > 0, h.z, 0.0), dr.dot(wo, h)
 
-        def _eval_pdf_local(self, si, wi, wo, has_d, has_s, active, rho=None):
+        def _eval_pdf_local(self, si: mi.SurfaceInteraction3f, wi: mi.Vector3f, wo: mi.Vector3f, has_d: bool,
+                            has_s: bool, active: mi.Bool,
+                            rho: tuple[mi.Spectrum, mi.Spectrum | None] | None = None) -> tuple[mi.Spectrum, mi.Float]:
             """(f·cos θ_o, mixture pdf) for front-side ω_i, ω_o; ``rho`` = (ρ_d, ρ_s) if already evaluated."""
             cos_o = mi.Frame3f.cos_theta(wo)
             active = active & (mi.Frame3f.cos_theta(wi) > 0) & (cos_o > 0)
@@ -300,7 +304,7 @@ def _plugin_class() -> type:
                 pdf = pdf + p_s * lobe_pdf
             return dr.select(active, value, 0.0), dr.select(active, pdf, 0.0)
 
-        def _sample_cos_power(self, u):
+        def _sample_cos_power(self, u: mi.Point2f) -> mi.Vector3f:
             """Direction about +z with density (n+1)/(2π)·cosⁿθ (inverse CDF cos θ = u^{1/(n+1)})."""
             t = dr.log(1.0 - u.x) * self.m_inv_n1  # log cos θ, <= 0
             cos_t = dr.exp(t)
@@ -312,7 +316,8 @@ def _plugin_class() -> type:
 
         # ---- the BSDF interface
 
-        def sample(self, ctx, si, sample1, sample2, active=True):
+        def sample(self, ctx: mi.BSDFContext, si: mi.SurfaceInteraction3f, sample1: mi.Float, sample2: mi.Point2f,
+                   active: mi.Bool = True) -> tuple[mi.BSDFSample3f, mi.Spectrum]:
             has_d, has_s = self._enabled(ctx)
             bs = dr.zeros(mi.BSDFSample3f)
             if not (has_d or has_s):
@@ -349,36 +354,39 @@ def _plugin_class() -> type:
             weight = dr.select(ok, value / dr.select(ok, pdf, 1.0), 0.0)
             return bs, weight
 
-        def eval(self, ctx, si, wo, active=True):
+        def eval(self, ctx: mi.BSDFContext, si: mi.SurfaceInteraction3f, wo: mi.Vector3f,
+                 active: mi.Bool = True) -> mi.Spectrum:
             has_d, has_s = self._enabled(ctx)
             if not (has_d or has_s):
                 return dr.zeros(mi.Spectrum)
             wi, wo = self._front(si.wi, wo)
             return self._eval_pdf_local(si, wi, wo, has_d, has_s, active)[0]
 
-        def pdf(self, ctx, si, wo, active=True):
+        def pdf(self, ctx: mi.BSDFContext, si: mi.SurfaceInteraction3f, wo: mi.Vector3f,
+                active: mi.Bool = True) -> mi.Float:
             has_d, has_s = self._enabled(ctx)
             if not (has_d or has_s):
                 return mi.Float(0.0)
             wi, wo = self._front(si.wi, wo)
             return self._eval_pdf_local(si, wi, wo, has_d, has_s, active)[1]
 
-        def eval_pdf(self, ctx, si, wo, active=True):
+        def eval_pdf(self, ctx: mi.BSDFContext, si: mi.SurfaceInteraction3f, wo: mi.Vector3f,
+                     active: mi.Bool = True) -> tuple[mi.Spectrum, mi.Float]:
             has_d, has_s = self._enabled(ctx)
             if not (has_d or has_s):
                 return dr.zeros(mi.Spectrum), mi.Float(0.0)
             wi, wo = self._front(si.wi, wo)
             return self._eval_pdf_local(si, wi, wo, has_d, has_s, active)
 
-        def eval_diffuse_reflectance(self, si, active=True):
+        def eval_diffuse_reflectance(self, si: mi.SurfaceInteraction3f, active: mi.Bool = True) -> mi.Spectrum:
             return self.m_diffuse.eval(si, active)
 
-        def traverse(self, callback):
+        def traverse(self, callback: mi.TraversalCallback) -> None:
             callback.put("diffuse_reflectance", self.m_diffuse, mi.ParamFlags.Differentiable)
             if self.m_has_specular:
                 callback.put("specular_reflectance", self.m_specular, mi.ParamFlags.Differentiable)
 
-        def to_string(self):
+        def to_string(self) -> str:
             return (f"LightgapPhongBSDF[lobe={self.m_lobe!r}, exponent={self.m_exponent:g}, "
                     f"two_sided={self.m_two_sided}, diffuse_reflectance={self.m_diffuse}, "
                     f"specular_reflectance={self.m_specular}]")

@@ -95,7 +95,8 @@ def emitter_dict(light: Light, mi: ModuleType) -> dict[str, Any] | None:
             "beam_width": float(light.beam_width),
         }
     if isinstance(light, DirectionalLight):
-        return {"type": "directional", "direction": [float(x) for x in light.direction], "irradiance": rgb(light.irradiance)}
+        return {"type": "directional", "direction": [float(x) for x in light.direction],
+                "irradiance": rgb(light.irradiance)}
     if isinstance(light, AmbientLight):
         return {"type": "constant", "radiance": rgb(light.radiance)}
     if isinstance(light, AreaLight):

@@ -116,7 +116,8 @@ def _cache_key(variant: str, libllvm: str | None) -> str:
     return hashlib.sha256("|".join(parts).encode()).hexdigest()[:24]
 
 
-def probe_variant(variant: str, libllvm: str | None = None, *, timeout: float = 180.0, use_cache: bool = True) -> tuple[bool, str]:
+def probe_variant(variant: str, libllvm: str | None = None, *, timeout: float = 180.0,
+                  use_cache: bool = True) -> tuple[bool, str]:
     """Whether ``variant`` renders in a fresh subprocess; (ok, detail)."""
     key = _cache_key(variant, libllvm)
     cache = _cache_path()
@@ -195,7 +196,7 @@ def choose_variant(requested: str = "auto") -> VariantChoice:
     return VariantChoice("scalar_rgb", "no working GPU or libLLVM >= 17", None, tuple(notes) + (msg,))
 
 
-def _no_llvm_message(found) -> str:
+def _no_llvm_message(found: list[tuple[int, str]]) -> str:
     have = ", ".join(f"LLVM {v} ({p})" for v, p in found) or "none"
     return (f"no libLLVM >= {MIN_LLVM} found (have: {have}); install one, e.g. on Debian/Ubuntu "
             "'apt-get install libllvm19', or set DRJIT_LIBLLVM_PATH")

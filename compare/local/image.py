@@ -80,7 +80,8 @@ class LocalImage:
 
     def layers(self) -> dict[str, np.ndarray]:
         """Every image by name (for an EXR writer): the radiance terms and the buffers."""
-        names = ("total", "ambient", "diffuse", "specular", "emission", "object_id", "depth", "normal", "rho_a", "alpha")
+        names = ("total", "ambient", "diffuse", "specular", "emission",
+                 "object_id", "depth", "normal", "rho_a", "alpha")
         return {n: getattr(self, n) for n in names}
 
 

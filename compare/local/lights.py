@@ -171,23 +171,24 @@ def incident(xp: Namespace, light: LocalLight, p: Array, units: str) -> tuple[Ar
     to_light = xp.vector(light.position) - p
     r2 = xp.squared_norm(to_light)
     dist = xp.sqrt(r2)
-    l = to_light / dist
+    l_dir = to_light / dist
     value = color
     if light.kind == "spot":
         axis = xp.vector(light.direction)
-        cos_theta = -xp.dot(axis, l)  # angle between the axis and the direction light → p
-        ramp = (light.cutoff - xp.acos(cos_theta)) * (1.0 / (light.cutoff - light.beam) if light.cutoff > light.beam else 0.0)
+        cos_theta = -xp.dot(axis, l_dir)  # angle between the axis and the direction light → p
+        ramp = ((light.cutoff - xp.acos(cos_theta))
+                * (1.0 / (light.cutoff - light.beam) if light.cutoff > light.beam else 0.0))
         profile = xp.select(cos_theta >= math.cos(light.beam), 1.0, ramp)
         value = value * xp.select(cos_theta > math.cos(light.cutoff), profile, 0.0)
     elif light.kind == "area":
         closed = (light.area - light.vector_area) / 4.0
         if light.direction is not None:
             n_e = xp.vector(light.direction)
-            projected = light.vector_area * xp.maximum(-xp.dot(n_e, l), 0.0) + closed  # P(ω), ω = −l
+            projected = light.vector_area * xp.maximum(-xp.dot(n_e, l_dir), 0.0) + closed  # P(ω), ω = −l
         else:
             projected = closed
         value = value * projected
     if physical:
         value = value / r2  # inverse-square law
     ok = r2 > 0
-    return l, xp.select(ok, value, 0.0), dist
+    return l_dir, xp.select(ok, value, 0.0), dist

@@ -153,14 +153,15 @@ class ScalarRaycaster:
         x, y = film_samples(xp, self.camera, spp)
         sample_ray, intersect = self.sensor.sample_ray, self.mi_scene.ray_intersect_preliminary
         point2, aperture = self._Point2f, self._Point2f(0.5, 0.5)
-        face, d = [], []
-        for xi, yi in zip(x.tolist(), y.tolist()):
+        face: list[int] = []
+        d: list[float] = []
+        for xi, yi in zip(x.tolist(), y.tolist(), strict=True):
             ray, _ = sample_ray(0.0, 0.0, point2(xi, yi), aperture)
             pi = intersect(ray, True)  # coherent
             face.append(pi.prim_index if pi.is_valid() else NO_FACE)
             d.extend(ray.d)
-        d = np.asarray(d, dtype=np.float32).reshape(-1, 3)  # world space
-        return np.asarray(face, dtype=np.uint32), camera_directions(xp, self.camera, np.ascontiguousarray(d.T))
+        d_world = np.asarray(d, dtype=np.float32).reshape(-1, 3)  # world space
+        return np.asarray(face, dtype=np.uint32), camera_directions(xp, self.camera, np.ascontiguousarray(d_world.T))
 
     def _segments(self, origin: np.ndarray, direction: np.ndarray, maxt: npt.ArrayLike,
                   active: np.ndarray) -> tuple[np.ndarray, int, Iterator[Any]]:
@@ -171,7 +172,7 @@ class ScalarRaycaster:
         t = np.broadcast_to(np.asarray(maxt, dtype=np.float32), np.shape(active))[idx]
         ray, p3, v3, wl = self._Ray3f, self._Point3f, self._Vector3f, self._wavelengths
         rays = (ray(p3(ox, oy, oz), v3(dx, dy, dz), ti, 0.0, wl)
-                for ox, oy, oz, dx, dy, dz, ti in zip(*o.tolist(), *d.tolist(), t.tolist()))
+                for ox, oy, oz, dx, dy, dz, ti in zip(*o.tolist(), *d.tolist(), t.tolist(), strict=True))
         return idx, n, rays
 
     def first_face(self, origin: np.ndarray, direction: np.ndarray, maxt: npt.ArrayLike,

@@ -30,15 +30,15 @@ from .arrays import Array, Namespace
 INV_PI = 1.0 / math.pi
 
 
-def phong_factor(xp: Namespace, n: Array, l: Array, v: Array, exponent: Array) -> Array:
-    """max(0, r·v)ⁿ with r = 2(l·n)n − l, the mirror direction of l about n (arrays of ``xp``)."""
-    r = 2.0 * xp.dot(l, n) * n - l
+def phong_factor(xp: Namespace, n: Array, l_dir: Array, v: Array, exponent: Array) -> Array:
+    """max(0, r·v)ⁿ with r = 2(l·n)n − l, the mirror direction of l = ``l_dir`` about n (arrays of ``xp``)."""
+    r = 2.0 * xp.dot(l_dir, n) * n - l_dir
     return xp.power(xp.maximum(xp.dot(r, v), 0.0), exponent)
 
 
-def blinn_phong_factor(xp: Namespace, n: Array, l: Array, v: Array, exponent: Array) -> Array:
-    """max(0, n·h)ⁿ with h = (l + v)/‖l + v‖, the half vector (arrays of ``xp``)."""
-    h = xp.normalize(l + v)
+def blinn_phong_factor(xp: Namespace, n: Array, l_dir: Array, v: Array, exponent: Array) -> Array:
+    """max(0, n·h)ⁿ with h = (l + v)/‖l + v‖, the half vector, l = ``l_dir`` (arrays of ``xp``)."""
+    h = xp.normalize(l_dir + v)
     return xp.power(xp.maximum(xp.dot(n, h), 0.0), exponent)
 
 
@@ -52,7 +52,7 @@ def blinn_phong_normalisation(exponent: Array) -> Array:
     return (exponent + 8.0) * (0.125 * INV_PI)
 
 
-def specular_lobe(xp: Namespace, n: Array, l: Array, v: Array, exponent: Array, blinn: Array, units: str,
+def specular_lobe(xp: Namespace, n: Array, l_dir: Array, v: Array, exponent: Array, blinn: Array, units: str,
                   models: frozenset) -> Array:
     """The specular lobe without ρ_s, per sample.
 
@@ -60,7 +60,7 @@ def specular_lobe(xp: Namespace, n: Array, l: Array, v: Array, exponent: Array, 
     ----------
     xp : namespace
         The array operations (:mod:`compare.local.arrays`).
-    n, l, v : vectors of ``xp``
+    n, l_dir, v : vectors of ``xp``
         Unit normal, direction to the light and to the eye (same space).
     exponent : scalars of ``xp``
         Exponent n > 0.
@@ -75,10 +75,10 @@ def specular_lobe(xp: Namespace, n: Array, l: Array, v: Array, exponent: Array, 
     physical = units == "physical"
     out = []
     if "phong" in models:
-        f = phong_factor(xp, n, l, v, exponent)
+        f = phong_factor(xp, n, l_dir, v, exponent)
         out.append(f * phong_normalisation(exponent) if physical else f)
     if "blinn-phong" in models:
-        f = blinn_phong_factor(xp, n, l, v, exponent)
+        f = blinn_phong_factor(xp, n, l_dir, v, exponent)
         out.append(f * blinn_phong_normalisation(exponent) if physical else f)
     if len(out) == 1:
         return out[0]

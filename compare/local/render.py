@@ -70,12 +70,13 @@ def mitsuba_variant(mi: ModuleType | None = None) -> ModuleType:
         The variant belongs to none of :data:`BACKENDS`.
     """
     if mi is None:
-        import mitsuba as mi
+        import mitsuba
 
-        if mi.variant() is None:
+        if mitsuba.variant() is None:
             from ..mitsuba import variants
 
             variants.activate("auto")
+        mi = mitsuba
     variant = mi.variant()
     if variant is None or not variant.startswith(tuple(BACKENDS)):
         raise LocalRenderError(
@@ -142,9 +143,9 @@ class LocalRenderer:
             self.geometry = GeometryArrays(xp, vb, self.materials.object_material)
             self._sky = xp.colour(self.ambient)  # the ambient light seen directly, where no surface is
         # shared between frames, filled by the first one that needs them
-        self._seen = None  # face each sample sees
-        self._d_cam = None  # scalar variants: camera-space ray direction of each sample
-        self._frag = None  # scalar variants: the interpolation stage's output
+        self._seen: Any = None  # face each sample sees (JIT: a Dr.Jit UInt32; scalar: an ndarray)
+        self._d_cam: np.ndarray | None = None  # scalar variants: camera-space ray direction of each sample
+        self._frag: dict[str, Any] | None = None  # scalar variants: the interpolation stage's output
         self._buffers: dict[str, np.ndarray] | None = None
         # per light: JIT, a UInt32 per sample (1: visible); scalar, (visible, tested) bool arrays
         self._visibility: dict[int, object] = {}
@@ -252,7 +253,7 @@ class LocalRenderer:
         terms = self._shade_fragments(frag, shading, units, per_light=shadows)
         diffuse = specular = xp.zero_colour()
         if shadows:
-            for light, dl, sl in zip(self.lights, terms["diffuse"], terms["specular"]):
+            for light, dl, sl in zip(self.lights, terms["diffuse"], terms["specular"], strict=True):
                 vis = visible(light, frag, dl, sl)
                 diffuse = diffuse + xp.select(vis, dl, 0.0)
                 specular = specular + xp.select(vis, sl, 0.0)
@@ -307,7 +308,8 @@ class LocalRenderer:
         if not self.scene.objects:
             return sky_image(self.camera, self.ambient, shading=shading, units=units, shadows=shadows, spp=self.spp)
         first = self._buffers is None
-        names = ["ambient", "diffuse", "specular", "emission", "rho_a"] + (["alpha", "depth", "normal"] if first else [])
+        names = (["ambient", "diffuse", "specular", "emission", "rho_a"]
+                 + (["alpha", "depth", "normal"] if first else []))
         with self._running():
             if self._seen is None:
                 self._cast_primary_rays()
@@ -316,7 +318,7 @@ class LocalRenderer:
                 self._colours_at(shading, units, shadows)
             frame = self._frame_jit if self.xp.jit else self._frame_numpy
             images = frame(shading, units, shadows, names)  # every term, and their sum "total"
-            if first:
+            if self._buffers is None:  # the first frame
                 self._buffers = {"object_id": frozen_array(self._pixel_ids()),
                                  **{k: images[k] for k in ("depth", "normal", "alpha")}}
         return LocalImage(**{k: images[k] for k in ("total", "ambient", "diffuse", "specular", "emission", "rho_a")},
@@ -355,19 +357,20 @@ class LocalRenderer:
             return [out[n] for n in names]
 
         def body(j, *acc):
-            return (j + 1, *[a + x for a, x in zip(acc, sample(j))])
+            return (j + 1, *[a + x for a, x in zip(acc, sample(j), strict=True)])
 
         _, *acc = dr.while_loop((dr.zeros(mi.UInt32, n_pix), *acc0), lambda j, *acc: j < spp, body,
                                 label="lightgap-local-frame")
         # the box filter: the mean over the pixel's samples
-        out = {n: a * (1.0 / spp) for n, a in zip(names, acc)}
+        out = {n: a * (1.0 / spp) for n, a in zip(names, acc, strict=True)}
         out["total"] = out["ambient"] + out["diffuse"] + out["specular"] + out["emission"]
         # colours and normals interleaved (H, W, 3) by Dr.Jit itself: the images are views of its memory
         out = {n: dr.ravel(a) if dr.size_v(a) == 3 else a for n, a in out.items()}
         dr.eval(*out.values(), *new_vis.values())  # one kernel: interpolation, shading, shadow rays, filter
         self._visibility.update(new_vis)
         h, w = cam.height, cam.width
-        return {n: frozen_array(a.numpy().reshape((h, w) if n in ("alpha", "depth") else (h, w, 3))) for n, a in out.items()}
+        return {n: frozen_array(a.numpy().reshape((h, w) if n in ("alpha", "depth") else (h, w, 3)))
+                for n, a in out.items()}
 
     def _frame_numpy(self, shading: str, units: str, shadows: bool, names: list[str]) -> dict[str, np.ndarray]:
         """One frame on NumPy arrays, all samples at once (scalar variants)."""
@@ -416,12 +419,16 @@ class LocalRenderer:
         if self.xp.jit:
             import drjit as dr
 
-            ray, _ = self.raycaster.rays(self.spp)
-            face = self.raycaster.first_face_of(ray)
+            raycaster = self.raycaster
+            assert isinstance(raycaster, Raycaster)  # the JIT variants' raycaster
+            ray, _ = raycaster.rays(self.spp)
+            face = raycaster.first_face_of(ray)
             dr.eval(face)
             self._seen = face
         else:
-            self._seen, self._d_cam = self.raycaster.primary(self.spp)
+            scalar = self.raycaster
+            assert isinstance(scalar, ScalarRaycaster)  # the scalar variants' raycaster
+            self._seen, self._d_cam = scalar.primary(self.spp)
 
     def reset(self) -> None:
         """Forget what frames share (visibility, shadow tests, per-vertex and per-face colours).
@@ -542,4 +549,5 @@ def render_local_set(scene: Scene, *, shadings: Sequence[str] = tuple(SHADINGS),
     if not shadings or not len(shadows):
         raise LocalRenderError("render_local_set needs at least one shading and one shadows value")
     renderer = LocalRenderer(scene, spp=spp, mi=mi)
-    return {(s, bool(sh)): renderer.render(shading=s, units=units, shadows=bool(sh)) for s in shadings for sh in shadows}
+    return {(s, bool(sh)): renderer.render(shading=s, units=units, shadows=bool(sh))
+            for s in shadings for sh in shadows}

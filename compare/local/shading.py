@@ -73,11 +73,11 @@ class MaterialTable:
     @property
     def models(self) -> frozenset:
         """The reflection models that some material with a specular term uses."""
-        has_spec = (self.rho_s > 0).any(axis=1)
-        return frozenset("blinn-phong" if b else "phong" for b, s in zip(self.blinn, has_spec) if s)
+        has_spec: np.ndarray = (self.rho_s > 0).any(axis=1)  # type: ignore[assignment]  # stubs: any(axis) may be bool
+        return frozenset("blinn-phong" if b else "phong" for b, s in zip(self.blinn, has_spec, strict=True) if s)
 
     @classmethod
-    def from_scene(cls, scene: Scene) -> "MaterialTable":
+    def from_scene(cls, scene: Scene) -> MaterialTable:
         names = tuple(dict.fromkeys(o.material for o in scene.objects))
         mats = [scene.materials[n] for n in names]
         return cls(
@@ -192,13 +192,13 @@ class Shader:
         kd = diffuse_lobe(self.units)
         diff_sum, spec_sum = zero, zero
         for light in self.lights:
-            l, value, _ = incident(xp, light, p, self.units)
-            cos_l = xp.dot(n, l)
+            l_dir, value, _ = incident(xp, light, p, self.units)
+            cos_l = xp.dot(n, l_dir)
             lit = seen & (cos_l > 0)  # no light from behind the surface
             # physical: f·E·(l·n); classic: k_d (l·n) L and k_s (·)ⁿ L
             diff = xp.select(lit, rho_d * (value * (kd * cos_l)), 0.0)
             if has_spec:
-                lobe = specular_lobe(xp, n, l, v, exponent, blinn, self.units, self.models)
+                lobe = specular_lobe(xp, n, l_dir, v, exponent, blinn, self.units, self.models)
                 spec = xp.select(lit, rho_s * (value * (lobe * cos_l if physical else lobe)), 0.0)
             else:
                 spec = zero

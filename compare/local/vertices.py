@@ -15,8 +15,8 @@ drawn with a real-time API. Its Gouraud and Phong shading are then flat.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -75,7 +75,7 @@ class VertexBuffer:
 
     @classmethod
     def from_scene(cls, scene: Scene, *,
-                   normal_matrix: Callable[[np.ndarray], np.ndarray] = geometry.normal_matrix) -> "VertexBuffer":
+                   normal_matrix: Callable[[np.ndarray], np.ndarray] = geometry.normal_matrix) -> VertexBuffer:
         """Run the vertex stage on every object of ``scene``.
 
         Parameters
@@ -112,14 +112,14 @@ class VertexBuffer:
             v_obj.append(np.full(p.shape[0], i, dtype=np.int32))
             v_base += p.shape[0]
             offsets.append(offsets[-1] + f.shape[0])
-        positions = np.concatenate(positions)
-        faces = np.concatenate(faces)
-        tri = positions[faces]
+        all_positions = np.concatenate(positions)
+        all_faces = np.concatenate(faces)
+        tri = all_positions[all_faces]
         face_normals = _unit(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]))  # the lecture's (v2−v1)×(v3−v1)
         return cls(
-            positions=positions,
+            positions=all_positions,
             normals=np.concatenate(normals),
-            faces=faces,
+            faces=all_faces,
             face_normals=face_normals,
             face_centroids=tri.mean(axis=1),
             face_object=np.concatenate(f_obj),

@@ -92,7 +92,7 @@ def _aovs_jit(mi: ModuleType, mscene: Any, names: dict[str, int], shapes: list, 
     ptr = dr.reinterpret_array(mi.UInt32, si.shape)
     keys = [int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(s))[0]) for s in shapes]
     table = np.zeros(max(keys + [0]) + 1, dtype=np.int32)
-    for s, key in zip(shapes, keys):
+    for s, key in zip(shapes, keys, strict=True):
         table[key] = names[s.id()]
     oid = dr.gather(mi.Int32, mi.Int32(table), dr.minimum(ptr, len(table) - 1))
     oid = dr.select(valid & (ptr < len(table)), oid, 0)

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Callable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -93,7 +94,10 @@ class RunSettings:
 
     def first_capacity(self) -> int:
         """How many passes the buffers hold at first (doubled as needed, up to ``max_passes``)."""
-        return self.passes if not self.adaptive else min(self.max_passes, max(8, self.min_passes))
+        if self.adaptive:
+            return min(self.max_passes, max(8, self.min_passes))
+        assert self.passes is not None  # a fixed run has its number of passes
+        return self.passes
 
     def stop_reason(self, n: int, reached: float, elapsed: float, last_pass: float) -> str | None:
         """Why the run stops after its ``n``-th pass, or ``None`` to render another.
@@ -106,6 +110,7 @@ class RunSettings:
         budget (``"time_budget"``).
         """
         if not self.adaptive:
+            assert self.passes is not None  # a fixed run has its number of passes
             return "passes" if n >= self.passes else None
         if n < self.min_passes:
             return None

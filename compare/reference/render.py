@@ -52,8 +52,9 @@ from __future__ import annotations
 import math
 import os
 import time
+from collections.abc import Callable
 from types import MappingProxyType
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 

@@ -39,11 +39,6 @@ class Checker:
         return [i for i in self.issues if i.path.startswith(prefix)]
 
 
-def any_none(*values: Any) -> bool:
-    """Whether any of ``values`` is None (a getter that failed: its problem is recorded)."""
-    return any(v is None for v in values)
-
-
 class Table:
     """One TOML table being read: typed getters that record errors, and unknown-key detection."""
 

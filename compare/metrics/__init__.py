@@ -26,19 +26,64 @@ the registries: :func:`titles`, :func:`help_texts`, :func:`key_names`,
 from ._checks import ImageValueError
 from ._resampling import RESAMPLING_METHODS
 from .colourmaps import COLOURMAPS, ColourMappedImage, diverging, false_colour
-from .components import (COMPONENTS, IMAGES, SUMMARIES, Component, ComponentSpec, SummarySpec, components_for,
-                         help_texts, key_names, register_component, titles, unregister_component)
+from .components import (
+                         COMPONENTS,
+                         IMAGES,
+                         SUMMARIES,
+                         Component,
+                         ComponentSpec,
+                         SummarySpec,
+                         components_for,
+                         help_texts,
+                         key_names,
+                         register_component,
+                         titles,
+                         unregister_component,
+)
 from .display import ENCODINGS, LUMINANCE_WEIGHTS, TONE_MAPPERS, DisplayModel, luminance
 from .gap import AmbientFit, GapComponent, GapDecomposition, ObjectInfo, decompose
-from .images import (DEFAULT_EPSILON, delta_e_2000, delta_e_itp, energy_ratio, flip_hdr, flip_ldr, mae, mrse,
-                     mse, psnr, relmse, rmse, smape, ssim)
-from .noise import (NOISE_CORRECTABLE, compute_all_with_noise, compute_with_noise, mean_and_standard_error,
-                    noise_corrected_mse)
-from .registry import (METRICS, MetricSpec, compute, compute_all, map_ranges, metric_spec, pipeline_metrics,
-                       register_metric, unregister_metric)
+from .images import (
+                         DEFAULT_EPSILON,
+                         delta_e_2000,
+                         delta_e_itp,
+                         energy_ratio,
+                         flip_hdr,
+                         flip_ldr,
+                         mae,
+                         mrse,
+                         mse,
+                         psnr,
+                         relmse,
+                         rmse,
+                         smape,
+                         ssim,
+)
+from .noise import (
+                         NOISE_CORRECTABLE,
+                         compute_all_with_noise,
+                         compute_with_noise,
+                         mean_and_standard_error,
+                         noise_corrected_mse,
+)
+from .registry import (
+                         METRICS,
+                         MetricSpec,
+                         compute,
+                         compute_all,
+                         map_ranges,
+                         metric_spec,
+                         pipeline_metrics,
+                         register_metric,
+                         unregister_metric,
+)
 from .results import Estimate, MetricResult
-from .significance import (CORRECTIONS, NULL_DISTRIBUTIONS, SignificanceMap, significance_from_standard_error,
-                           significance_map)
+from .significance import (
+                         CORRECTIONS,
+                         NULL_DISTRIBUTIONS,
+                         SignificanceMap,
+                         significance_from_standard_error,
+                         significance_map,
+)
 
 __all__ = [
     "AmbientFit", "COLOURMAPS", "COMPONENTS", "CORRECTIONS", "ColourMappedImage", "Component", "ComponentSpec",

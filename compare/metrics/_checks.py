@@ -8,7 +8,7 @@ and where the first one is.
 
 from __future__ import annotations
 
-from typing import Iterable
+from collections.abc import Iterable
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -108,7 +108,8 @@ def check_values(name: str, array: np.ndarray, *, allow_negative: bool = False,
         if not finite.all():
             _first_bad(name, ~finite.all(axis=-1), "NaN or infinite values", array)
     if not allow_negative and array.size and array.min() < 0:
-        _first_bad(name, (array < 0).any(axis=-1), "negative radiance", array)
+        negative: np.ndarray = (array < 0).any(axis=-1)  # type: ignore[assignment]  # stubs: any(axis) may be bool
+        _first_bad(name, negative, "negative radiance", array)
     return np.asarray(array, dtype=np.float64) if convert else array
 
 

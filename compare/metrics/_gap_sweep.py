@@ -12,8 +12,8 @@ ambient fit.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -91,8 +91,9 @@ class _Blocks:
         self.P = P = stacks[0][1].shape[0]
         # float32 passes (what the renderers give) are reduced in float32 within a block, every sum over
         # a block's pixels then added up in float64: rounding stays ~1e-6 relative, far below the noise.
-        self.dtype = dtype = np.float32 if all(p.dtype in (np.float16, np.float32) for _, p in stacks) \
+        dtype: type[np.floating] = np.float32 if all(p.dtype in (np.float16, np.float32) for _, p in stacks) \
             else np.float64
+        self.dtype = dtype
         self.uniform = np.full(P, 1.0 / P, dtype=dtype)
         self.lum_w = LUMINANCE_WEIGHTS.astype(dtype)
         self.eps = dtype(epsilon)
@@ -172,7 +173,7 @@ class _Blocks:
         values = {name: m[s] for s, (name, _) in enumerate(self.stacks)}
         values.update({name: image[b].astype(self.dtype) for name, image in self.fixed})
         matrix = self.images_all[:, b]
-        for row, terms in zip(matrix, self.rows):
+        for row, terms in zip(matrix, self.rows, strict=True):
             combine(terms, values, out=row)
         return matrix
 
@@ -180,6 +181,7 @@ class _Blocks:
                  dev_g: np.ndarray, total: np.ndarray) -> dict:
         """The ambient fit's sums over the block (ρ_a against Ḡ, its passes, L and T)."""
         P, L = self.P, self.fixed[0][1]
+        assert self.rho is not None  # only a sweep with ρ_a takes the ambient fit's sums
         r = self.rho[b].astype(self.dtype)
         r64 = self.rho[b].astype(np.float64, copy=False)
         wr = w * r
@@ -259,8 +261,9 @@ def reduce(stacks: Sequence[tuple[str, np.ndarray]], fixed: Sequence[tuple[str, 
     return Reduction(
         blocks.mean_g, blocks.standard_error,
         list(total_of("luminance")),
-        dict(zip((name for name, _ in fixed), total_of("luminance_fixed"))),
-        dict(zip(rows, blocks.images_all)), dict(zip(rows, point)), dict(zip(rows, linear_g)),
+        dict(zip((name for name, _ in fixed), total_of("luminance_fixed"), strict=True)),
+        dict(zip(rows, blocks.images_all, strict=True)), dict(zip(rows, point, strict=True)),
+        dict(zip(rows, linear_g, strict=True)),
         total_of("linear_t"), total_of("cross"),
         *(total_or_none(k) for k in ("rho_passes", "rho_w_t", "rho_w_rho", "rho_w_dg", "rho_rho", "rho_l",
                                      "rho_labels")),

@@ -48,6 +48,7 @@ def check_noise_inputs(reference_passes: ArrayLike, test: ArrayLike | None,
     if (test is None) == (test_passes is None):
         raise TypeError("give either test (a deterministic image) or test_passes (passes of a noisy one)")
     if test_passes is None:
+        assert test is not None  # one of them is given (checked above)
         tst = check_channels("test", test)
         passes = check_passes("reference_passes", reference_passes, image_shape=tst.shape, convert=False)
         return passes, check_values("test", tst, convert=False), False
@@ -59,7 +60,8 @@ def check_noise_inputs(reference_passes: ArrayLike, test: ArrayLike | None,
     return ref, tst, True
 
 
-def _weights(name: str, r: np.ndarray, epsilon: float) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+def _weights(name: str, r: np.ndarray,
+             epsilon: np.floating) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """h(r), h'(r), h''(r)/2 of a smooth metric (None for a constant h = 1)."""
     if name == "mse":
         return None
@@ -106,7 +108,8 @@ class _Blocks:
         # float32 inputs (what the renderers give) are computed in float32 within a block, and every sum
         # over a block's pixels is added up in float64 (rounding ~1e-6 relative, far below the noise).
         small = (np.float16, np.float32)
-        self.dtype = dtype = np.float32 if ref_passes.dtype in small and test.dtype in small else np.float64
+        dtype: type[np.floating] = np.float32 if ref_passes.dtype in small and test.dtype in small else np.float64
+        self.dtype = dtype
         self.uniform = np.full(P, 1.0 / P, dtype=dtype)
         self.lum_w = LUMINANCE_WEIGHTS.astype(dtype)
         self.eps = dtype(epsilon)
@@ -234,7 +237,8 @@ def sweep(ref_passes: np.ndarray, test: np.ndarray, test_passes: bool, weights: 
                  3 * blocks.n_pix)
 
 
-def replicate_values(sw: Sweep, counts: np.ndarray, full: bool, corrected: bool) -> tuple[dict, dict]:
+def replicate_values(sw: Sweep, counts: np.ndarray, full: bool,
+                     corrected: bool) -> tuple[dict[str, float], dict[str, np.ndarray]]:
     """(full-sample values, replicate values (R,)) of the linear metrics from one sweep.
 
     A replicate re-weights the passes by ω = n / k (pass counts n, k = Σ n): d
@@ -296,6 +300,7 @@ def difference_standard_error(passes: np.ndarray, test: np.ndarray | None,
         r_mean[b] = m = r.mean(axis=0)
         e = r - m
         if noisy_test:
+            assert tests is not None  # test passes were given
             x = np.asarray(tests[:, b], dtype=np.float64)
             x_mean[b] = mx = x.mean(axis=0)
             e = (x - mx) - e

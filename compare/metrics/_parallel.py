@@ -19,10 +19,12 @@ on the pool they occupy); a forked child process starts a pool of its own.
 
 from __future__ import annotations
 
+import functools
 import os
 import threading
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from typing import Callable, Sequence, TypeVar
+from typing import TypeVar
 
 from ..threads import THREADS_VARIABLE, thread_count
 
@@ -158,6 +160,11 @@ def blocks(count: int, size: int | None = None) -> list[slice]:
     return [slice(start, min(start + size, count)) for start in range(0, count, size)]
 
 
+def _each(function: Callable[[slice], T], group: list[slice]) -> list[T]:
+    """``function(block)`` for every block of ``group``, in order (one thread's share of :func:`for_blocks`)."""
+    return [function(b) for b in group]
+
+
 def for_blocks(function: Callable[[slice], T], count: int, size: int | None = None) -> list[T]:
     """``function(block)`` for every block of ``range(count)`` (see :func:`blocks`), threads sharing the blocks.
 
@@ -168,11 +175,11 @@ def for_blocks(function: Callable[[slice], T], count: int, size: int | None = No
     if len(parts) <= 1 or thread_count() == 1:
         return run([lambda: [function(b) for b in parts]])[0]
     if getattr(_inside, "worker", False):  # nested: block by block, idle workers helping
-        return run([lambda b=b: function(b) for b in parts])
+        return run([functools.partial(function, b) for b in parts])
     threads = min(thread_count(), len(parts))
     # Each thread takes every threads-th block: blocks of one thread are evenly spread over the image.
     groups = [parts[i::threads] for i in range(threads)]
-    results = run([lambda group=group: [function(b) for b in group] for group in groups])
+    results = run([functools.partial(_each, function, group) for group in groups])
     ordered: list = [None] * len(parts)
     for i, group in enumerate(results):
         ordered[i::threads] = group

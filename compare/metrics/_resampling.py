@@ -10,6 +10,7 @@ its standard error and confidence interval.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import overload
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -64,6 +65,12 @@ class Resampling:
         c = self.counts(passes).astype(np.float64)
         return c / c.sum(axis=1, keepdims=True)
 
+    @overload
+    def interval(self, value: float, replicates: ArrayLike) -> Estimate: ...
+
+    @overload
+    def interval(self, value: ArrayLike, replicates: ArrayLike) -> Estimate | np.ndarray: ...
+
     def interval(self, value: ArrayLike, replicates: ArrayLike) -> Estimate | np.ndarray:
         """Estimate(s) from the full-sample ``value`` and the replicate values.
 
@@ -82,10 +89,11 @@ class Resampling:
         reps = np.asarray(replicates, dtype=np.float64)
         low, high, se = self.bounds(value, reps)
         if value.ndim == 0:
-            return Estimate(value, low, high, se, self.confidence, self.method)
+            return Estimate(float(value), float(low), float(high), float(se), self.confidence, self.method)
         out = np.empty(value.shape, dtype=object)
         for index in np.ndindex(value.shape):
-            out[index] = Estimate(value[index], low[index], high[index], se[index], self.confidence, self.method)
+            out[index] = Estimate(float(value[index]), float(low[index]), float(high[index]), float(se[index]),
+                                  self.confidence, self.method)
         return out
 
     def bounds(self, value: np.ndarray, reps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -92,7 +92,7 @@ def _lookup(table: np.ndarray, t: np.ndarray) -> np.ndarray:
     return np.rint(rgb * 255.0).astype(np.uint8)
 
 
-def _values(values) -> np.ndarray:
+def _values(values: ArrayLike) -> np.ndarray:
     v = np.asarray(values, dtype=np.float64)
     if not np.isfinite(v).all():
         bad = ~np.isfinite(v)

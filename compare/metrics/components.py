@@ -40,11 +40,15 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Iterable, Mapping
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .registry import MetricSpec
 
 __all__ = ["BOUNCE_SYMBOLS", "COMPONENTS", "Component", "ComponentSpec", "FIT_IMAGES", "IMAGES", "ImageSpec",
            "SUMMARIES", "SummarySpec", "TOTAL", "bounce_image", "combine", "components_for", "help_texts", "key_names",
@@ -245,7 +249,10 @@ def _resolve(image: str, k: int | None, bounces: int) -> str:
     if image not in BOUNCE_SYMBOLS:
         return image
     counter, offset = BOUNCE_SYMBOLS[image]
-    return bounce_image((k if counter == "k" else bounces) + offset)
+    if counter == "k":
+        assert k is not None  # a term with a k symbol makes its component per bounce: each instance has its k
+        return bounce_image(k + offset)
+    return bounce_image(bounces + offset)
 
 
 @dataclass(frozen=True)
@@ -524,7 +531,7 @@ if _summed(s for s in _COMPONENTS.values() if s.additive) != _summed([_COMPONENT
 # --------------------------------------------------------------------------- the registries read together
 
 
-def _named() -> dict[str, object]:
+def _named() -> dict[str, ComponentSpec | SummarySpec | MetricSpec]:
     """Every reported name (components, summaries, metrics) → its spec, in that order."""
     from .registry import METRICS
 

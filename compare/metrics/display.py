@@ -22,8 +22,8 @@ ICtCp (ITU-R BT.2100, PQ) from BT.2020 RGB in cd/m² with ``colour.RGB_to_ICtCp`
 from __future__ import annotations
 
 import warnings
+from collections.abc import Collection
 from dataclasses import asdict, dataclass
-from typing import Collection
 
 import numpy as np
 from numpy.typing import ArrayLike

@@ -8,7 +8,7 @@ SSIM and ΔE run on the metric threads, FLIP on its own OpenMP threads.
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -87,7 +87,7 @@ def _flip_parameters(ppd: float | None, tone_mapper: str | None, start_exposure:
         out["tonemapper"] = tone_mapper
     if (start_exposure is None) != (stop_exposure is None):
         raise ValueError("give both start_exposure and stop_exposure, or neither")
-    if start_exposure is not None:
+    if start_exposure is not None and stop_exposure is not None:  # both or neither (checked above)
         start_exposure, stop_exposure = float(start_exposure), float(stop_exposure)
         if not (np.isfinite(start_exposure) and np.isfinite(stop_exposure) and start_exposure <= stop_exposure):
             raise ValueError(f"need finite start_exposure <= stop_exposure, got {start_exposure}, {stop_exposure}")
@@ -126,7 +126,7 @@ def _run_flip(ref: np.ndarray, tst: np.ndarray, dynamic_range: str,
     import flip_evaluator
 
     maps, used = [], {}
-    for r, t in zip(ref, tst):
+    for r, t in zip(ref, tst, strict=True):
         error_map, _, used = flip_evaluator.evaluate(
             np.ascontiguousarray(r, dtype=np.float32), np.ascontiguousarray(t, dtype=np.float32),
             dynamic_range, inputsRGB=(dynamic_range == "LDR"), applyMagma=False,

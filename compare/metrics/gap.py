@@ -56,8 +56,8 @@ checked and every sum taken while the block is in cache
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Mapping, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -198,6 +198,8 @@ class _AmbientSums:
 def _fit_ambient(red: Reduction, weights: np.ndarray, rs: Resampling, rho: np.ndarray) -> _AmbientSums:
     """c = Σ ρ (G − L) / Σ ρ², per channel (0 where ρ is 0 everywhere), from the sweep's sums."""
     rho_rho, rho_L = red.rho_rho, red.rho_l
+    # the sweep had ρ_a (the fit is made only then): its ambient sums are there
+    assert rho_rho is not None and rho_L is not None and red.rho_passes is not None and red.rho_labels is not None
     safe = np.where(rho_rho > 0, rho_rho, 1.0)
     c_full = np.where(rho_rho > 0, (red.rho_passes.mean(axis=0) - rho_L) / safe, 0.0)
     c_reps = np.where(rho_rho > 0, (weights @ red.rho_passes - rho_L) / safe, 0.0)
@@ -234,6 +236,7 @@ class _Estimates:
         full = _ratio(num_full, self.mG)
         reps = _ratio(num_reps, self.rG)
         est = self.rs.interval(full, reps)
+        assert isinstance(est, np.ndarray)  # one fraction per label and the image's: an array of Estimates
         return est[-1], {self.names[i]: est[i] for i in self.label_ids}
 
     def component(self, c: Component, fit: _AmbientSums | None) -> GapComponent:
@@ -241,6 +244,7 @@ class _Estimates:
         image = self.red.images[c.terms]
         num_full, num_reps = combine(c.terms, self.full), combine(c.terms, self.reps)
         if c.fit is not None:
+            assert fit is not None  # a fitted component exists only with ρ_a, and then the fit does
             image = (image - fit.c_full * fit.rho).astype(image.dtype, copy=False)
             num_full, num_reps = num_full - fit.fitted_full, num_reps - fit.fitted_reps
         frac, per_object = self._fraction(num_full, num_reps)
@@ -318,7 +322,8 @@ def decompose(*, local: ArrayLike, local_shadowed: ArrayLike, direct_passes: Arr
     stacks = [("global", given.global_.reshape(n_passes, n_pix, 3)),
               ("direct", given.direct.reshape(n_passes, n_pix, 3))]
     if given.bounces is not None:
-        stacks += list(zip((bounce_image(k + 1) for k in range(K)), given.bounces.reshape(K, n_passes, n_pix, 3)))
+        stacks += list(zip((bounce_image(k + 1) for k in range(K)), given.bounces.reshape(K, n_passes, n_pix, 3),
+                           strict=True))
     fixed = [("local", given.local.reshape(n_pix, 3)), ("local_shadowed", given.local_shadowed.reshape(n_pix, 3))]
     originals = {"local": given.local, "local_shadowed": given.local_shadowed}
     if given.rho is not None:
@@ -341,7 +346,7 @@ def decompose(*, local: ArrayLike, local_shadowed: ArrayLike, direct_passes: Arr
 
     ambient = None
     if fit is not None:
-        residual = next(g for g, c in zip(done, parts) if c.fit is not None)
+        residual = next(g for g, c in zip(done, parts, strict=True) if c.fit is not None)
         before, after = est.shares.total_error, est.shares.ambient_after
         ambient = AmbientFit(fit.c_full, np.asarray(fit.c_low, dtype=np.float64),
                              np.asarray(fit.c_high, dtype=np.float64), residual, before, after,

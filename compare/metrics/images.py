@@ -54,8 +54,20 @@ from __future__ import annotations
 
 from .display import DisplayModel
 from .display_metrics import delta_e_2000, delta_e_itp, flip_hdr, flip_ldr, ssim
-from .linear import (NO_REFERENCE_ENERGY, energy_ratio, energy_ratio_value, linear_parameters, mae, mrse, mse, psnr,
-                     psnr_from_mse, relmse, rmse, smape)
+from .linear import (
+                     NO_REFERENCE_ENERGY,
+                     energy_ratio,
+                     energy_ratio_value,
+                     linear_parameters,
+                     mae,
+                     mrse,
+                     mse,
+                     psnr,
+                     psnr_from_mse,
+                     relmse,
+                     rmse,
+                     smape,
+)
 from .pair import DEFAULT_EPSILON, Pair
 
 __all__ = ["DEFAULT_EPSILON", "DisplayModel", "NO_REFERENCE_ENERGY", "Pair", "delta_e_2000", "delta_e_itp",

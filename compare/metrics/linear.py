@@ -8,13 +8,13 @@ per-value terms come from the pair's one blockwise sweep
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._checks import check_epsilon, check_peak
 from . import display as _display
+from ._checks import check_epsilon, check_peak
 from .pair import DEFAULT_EPSILON, Pair
 from .results import MetricResult
 

@@ -45,7 +45,8 @@ turns their sums into results.
 
 from __future__ import annotations
 
-from typing import Iterable
+from collections.abc import Iterable
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -58,8 +59,14 @@ from .linear import NO_REFERENCE_ENERGY, linear_parameters, psnr_from_mse
 from .pair import DEFAULT_EPSILON, Pair
 from .registry import METRICS, MetricSpec, check_options, compute_on_pair, metric_spec
 from .results import MetricResult
-from .significance import (CORRECTIONS, NULL_DISTRIBUTIONS, ROUNDING_RESOLUTION, SignificanceMap,
-                           significance_from_standard_error, significance_map)
+from .significance import (
+    CORRECTIONS,
+    NULL_DISTRIBUTIONS,
+    ROUNDING_RESOLUTION,
+    SignificanceMap,
+    significance_from_standard_error,
+    significance_map,
+)
 
 __all__ = ["CORRECTIONS", "NOISE_CORRECTABLE", "NULL_DISTRIBUTIONS", "ROUNDING_RESOLUTION", "SignificanceMap",
            "compute_all_with_noise", "compute_with_noise", "mean_and_standard_error", "noise_corrected_mse",
@@ -92,7 +99,7 @@ def compute_all_with_noise(reference_passes: ArrayLike, test: ArrayLike | None =
                            test_passes: ArrayLike | None = None, names: Iterable[str] | None = None,
                            confidence: float = 0.95, resampling: str = "jackknife", resamples: int = 200,
                            rng_seed: int = 0, noise_corrected: bool = True,
-                           **options: object) -> dict[str, MetricResult]:
+                           **options: Any) -> dict[str, MetricResult]:
     """Metrics of a test image against a noisy reference, with confidence intervals.
 
     Parameters
@@ -244,9 +251,10 @@ def _linear_with_noise(passes: np.ndarray, tst: np.ndarray, noisy_test: bool, na
                 map_ = sw.maps["mse"]
             elif name == "rmse":
                 value = float(np.sqrt(max(mse_value, 0.0)))
-                ci = (float(np.sqrt(max(low, 0.0))), float(np.sqrt(max(high, 0.0))))
+                ci = (float(np.sqrt(max(float(low), 0.0))), float(np.sqrt(max(float(high), 0.0))))
                 plain, map_ = float(np.sqrt(plain_mse)), np.sqrt(np.maximum(sw.maps["mse"], 0.0))
             else:
+                assert peak is not None  # checked when PSNR is asked for
                 value = psnr_from_mse(mse_value, peak)
                 ci = (psnr_from_mse(float(high), peak), psnr_from_mse(float(low), peak))
                 plain, map_ = psnr_from_mse(plain_mse, peak), None

@@ -7,7 +7,7 @@ display conversion are computed once.
 
 from __future__ import annotations
 
-from typing import Collection, Iterable
+from collections.abc import Collection
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -31,7 +31,10 @@ class Pair:
     """
 
     def __init__(self, reference: ArrayLike, test: ArrayLike, *, checked: bool = False) -> None:
+        self.reference: np.ndarray
+        self.test: np.ndarray
         if checked:
+            assert isinstance(reference, np.ndarray) and isinstance(test, np.ndarray)  # checked arrays, as said
             self.reference, self.test = reference, test
         else:
             self.reference, self.test = check_pair(reference, test)
@@ -72,17 +75,17 @@ class Pair:
             sq = d * d if {"sq", "rel", "mrse"} & set(images) else None
             ad = np.abs(d) if {"abs", "smape"} & set(images) else None
             for i, k in enumerate(images):
-                if k == "sq":
-                    term = sq
-                elif k == "abs":
-                    term = ad
+                base = sq if k in ("sq", "rel", "mrse") else ad
+                assert base is not None  # computed above for the terms that read it
+                if k in ("sq", "abs"):
+                    term = base
                 elif k == "rel":
-                    term = sq / (r * r + epsilon)
+                    term = base / (r * r + epsilon)
                 elif k == "mrse":
                     shifted = r + epsilon
-                    term = sq / (shifted * shifted)
+                    term = base / (shifted * shifted)
                 else:
-                    term = ad / (x + r + epsilon)
+                    term = base / (x + r + epsilon)
                 per_pixel = _display.channel_mean(term)
                 sums[i] = per_pixel.sum()
                 maps[k][b] = per_pixel
@@ -101,13 +104,13 @@ class Pair:
         """Mean squared error of the pair (its ``sq`` term)."""
         return self.terms(("sq",))["sq"][0]
 
-    def with_reference(self, reference: np.ndarray) -> "Pair":
+    def with_reference(self, reference: np.ndarray) -> Pair:
         """The pair of another (checked) reference with this test image, sharing the test's display conversions."""
         other = Pair(reference, self.test, checked=True)
         other._display = {model: (DisplayImage(reference, model), images[1]) for model, images in self._display.items()}
         return other
 
-    def display(self, model: DisplayModel, layers: Iterable[str] = ()) -> tuple[DisplayImage, DisplayImage]:
+    def display(self, model: DisplayModel, layers: Collection[str] = ()) -> tuple[DisplayImage, DisplayImage]:
         """The pair under ``model`` (conversions cached per model); ``layers`` are computed now, in one sweep."""
         if not isinstance(model, DisplayModel):
             raise TypeError(f"display must be a DisplayModel, got {type(model).__name__}")

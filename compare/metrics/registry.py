@@ -15,9 +15,10 @@ from __future__ import annotations
 import inspect
 import math
 import re
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Callable, Iterable, Mapping, Sequence
+from typing import Any
 
 from numpy.typing import ArrayLike
 
@@ -399,7 +400,7 @@ def compute_all(reference: ArrayLike, test: ArrayLike, *, names: Iterable[str] |
     return compute_on_pair(Pair(reference, test), specs, options)
 
 
-def compute_on_pair(pair: Pair, specs: Iterable[MetricSpec], options: Mapping[str, object]) -> dict[str, MetricResult]:
+def compute_on_pair(pair: Pair, specs: Iterable[MetricSpec], options: Mapping[str, Any]) -> dict[str, MetricResult]:
     """:func:`compute_all` on a checked :class:`~compare.metrics.pair.Pair`, in the order of ``specs``.
 
     The linear metrics run as one task (one sweep of the pair gives every term

@@ -14,8 +14,9 @@ flag rounding differences between two renderers.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -156,6 +157,7 @@ def significance_map(reference_passes: ArrayLike, test: ArrayLike | None = None,
     passes, tst, noisy_test = check_noise_inputs(reference_passes, test, test_passes)
     n = passes.shape[0]
     mean, test_mean, se = difference_standard_error(passes, tst, noisy_test)
+    assert test_mean is not None  # a test was given
     return _significance(mean, se, test_mean, n - 1 if null_distribution == "t" else None, n, alpha, correction)
 
 
@@ -219,7 +221,7 @@ def _significance(mean: np.ndarray, se: np.ndarray, tst: np.ndarray, dof: int | 
         threshold = float(-np.expm1(np.log1p(-alpha) / m)) if correction == "sidak" else alpha
         critical = _critical_z(threshold, dof)
     flagged = z >= critical if critical is not None else np.zeros(z.shape, dtype=bool)
-    significant = flagged.any(axis=-1)
+    significant: np.ndarray = flagged.any(axis=-1)  # type: ignore[assignment]  # stubs: any(axis) may be bool
     count = int(np.count_nonzero(significant))
     pixels = max(significant.size, 1)
     return SignificanceMap(significant, z.max(axis=-1), threshold, count, count / pixels,

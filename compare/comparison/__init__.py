@@ -9,10 +9,16 @@ module          job
 ==============  ==============================================================
 """
 
-from .layers import (LAYERS, LOCAL_MODES, LayerSpec, layer_group, layer_kind, layer_order, layer_spec,
-                     stderr_layer_of)
-from .measure import (NO_REFERENCE_ENERGY, SIGNIFICANCE_ALPHA, assemble_layers, convergence_from_passes, gap_layers,
-                      measure, significance_layers)
+from .layers import LAYERS, LOCAL_MODES, LayerSpec, layer_group, layer_kind, layer_order, layer_spec, stderr_layer_of
+from .measure import (
+                     NO_REFERENCE_ENERGY,
+                     SIGNIFICANCE_ALPHA,
+                     assemble_layers,
+                     convergence_from_passes,
+                     gap_layers,
+                     measure,
+                     significance_layers,
+)
 from .result import SceneResult
 
 __all__ = [

@@ -13,8 +13,8 @@ says otherwise (docs/design.md §5).
 from __future__ import annotations
 
 import re
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
-from typing import Iterable, Mapping
 
 #: Local renders: layer name → (shading, shadow rays).
 LOCAL_MODES: Mapping[str, tuple[str, bool]] = {

@@ -13,7 +13,8 @@ registered later is computed too).
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
@@ -193,7 +194,8 @@ def _metric_dict(res: Any) -> dict:
     return _json(d)
 
 
-def _decompose(scene: Scene, layers, ref: ReferenceRender, object_id, rho_a) -> tuple[dict, list[dict]]:
+def _decompose(scene: Scene, layers: Mapping[str, np.ndarray], ref: ReferenceRender, object_id: np.ndarray | None,
+               rho_a: np.ndarray | None) -> tuple[dict, list[dict]]:
     """:func:`compare.metrics.decompose` → the ``gap.*`` metrics and the per-object table."""
     from ..metrics import decompose
     from ..metrics.components import COMPONENTS
@@ -217,7 +219,8 @@ def _decompose(scene: Scene, layers, ref: ReferenceRender, object_id, rho_a) -> 
     fit = d.get("ambient_fit")
     if fit:
         # the scalar of the fit: the luminance of the best constant ambient radiance c
-        y = [float(luminance(np.asarray(fit[k], dtype=np.float64))) for k in ("radiance", "radiance_ci_low", "radiance_ci_high")]
+        y = [float(luminance(np.asarray(fit[k], dtype=np.float64)))
+             for k in ("radiance", "radiance_ci_low", "radiance_ci_high")]
         out["ambient_fit"] = {"value": y[0], "ci_low": min(y[1], y[2]), "ci_high": max(y[1], y[2]),
                               "unit": "W·m⁻²·sr⁻¹ (Rec. 709 luminance of c)", **fit}
         out["ambient_fit.residual"] = {**fit["residual"], "unit": "fraction of the reference energy", **undefined}

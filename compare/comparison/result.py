@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
 from ..jsonable import plain
+
 
 @dataclass
 class SceneResult:
@@ -64,7 +66,7 @@ class SceneResult:
                       "layers": {n: list(np.shape(a)) for n, a in self.layers.items()}}, finite=True)
 
     @classmethod
-    def from_files(cls, layers: dict[str, np.ndarray], summary: Mapping[str, Any]) -> "SceneResult":
+    def from_files(cls, layers: dict[str, np.ndarray], summary: Mapping[str, Any]) -> SceneResult:
         """Rebuild a result from its EXR layers and its JSON summary."""
         return cls(scene=summary["scene"], label=summary.get("label", ""), layers=dict(layers),
                    metrics=dict(summary.get("metrics", {})), objects=list(summary.get("objects", [])),

@@ -66,11 +66,31 @@ Rooms
 from ..rows import FINISHED, Row, Status
 from .command import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, add_arguments, main, run_command
 from .outcomes import BatchError, BatchSummary, Outcome, OutputError
-from .planning import (CACHE_FORMAT, DEFAULT_SCENES, Entry, cache_key, code_fingerprint, expand_files, plan,
-                   point_scene, safe_stem)
+from .planning import (
+                   CACHE_FORMAT,
+                   DEFAULT_SCENES,
+                   Entry,
+                   cache_key,
+                   code_fingerprint,
+                   expand_files,
+                   plan,
+                   point_scene,
+                   safe_stem,
+)
 from .run import run_batch
-from .store import (DEFAULT_OUT, MANIFEST, MARKER, entry_paths, file_digest, is_cached, kept_entries,
-                    prepare_output, read_manifest, read_result, write_result)
+from .store import (
+                   DEFAULT_OUT,
+                   MANIFEST,
+                   MARKER,
+                   entry_paths,
+                   file_digest,
+                   is_cached,
+                   kept_entries,
+                   prepare_output,
+                   read_manifest,
+                   read_result,
+                   write_result,
+)
 from .sweeps import SweepSpec, check_sweep_product, parse_sweep
 from .tables import build_rows, write_tables
 

@@ -9,14 +9,15 @@ import itertools
 import json
 import logging
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 from .. import __version__
 from ..errors import SceneError, SceneIssue
 from ..presets import RenderOptions
-from ..scene import sweep_value_text
+from ..scene import Scene, sweep_value_text
 from .sweeps import SweepSpec
 
 log = logging.getLogger("compare.batch")
@@ -102,14 +103,15 @@ def safe_stem(name: str, label: str) -> str:
     return f"{name}@{text}"
 
 
-def load_base(source: str):
+def load_base(source: str) -> Scene:
     """The scene of a file without its own sweep applied (and that sweep)."""
     from ..scene import load_scene
 
     return load_scene(source)
 
 
-def point_scene(source: str, assignments: Sequence[tuple[str, Any]], label: str = "", *, base=None):
+def point_scene(source: str, assignments: Sequence[tuple[str, Any]], label: str = "", *,
+                base: Scene | None = None) -> Scene:
     """The scene of ``source`` (or the already loaded ``base``) at a sweep point.
 
     Raises
@@ -154,7 +156,7 @@ def code_fingerprint() -> str:
     return h.hexdigest()
 
 
-def cache_key(scene, options: RenderOptions, label: str, variant: str, backend: str) -> str:
+def cache_key(scene: Scene, options: RenderOptions, label: str, variant: str, backend: str) -> str:
     """Hash of everything a result depends on (see the module notes)."""
     payload = {"format": CACHE_FORMAT, "lightgap": __version__, "code": code_fingerprint(), "scene": scene.digest,
                "options": options.to_dict(), "label": label, "variant": variant, "backend": backend}
@@ -192,7 +194,8 @@ def plan(files: Sequence[str | Path], options: RenderOptions, *, sweeps: Sequenc
             continue
         if base.name in names and names[base.name] != source:
             entries.append(Entry(name=base.name, source=source, stem=base.name,
-                                 error=f"{source}: name: scene name {base.name!r} is already used by {names[base.name]}"))
+                                 error=f"{source}: name: scene name {base.name!r} is already used by "
+                                       f"{names[base.name]}"))
             continue
         names[base.name] = source
         for warning in base.warnings:
@@ -206,9 +209,9 @@ def plan(files: Sequence[str | Path], options: RenderOptions, *, sweeps: Sequenc
         points: list[tuple[str, tuple[tuple[str, Any], ...]]] = [("", ())]
         if specs:
             points = []
-            for combo in itertools.product(*[list(zip(s.labels, s.values)) for s in specs]):
+            for combo in itertools.product(*[list(zip(s.labels, s.values, strict=True)) for s in specs]):
                 label = ",".join(lab for lab, _ in combo)
-                points.append((label, tuple((s.key, v) for s, (_, v) in zip(specs, combo))))
+                points.append((label, tuple((s.key, v) for s, (_, v) in zip(specs, combo, strict=True))))
         for label, assignments in points:
             stem = safe_stem(base.name, label)  # distinct labels give distinct stems
             try:

@@ -10,20 +10,33 @@ import math
 import os
 import signal
 import time
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
-from typing import Callable, Sequence, TextIO
+from types import FrameType
+from typing import NoReturn, TextIO
 
-from ..errors import SceneError
 from ..backends import load_backend
-from ..errors import PipelineError
+from ..errors import PipelineError, SceneError
 from ..pipeline import render_scene
 from ..presets import RenderOptions
-from ..text import terminal_safe
 from ..rows import Status
+from ..text import terminal_safe
 from .outcomes import BatchError, BatchSummary, Outcome, OutputError
-from .planning import DEFAULT_SCENES, Entry, load_base, cache_key, plan, point_scene
-from .store import (DEFAULT_OUT, LOCK, clean_temporaries, os_reason, warn_replaced, write_manifest,
-                    is_cached, kept_entries, prepare_output, read_manifest, read_result, write_result)
+from .planning import DEFAULT_SCENES, Entry, cache_key, load_base, plan, point_scene
+from .store import (
+    DEFAULT_OUT,
+    LOCK,
+    clean_temporaries,
+    is_cached,
+    kept_entries,
+    os_reason,
+    prepare_output,
+    read_manifest,
+    read_result,
+    warn_replaced,
+    write_manifest,
+    write_result,
+)
 from .sweeps import SweepSpec
 from .tables import build_rows, write_tables
 from .workers import WorkerInitError, WorkerPool
@@ -34,7 +47,7 @@ log = logging.getLogger("compare.batch")
 class _Worker:
     """Renders entries in this process (one per batch, or one per pool process)."""
 
-    def __init__(self, backend_spec: str | None, options: RenderOptions, out: Path):
+    def __init__(self, backend_spec: str | None, options: RenderOptions, out: Path) -> None:
         self.backend = load_backend(backend_spec)
         self.options = options
         self.out = out
@@ -49,7 +62,8 @@ class _Worker:
         """Render and write one entry; returns (status, seconds, reason)."""
         versions = self.activate()
         try:
-            scene = point_scene(entry.source, entry.assignments, entry.label) if entry.assignments else load_base(entry.source)
+            scene = (point_scene(entry.source, entry.assignments, entry.label) if entry.assignments
+                     else load_base(entry.source))
             fixed = tuple(k for k, _ in entry.assignments)
             result = render_scene(scene, self.options, backend=self.backend, label=entry.label,
                                   sweep=entry.sweep, versions=versions, fixed_keys=fixed)
@@ -60,7 +74,7 @@ class _Worker:
             return Status.FAILED, 0.0, str(e)
         except (KeyboardInterrupt, SystemExit):
             raise
-        except Exception as e:  # noqa: BLE001 - one failing scene must not stop the others
+        except Exception as e:  # one failing scene must not stop the others
             log.debug("%s failed", entry.id, exc_info=True)
             return Status.FAILED, 0.0, f"{type(e).__name__}: {e}"
         # the key of what was rendered: the planned one, unless the file changed since the batch was planned
@@ -90,7 +104,7 @@ def _worker_render(worker: _Worker, entry: Entry) -> tuple[Status, float, str]:
 class _Progress:
     """A tqdm bar on a terminal, plain log lines otherwise."""
 
-    def __init__(self, total: int, stream: TextIO | None, enabled: bool | None):
+    def __init__(self, total: int, stream: TextIO | None, enabled: bool | None) -> None:
         self.total, self.done, self.start = total, 0, time.perf_counter()
         tty = bool(stream is not None and hasattr(stream, "isatty") and stream.isatty())
         self.bar = None
@@ -131,9 +145,9 @@ def duration_text(seconds: float) -> str:
 
 
 @contextlib.contextmanager
-def _locked(out: Path):
+def _locked(out: Path) -> Iterator[None]:
     try:
-        lock = open(out / LOCK, "w")  # noqa: SIM115 - held for the whole run
+        lock = open(out / LOCK, "w")  # held for the whole run
     except OSError as e:
         raise OutputError(f"{out / LOCK}: {os_reason(e)}") from None
     try:
@@ -147,7 +161,7 @@ def _locked(out: Path):
 
 
 @contextlib.contextmanager
-def _sigterm_as_interrupt():
+def _sigterm_as_interrupt() -> Iterator[None]:
     """SIGTERM raises KeyboardInterrupt (like Ctrl-C) while a batch runs in the main thread."""
     import threading
 
@@ -155,7 +169,7 @@ def _sigterm_as_interrupt():
         yield
         return
 
-    def handler(signum, frame):
+    def handler(signum: int, frame: FrameType | None) -> NoReturn:
         raise KeyboardInterrupt
 
     old = signal.signal(signal.SIGTERM, handler)
@@ -295,7 +309,7 @@ def _triage(out: Path, entries: Sequence[Entry], files: Sequence[str | Path]) ->
     return todo, outcomes
 
 
-def _render_all(pool: WorkerPool, todo: Sequence[Entry], outcomes: dict, stream, progress,
+def _render_all(pool: WorkerPool, todo: Sequence[Entry], outcomes: dict, stream: TextIO | None, progress: bool | None,
                 checkpoint: Callable[[], None], summary: BatchSummary) -> None:
     """Render ``todo`` in the pool's workers; a point whose worker dies fails alone, with the reason."""
     bar = _Progress(len(todo), stream, progress)

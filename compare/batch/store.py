@@ -13,15 +13,16 @@ import json
 import logging
 import os
 import time
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 from .. import __version__
 from ..atomic import remove_stale_temporaries, write_text_atomic
-from ..exr import read_exr, write_exr
 from ..comparison import SceneResult
+from ..exr import read_exr, write_exr
 from ..jsonable import plain
-from ..rows import FINISHED, Status
+from ..rows import FINISHED, Point, Status
 from .outcomes import BatchError, BatchSummary, Outcome, OutputError
 from .planning import Entry
 
@@ -39,8 +40,8 @@ OUTPUT_SUFFIXES = (".exr", ".json", ".csv", ".html", ".js", ".png")
 
 # --------------------------------------------------------------------------- results
 
-def entry_paths(out: Path, entry: Entry) -> tuple[Path, Path]:
-    """(EXR, JSON) paths of an entry."""
+def entry_paths(out: Path, entry: Point) -> tuple[Path, Path]:
+    """(EXR, JSON) paths of an entry (or of a row's point)."""
     folder = out / entry.name
     return folder / f"{entry.stem}.exr", folder / f"{entry.stem}.json"
 
@@ -179,7 +180,9 @@ def kept_entries(out: Path, entries: Sequence[Entry], manifest: Mapping[str, Any
     this run); a scene this run renders replaces all of its earlier points.
     """
     current = {e.name for e in entries}
-    records = manifest.get("entries") if isinstance(manifest.get("entries"), dict) else {}
+    records = manifest.get("entries")
+    if not isinstance(records, dict):
+        records = {}
     kept = []
     for eid, rec in records.items():
         name, _, stem = str(eid).partition("/")
@@ -198,7 +201,9 @@ def kept_entries(out: Path, entries: Sequence[Entry], manifest: Mapping[str, Any
 
 def warn_replaced(entries: Sequence[Entry], manifest: Mapping[str, Any]) -> None:
     """Say so when a scene replaces the results of another file's scene of the same name in this folder."""
-    records = manifest.get("entries") if isinstance(manifest.get("entries"), dict) else {}
+    records = manifest.get("entries")
+    if not isinstance(records, dict):
+        records = {}
     earlier: dict[str, str] = {}
     for eid, rec in records.items():
         if isinstance(rec, dict) and "/" in str(eid) and isinstance(rec.get("source"), str):
@@ -219,8 +224,8 @@ def _same_file(a: str, b: str) -> bool:
         return a == b
 
 
-def write_manifest(out: Path, entries, outcomes: Mapping[str, Outcome], summary: BatchSummary, t0: float,
-                    *, partial: bool) -> None:
+def write_manifest(out: Path, entries: Sequence[Entry], outcomes: Mapping[str, Outcome], summary: BatchSummary,
+                   t0: float, *, partial: bool) -> None:
     """``DIR/batch.json``: every entry's key and status, and a log of the runs (what each rendered)."""
     path = out / MANIFEST
     try:

@@ -5,8 +5,9 @@ from __future__ import annotations
 import math
 import re
 import tomllib
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 from ..scene import MAX_SWEEP_POINTS, parse_key_path, sweep_label
 
@@ -21,7 +22,9 @@ class SweepSpec:
 
 
 def _split_top_level(text: str) -> list[str]:
-    parts, depth, quote, cur = [], 0, None, []
+    parts: list[str] = []
+    cur: list[str] = []
+    depth, quote = 0, None
     for ch in text:
         if quote:
             cur.append(ch)
@@ -78,20 +81,20 @@ def parse_sweep(text: str) -> SweepSpec:
     except RecursionError:
         raise ValueError(f"--sweep {_short(text)}: the values are nested too deeply") from None
     except tomllib.TOMLDecodeError:
-        values = []
+        items: list[Any] = []
         for part in _split_top_level(rest):
             if not part:
                 raise ValueError(f"--sweep {_short(text)}: empty value in the list") from None
             try:
-                values.append(_toml_value(part))
+                items.append(_toml_value(part))
             except RecursionError:
                 raise ValueError(f"--sweep {_short(text)}: the values are nested too deeply") from None
             except tomllib.TOMLDecodeError:
                 if re.fullmatch(r"[A-Za-z0-9_.+-]+", part):
-                    values.append(part)  # a bare word: a string
+                    items.append(part)  # a bare word: a string
                 else:
                     raise ValueError(f"--sweep {_short(text)}: {part!r} is not a TOML value") from None
-        values = tuple(values)
+        values = tuple(items)
     if not values:
         raise ValueError(f"--sweep {_short(text)}: no values")
     labels = tuple(sweep_label(key, v) for v in values)

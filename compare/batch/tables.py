@@ -5,20 +5,21 @@ from __future__ import annotations
 import csv
 import io
 import json
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 from .. import __version__
 from ..atomic import atomic_file, write_text_atomic
 from ..jsonable import plain
 from ..metrics.components import key_names
 from ..presets import RenderOptions
-from ..text import csv_safe
 from ..rows import Row, Status
+from ..scene import sweep_value_text
+from ..text import csv_safe
 from .outcomes import Outcome
 from .planning import Entry
 from .store import entry_paths
-from ..scene import sweep_value_text
 
 
 def build_rows(out: Path, entries: Sequence[Entry], outcomes: Mapping[str, Outcome]) -> list[Row]:

@@ -31,9 +31,12 @@ import sys
 import tempfile
 import time
 from collections import deque
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection, wait
-from typing import Any, Callable, Generic, Sequence, TypeVar
+from multiprocessing.process import BaseProcess
+from types import TracebackType
+from typing import Any, Generic, TypeVar
 
 T = TypeVar("T")
 
@@ -132,10 +135,11 @@ class WorkerPool(Generic[T]):
         self._workers.clear()
         shutil.rmtree(self._folder, ignore_errors=True)
 
-    def __enter__(self) -> "WorkerPool[T]":
+    def __enter__(self) -> WorkerPool[T]:
         return self
 
-    def __exit__(self, kind, value, tb) -> None:
+    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None,
+                 tb: TracebackType | None) -> None:
         self.close(now=kind is not None)
 
     # ---- running tasks
@@ -184,7 +188,8 @@ class WorkerPool(Generic[T]):
                     on_crash(task, reason)
                 raise WorkerInitError(reason)
 
-    def _receive(self, w: _Worker, on_done, on_crash, on_output) -> bool:
+    def _receive(self, w: _Worker, on_done: Callable[[T, Any], None], on_crash: Callable[[T, str], None],
+                 on_output: Callable[[T, str], None] | None) -> bool:
         """Read one message of ``w``; False when its pipe is closed (it died)."""
         try:
             kind, payload = w.conn.recv()
@@ -207,7 +212,7 @@ class WorkerPool(Generic[T]):
                 on_crash(task, payload)
         return True
 
-    def _died(self, w: _Worker, on_crash) -> None:
+    def _died(self, w: _Worker, on_crash: Callable[[T, str], None]) -> None:
         w.process.join(1.0)
         if w.task is not None:
             task, w.task = w.task, None
@@ -251,7 +256,7 @@ def death_reason(exitcode: int | None, output: str) -> str:
     return f"the worker process died while rendering it ({what}{said})"
 
 
-def _kill(process) -> None:
+def _kill(process: BaseProcess) -> None:
     """SIGKILL: a worker killed mid-write leaves at most a temporary file (every write is atomic)."""
     with contextlib.suppress(OSError, AttributeError, ValueError):
         if process.is_alive():
@@ -291,7 +296,8 @@ def _die_with_parent() -> None:
             os._exit(1)
 
 
-def _worker_main(conn: Connection, output: str, init, initargs, work) -> None:
+def _worker_main(conn: Connection, output: str, init: Callable[..., Any], initargs: tuple,
+                 work: Callable[[Any, Any], Any]) -> None:
     """A worker's life: set up once, then one task at a time until told to stop (``None``) or orphaned."""
     _die_with_parent()
     # the parent decides what Ctrl-C and SIGTERM mean (it stops its workers with SIGKILL when interrupted)
@@ -305,7 +311,7 @@ def _worker_main(conn: Connection, output: str, init, initargs, work) -> None:
     os.close(fd)
     try:
         state = init(*initargs)
-    except BaseException as e:  # noqa: BLE001 - reported to the parent, which decides
+    except BaseException as e:  # reported to the parent, which decides
         conn.send(("init-failed", f"{type(e).__name__}: {e}"))
         return
     conn.send(("ready", None))
@@ -318,7 +324,7 @@ def _worker_main(conn: Connection, output: str, init, initargs, work) -> None:
             return
         try:
             result = work(state, task)
-        except Exception as e:  # noqa: BLE001 - one task's failure is that task's
+        except Exception as e:  # one task's failure is that task's
             sys.stdout.flush()
             sys.stderr.flush()
             conn.send(("error", f"{type(e).__name__}: {e}"))

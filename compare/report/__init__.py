@@ -30,18 +30,28 @@ import functools
 import hashlib
 import json
 import logging
+from collections.abc import Callable, Mapping, Sequence
 from importlib import resources
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 from ..atomic import write_bytes_atomic, write_text_atomic
-from ..rows import Row, Status
-from ..text import page_safe
 from ..comparison.layers import layer_order
 from ..comparison.result import SceneResult
-from .charts import fmt, pct, convergence_plot, gap_chart, line_plot
-from .pictures import (PALETTE, TONE_MAPPERS, colour_tables, data_script, display_ranges, encode_png,
-                       layer_picture, script_json, viewer_data)
+from ..rows import Row, Status
+from ..text import page_safe
+from .charts import convergence_plot, fmt, gap_chart, line_plot, pct
+from .pictures import (
+    PALETTE,
+    TONE_MAPPERS,
+    colour_tables,
+    data_script,
+    display_ranges,
+    encode_png,
+    layer_picture,
+    script_json,
+    viewer_data,
+)
 
 log = logging.getLogger("compare.report")
 
@@ -298,7 +308,7 @@ def _scene_page(out: Path, name: str, group: Sequence[Row], settings: Mapping[st
         write_text_atomic(marker, json.dumps({"key": page_key}) + "\n")
     except OSError:
         raise  # the folder cannot be written: the caller says so
-    except Exception as err:  # noqa: BLE001 - one scene's page must not take down the index
+    except Exception as err:  # one scene's page must not take down the index
         log.error("the page of scene %s could not be written: %s: %s", name, type(err).__name__, err)
         broken = f"its page could not be written: {type(err).__name__}: {err}"
         return [dataclasses.replace(r, status=Status.FAILED, reason=broken) if r.finished else r for r in group]
@@ -320,6 +330,6 @@ def _index_row(r: Row) -> dict[str, Any]:
 
 
 class _Failure:
-    def __init__(self, entry: Any, reason: str):
+    def __init__(self, entry: Any, reason: str) -> None:
         self.stem, self.label, self.reason = entry.stem, entry.label, reason
 

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import html
 import math
-from typing import Any, Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -82,7 +83,8 @@ def gap_chart(metrics: Mapping[str, Any], objects: Sequence[Mapping[str, Any]]) 
                      f'<text x="{x(t):.1f}" y="{height - 15}" text-anchor="middle" class="tick">{_text(pct(t))}</text>')
     for i, (name, m) in enumerate(rows):
         y = 30 + i * (bar + gap_y)
-        parts.append(f'<text x="{left - 8}" y="{y + bar * 0.7:.1f}" text-anchor="end" class="label">{_text(name[:24])}</text>')
+        parts.append(f'<text x="{left - 8}" y="{y + bar * 0.7:.1f}" text-anchor="end" class="label">'
+                     f'{_text(name[:24])}</text>')
         pos_at, neg_at = 0.0, 0.0
         for k in parts_names:
             v = (m.get(k) or {}).get("value")
@@ -102,10 +104,11 @@ def gap_chart(metrics: Mapping[str, Any], objects: Sequence[Mapping[str, Any]]) 
             tx = x(t["value"])
             lo, hi = t.get("ci_low"), t.get("ci_high")
             if isinstance(lo, (int, float)) and isinstance(hi, (int, float)):
-                parts.append(f'<line x1="{x(lo):.1f}" y1="{y + bar / 2}" x2="{x(hi):.1f}" y2="{y + bar / 2}" stroke="{COMPONENTS[TOTAL].colour}"/>')
+                parts.append(f'<line x1="{x(lo):.1f}" y1="{y + bar / 2}" x2="{x(hi):.1f}" y2="{y + bar / 2}" '
+                             f'stroke="{COMPONENTS[TOTAL].colour}"/>')
             tip = f"{name}: total gap {pct(t['value'])} [{pct(lo)}, {pct(hi)}]"
-            parts.append(f'<rect x="{tx - 1.5:.1f}" y="{y - 3}" width="3" height="{bar + 6}" fill="{COMPONENTS[TOTAL].colour}">'
-                         f'<title>{_text(tip)}</title></rect>')
+            parts.append(f'<rect x="{tx - 1.5:.1f}" y="{y - 3}" width="3" height="{bar + 6}" '
+                         f'fill="{COMPONENTS[TOTAL].colour}"><title>{_text(tip)}</title></rect>')
     lx = left
     for k, c in list(colours.items()) + [(f"{TOTAL} (CI)", COMPONENTS[TOTAL].colour)]:
         parts.append(f'<rect x="{lx}" y="4" width="10" height="10" fill="{c}"/><text x="{lx + 14}" y="13" class="tick">'
@@ -136,11 +139,11 @@ def line_plot(title: str, xs: Sequence[Any], labels: Sequence[str], ys: Sequence
         xt = list(range(len(xs)))
         log_x = False
     pts = [(a, b, (lows or [None] * len(ys))[i], (highs or [None] * len(ys))[i])
-           for i, (a, b) in enumerate(zip(xt, ys)) if isinstance(b, (int, float)) and math.isfinite(b)]
+           for i, (a, b) in enumerate(zip(xt, ys, strict=True)) if isinstance(b, (int, float)) and math.isfinite(b)]
     yvals = [p[1] for p in pts] + [v for p in pts for v in p[2:] if isinstance(v, (int, float)) and math.isfinite(v)]
     if log_y:
         yvals = [v for v in yvals if v > 0]
-    l, r, t, b = 52, 10, 22, 38
+    left, r, t, b = 52, 10, 22, 38
     parts = [f'<svg class="chart" viewBox="0 0 {width} {height}" width="{width}" '
              f'height="{height}" role="img"><text x="{width / 2}" y="14" text-anchor="middle" class="title">'
              f'{_text(title)}</text>']
@@ -158,16 +161,18 @@ def line_plot(title: str, xs: Sequence[Any], labels: Sequence[str], ys: Sequence
         x0, x1 = x0 - 1, x1 + 1
 
     def px(v: float) -> float:
-        return l + (v - x0) / (x1 - x0) * (width - l - r)
+        return left + (v - x0) / (x1 - x0) * (width - left - r)
 
     def py(v: float) -> float:
         return height - b - (ty(v) - y0) / (y1 - y0) * (height - t - b)
 
-    parts.append(f'<rect x="{l}" y="{t}" width="{width - l - r}" height="{height - t - b}" fill="none" stroke="#ccc"/>')
+    parts.append(f'<rect x="{left}" y="{t}" width="{width - left - r}" height="{height - t - b}" '
+                 f'fill="none" stroke="#ccc"/>')
     for frac in (0.0, 0.5, 1.0):
         v = y0 + frac * (y1 - y0)
         real = 10 ** v if log_y else v
-        parts.append(f'<text x="{l - 4}" y="{py(real) + 4:.1f}" text-anchor="end" class="tick">{_text(fmt(real))}</text>')
+        parts.append(f'<text x="{left - 4}" y="{py(real) + 4:.1f}" text-anchor="end" class="tick">'
+                     f'{_text(fmt(real))}</text>')
     if numeric:
         ticks = sorted(set(xt))
         if len(ticks) > 6:
@@ -181,7 +186,7 @@ def line_plot(title: str, xs: Sequence[Any], labels: Sequence[str], ys: Sequence
             parts.append(f'<text x="{px(i):.1f}" y="{height - b + 14}" text-anchor="middle" class="tick">'
                          f'{_text(str(lab)[:14])}</text>')
     if xlabel:
-        parts.append(f'<text x="{(l + width - r) / 2}" y="{height - 6}" text-anchor="middle" class="tick">'
+        parts.append(f'<text x="{(left + width - r) / 2}" y="{height - 6}" text-anchor="middle" class="tick">'
                      f'{_text(xlabel)}{" (log)" if log_x else ""}</text>')
     if guide is not None:
         gx = np.linspace(x0, x1, 32)
@@ -196,16 +201,17 @@ def line_plot(title: str, xs: Sequence[Any], labels: Sequence[str], ys: Sequence
     for a, v, lo, hi in pts:
         if isinstance(lo, (int, float)) and isinstance(hi, (int, float)) and math.isfinite(lo) and math.isfinite(hi) \
                 and (not log_y or (lo > 0 and hi > 0)):
-            parts.append(f'<line x1="{px(a):.1f}" y1="{py(lo):.1f}" x2="{px(a):.1f}" y2="{py(hi):.1f}" stroke="#1f5fa8"/>')
-        tip = f"{fmt(10 ** a if log_x else a) if numeric else ''} {fmt(v, 6)}"
-        parts.append(f'<circle cx="{px(a):.1f}" cy="{py(v):.1f}" r="3" fill="#1f5fa8"><title>{_text(tip)}</title></circle>')
+            parts.append(f'<line x1="{px(a):.1f}" y1="{py(lo):.1f}" x2="{px(a):.1f}" y2="{py(hi):.1f}" '
+                         f'stroke="#1f5fa8"/>')
+        tip = _text(f"{fmt(10 ** a if log_x else a) if numeric else ''} {fmt(v, 6)}")
+        parts.append(f'<circle cx="{px(a):.1f}" cy="{py(v):.1f}" r="3" fill="#1f5fa8"><title>{tip}</title></circle>')
     parts.append("</svg>")
     return "".join(parts)
 
 
 def convergence_plot(history: Sequence[Mapping[str, Any]]) -> str:
     """Inline SVG: the reference's error measure against its samples per pixel, log–log, with a 1/√spp guide."""
-    pts = [(h.get("spp"), h.get("error")) for h in history
+    pts = [(h["spp"], h["error"]) for h in history
            if isinstance(h.get("spp"), (int, float)) and isinstance(h.get("error"), (int, float))
            and h["error"] is not None and math.isfinite(h["error"]) and h["error"] > 0]
     measure = next((h.get("measure") for h in history if h.get("measure")), "error")

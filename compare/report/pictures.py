@@ -14,7 +14,8 @@ import json
 import math
 import struct
 import zlib
-from typing import Any, Mapping
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -68,7 +69,7 @@ def pack_layer(a: np.ndarray) -> str:
     return base64.b64encode(zlib.compress(np.ascontiguousarray(planes).tobytes(), 6)).decode("ascii")
 
 
-def unpack_layer(text: str, dtype: str, shape) -> np.ndarray:
+def unpack_layer(text: str, dtype: str, shape: Sequence[int]) -> np.ndarray:
     """Inverse of :func:`pack_layer` (``dtype`` "f32", "f16" or "u32"), as the viewer decodes it."""
     kind = {"f32": "<f4", "f16": "<f2", "u32": "<u4"}[dtype]
     size = np.dtype(kind).itemsize

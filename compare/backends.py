@@ -4,14 +4,19 @@ from __future__ import annotations
 
 import importlib
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
 from .errors import PipelineError
 from .presets import MIN_ADAPTIVE_PASSES, max_reference_passes
 from .scene import Scene
+
+if TYPE_CHECKING:
+    from .mitsuba.variants import VariantChoice
+
 
 @dataclass
 class LocalRender:
@@ -62,7 +67,7 @@ class MitsubaBackend:
     name = "mitsuba"
 
     def __init__(self) -> None:
-        self.choice = None
+        self.choice: VariantChoice | None = None
 
     def activate(self, variant: str) -> dict[str, str]:
         from .mitsuba import variants

@@ -29,10 +29,15 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from types import ModuleType
+from typing import TYPE_CHECKING, TextIO
 
 from . import __version__
 from .errors import ConfigError, InputFileError, SceneError, VariantError
 from .text import terminal_safe
+
+if TYPE_CHECKING:
+    from .scene import Scene
 
 EXIT_OK, EXIT_FAIL, EXIT_INVALID = 0, 1, 2
 EXIT_INTERRUPTED = 130
@@ -42,7 +47,7 @@ DEBUG_ENV = "LIGHTGAP_DEBUG"
 RENDER_FLAGS = {"spp": "--spp", "max_depth": "--max-depth", "seed": "--seed"}
 
 
-def _say(text: object, stream=None) -> None:
+def _say(text: object, stream: TextIO | None = None) -> None:
     """Print one message made safe for a terminal (control characters escaped, unencodable ones too)."""
     stream = stream if stream is not None else sys.stdout
     encoding = getattr(stream, "encoding", None) or "utf-8"
@@ -61,7 +66,7 @@ def _debug_from_env() -> bool:
 # --------------------------------------------------------------------------- validate
 
 
-def _cmd_validate(args) -> int:
+def _cmd_validate(args: argparse.Namespace) -> int:
     from .scene import expand_scene_paths, load_scene
 
     files, issues = expand_scene_paths(args.files)
@@ -81,7 +86,7 @@ def _cmd_validate(args) -> int:
                 _say(issue)
         except (ConfigError, KeyboardInterrupt):
             raise
-        except Exception as e:  # noqa: BLE001 - one broken file must not stop the others
+        except Exception as e:  # one broken file must not stop the others
             if getattr(args, "debug", False):
                 raise
             bad.add(str(f))
@@ -101,7 +106,7 @@ def _cmd_validate(args) -> int:
 # --------------------------------------------------------------------------- render
 
 
-def _flag_problems(args) -> list[str]:
+def _flag_problems(args: argparse.Namespace) -> list[str]:
     """``--spp: -5 is out of range; ...`` for each flag the [render] table refuses."""
     from .scene import check_render_setting
 
@@ -116,7 +121,7 @@ def _flag_problems(args) -> list[str]:
     return out
 
 
-def _render_problem(scene, spp: int, spp_source: str) -> str | None:
+def _render_problem(scene: Scene, spp: int, spp_source: str) -> str | None:
     """Why this render cannot run (too many samples, too much memory), or None."""
     from . import limits
 
@@ -146,11 +151,11 @@ def _check_writable(out: Path) -> None:
     os.unlink(probe)
 
 
-def _cmd_render(args) -> int:
+def _cmd_render(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from .mitsuba import bridge, variants
     from .exr import write_exr
+    from .mitsuba import bridge, variants
     from .scene import load_scene
 
     problems = _flag_problems(args)
@@ -198,7 +203,7 @@ def _cmd_render(args) -> int:
 # --------------------------------------------------------------------------- variant
 
 
-def _cmd_variant(args) -> int:
+def _cmd_variant(args: argparse.Namespace) -> int:
     from .mitsuba import variants
 
     choice = variants.activate(args.variant)
@@ -213,7 +218,8 @@ def _cmd_variant(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="lightgap", description="What local illumination misses, measured against Mitsuba 3.")
+    p = argparse.ArgumentParser(prog="lightgap",
+                                description="What local illumination misses, measured against Mitsuba 3.")
     p.add_argument("--version", action="version", version=f"lightgap {__version__}")
     p.add_argument("--debug", action="store_true", default=False,
                    help=f"show the traceback of an unexpected error (also: {DEBUG_ENV}=1)")
@@ -237,6 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
     va.add_argument("--variant", default="auto")
     va.set_defaults(func=_cmd_variant)
 
+    batch: ModuleType | None
     try:
         from . import batch
     except ImportError:  # the batch runner is optional until it lands
@@ -291,7 +298,7 @@ def main(argv: list[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return EXIT_FAIL
-    except Exception as e:  # noqa: BLE001 - the last resort: one line instead of a traceback
+    except Exception as e:  # the last resort: one line instead of a traceback
         if args.debug:
             raise
         _err(f"lightgap: {_one_line(e)}")

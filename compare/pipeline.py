@@ -13,7 +13,8 @@ metrics. The batch runner (:mod:`compare.batch`) and the report
 from __future__ import annotations
 
 import time
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 from .backends import Backend, MitsubaBackend
 from .comparison import LOCAL_MODES, SceneResult, assemble_layers, convergence_from_passes, measure
@@ -73,7 +74,7 @@ def render_scene(scene: Scene, options: RenderOptions | None = None, *, backend:
         local = backend.render_local(effective, LOCAL_MODES)
     except (PipelineError, SceneError):
         raise
-    except Exception as e:  # noqa: BLE001 - any renderer failure is reported with its step
+    except Exception as e:  # any renderer failure is reported with its step
         raise PipelineError(f"local renderer failed: {type(e).__name__}: {e}") from e
     timings["local"] = time.perf_counter() - t
     for name, img in local.items():
@@ -83,7 +84,7 @@ def render_scene(scene: Scene, options: RenderOptions | None = None, *, backend:
         ref = backend.render_reference(effective, target_error=options.target_error)
     except (PipelineError, SceneError):
         raise
-    except Exception as e:  # noqa: BLE001
+    except Exception as e:
         raise PipelineError(f"reference renderer failed: {type(e).__name__}: {e}") from e
     timings["reference"] = time.perf_counter() - t
     for k, v in ref.timings.items():
@@ -94,7 +95,7 @@ def render_scene(scene: Scene, options: RenderOptions | None = None, *, backend:
     try:
         metrics, objects, maps = measure(effective, layers, local, ref)
         layers.update(maps)
-    except Exception as e:  # noqa: BLE001
+    except Exception as e:
         raise PipelineError(f"metrics failed: {type(e).__name__}: {e}") from e
     timings["metrics"] = time.perf_counter() - t
     timings["total"] = time.perf_counter() - t0

@@ -60,7 +60,8 @@ class RenderOptions:
 
     def to_dict(self) -> dict:
         """Plain values (for cache keys, EXR headers and JSON)."""
-        d = {"quality": self.quality, "spp": self.spp, "target_error": self.target_error, "variant": self.variant}
+        d: dict[str, Any] = {"quality": self.quality, "spp": self.spp, "target_error": self.target_error,
+                             "variant": self.variant}
         if self.quality == "preview":
             d["preview"] = dict(PREVIEW)
         return d

@@ -1,7 +1,9 @@
 """The fake renderers, plus a metric and a gap component registered by this module alone: that is all it takes.
 
-Imported by the batch's parent and its worker processes through ``--backend
-extra_metric_backend:ExtraMetricBackend``, so both have the metric.
+The batch's parent and each of its worker processes make the backend through
+``--backend extra_metric_backend:ExtraMetricBackend``, and making it registers
+the two entries there (importing this module registers nothing: a test reads
+its names without changing the registries of its own process).
 """
 
 from __future__ import annotations
@@ -29,17 +31,22 @@ def log_rmse(reference, test) -> MetricResult:
     return _log_rmse(Pair(reference, test))
 
 
-if NAME not in METRICS:
-    register_metric(MetricSpec(NAME, log_rmse, _log_rmse, "linear", True, True, 0.0, "1", "log-radiance RMSE",
-                               title=TITLE, help=HELP, key_rank=95, in_pipeline=True))
 
 
 COMPONENT, LAYER = "gap.direct_light", "gap_direct_light"
 COMPONENT_HELP = "Σ Y(D − L) / Σ Y(G): what the local model misses of the direct light alone (shadows and light shape)"
-if COMPONENT not in COMPONENTS:
-    register_component(ComponentSpec(COMPONENT, {"direct": 1.0, "local": -1.0}, "direct-light gap", "D − L",
-                                     COMPONENT_HELP, "#994455", layer=LAYER))
+def register() -> None:
+    """Add the metric and the component to the registries of this process (once)."""
+    if NAME not in METRICS:
+        register_metric(MetricSpec(NAME, log_rmse, _log_rmse, "linear", True, True, 0.0, "1", "log-radiance RMSE",
+                                   title=TITLE, help=HELP, key_rank=95, in_pipeline=True))
+    if COMPONENT not in COMPONENTS:
+        register_component(ComponentSpec(COMPONENT, {"direct": 1.0, "local": -1.0}, "direct-light gap", "D − L",
+                                         COMPONENT_HELP, "#994455", layer=LAYER))
 
 
 class ExtraMetricBackend(FakeBackend):
     name = "fake"
+
+    def __init__(self) -> None:
+        register()

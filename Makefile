@@ -1,6 +1,6 @@
 # The two commands of the README:
 #   make report   render every scene in scenes/ (preview quality) and write reports/latest/index.html
-#   make test     run the test suite
+#   make test     check the code (ruff, mypy: configured in pyproject.toml) and run the test suite
 # Both set up what they need first (tools/bootstrap.sh: .venv, packages, libLLVM, chromium for tests).
 # make test fails when libLLVM or chromium is missing after that (their tests would only skip); a
 # deliberately reduced run names what it may go without, and those tests then skip:
@@ -11,7 +11,7 @@ PY := .venv/bin/python
 QUALITY ?= preview
 OUT ?= reports/latest
 
-.PHONY: report test test-slow bench setup clean
+.PHONY: report test lint test-slow bench setup clean
 
 export LIGHTGAP_REDUCED LIGHTGAP_ALLOW_MISSING
 
@@ -21,7 +21,14 @@ report:
 
 test:
 	@tools/bootstrap.sh test
+	$(PY) -m ruff check compare
+	$(PY) -m mypy
 	$(PY) -m pytest -q
+
+lint:
+	@tools/bootstrap.sh test
+	$(PY) -m ruff check compare
+	$(PY) -m mypy
 
 test-slow:
 	@tools/bootstrap.sh test

@@ -56,7 +56,7 @@ checked and every sum taken while the block is in cache
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,11 +68,11 @@ from ._gap_sweep import Reduction, reduce
 from ._resampling import Resampling
 from .components import COMPONENTS, TOTAL, Component, bounce_image, combine, components_for
 from .display import LUMINANCE_WEIGHTS
-from .gap_results import AmbientFit, GapComponent, GapDecomposition, ObjectInfo
+from .gap_results import AmbientFit, GapComponent, GapDecomposition, GroupInfo, ObjectInfo
 from .pair import DEFAULT_EPSILON
 from .results import Estimate
 
-__all__ = ["AmbientFit", "GapComponent", "GapDecomposition", "ObjectInfo", "decompose"]
+__all__ = ["AmbientFit", "GapComponent", "GapDecomposition", "GroupInfo", "ObjectInfo", "decompose"]
 
 
 # --------------------------------------------------------------------------- inputs
@@ -171,6 +171,23 @@ def _object_labels(object_id: ArrayLike | None, object_names: Sequence[str] | Ma
     return ids.reshape(-1).astype(np.int64, copy=False), names
 
 
+def _object_groups(groups: Mapping[str, Iterable[int]] | None, labels: np.ndarray | None,
+                   names: Mapping[int, str]) -> dict[str, np.ndarray]:
+    """Group name → the ids of its objects that are present (sorted), for :func:`decompose`'s ``object_groups``."""
+    if groups is None:
+        return {}
+    if labels is None:
+        raise ValueError("object_groups given without object_id")
+    out = {}
+    for name, ids in groups.items():
+        if not isinstance(name, str) or not name:
+            raise ValueError(f"object group names must be non-empty strings, got {name!r}")
+        members = sorted({int(i) for i in ids})
+        if any(i < 1 for i in members):
+            raise ValueError(f"object group {name!r}: ids must be ≥ 1 (0 is the background), got {members}")
+        out[name] = np.asarray([i for i in members if i in names], dtype=np.int64)
+    return out
+
 
 
 def _ratio(numerator: np.ndarray, denominator: np.ndarray) -> np.ndarray:
@@ -218,8 +235,10 @@ class _Estimates:
     """
 
     def __init__(self, red: Reduction, rs: Resampling, counts: np.ndarray, stacks: dict[str, int], total: Component,
-                 names: dict[int, str], shape: tuple[int, ...], n_pix: int, n_passes: int) -> None:
+                 names: dict[int, str], shape: tuple[int, ...], n_pix: int, n_passes: int,
+                 groups: Mapping[str, np.ndarray] | None = None) -> None:
         self.red, self.rs, self.names, self.label_ids, self.shape = red, rs, names, sorted(names), shape
+        self.groups = dict(groups or {})
         self.weights = counts / counts.sum(axis=1, keepdims=True)
         means = {name: self._both(red.luminance[s]) for name, s in stacks.items()}
         self.full = {**{name: m[0] for name, m in means.items()}, **red.luminance_fixed}
@@ -239,6 +258,16 @@ class _Estimates:
         assert isinstance(est, np.ndarray)  # one fraction per label and the image's: an array of Estimates
         return est[-1], {self.names[i]: est[i] for i in self.label_ids}
 
+    def _group_fractions(self, num_full: np.ndarray, num_reps: np.ndarray) -> dict[str, Estimate]:
+        """Energy fractions over each object group: its objects' numerator sums over their G sums."""
+        out = {}
+        num_reps = np.broadcast_to(num_reps, self.rG.shape)  # a component of deterministic images only: 1-D
+        for name, idx in self.groups.items():
+            full = _ratio(np.asarray(num_full[idx].sum()), np.asarray(self.mG[idx].sum()))
+            reps = _ratio(num_reps[:, idx].sum(axis=1), self.rG[:, idx].sum(axis=1))
+            out[name] = self.rs.interval(float(full), reps)
+        return out
+
     def component(self, c: Component, fit: _AmbientSums | None) -> GapComponent:
         """The :class:`GapComponent` of ``c`` (a fitted one needs ``fit``)."""
         image = self.red.images[c.terms]
@@ -250,7 +279,8 @@ class _Estimates:
         frac, per_object = self._fraction(num_full, num_reps)
         share_full, share_reps = self.shares.share(c)
         return GapComponent(c.name, image.reshape(self.shape), frac, share_full, per_object, c.bounce,
-                            self.shares.interval(self.rs, share_full, share_reps))
+                            self.shares.interval(self.rs, share_full, share_reps),
+                            self._group_fractions(num_full, num_reps))
 
 
 # --------------------------------------------------------------------------- decompose
@@ -259,7 +289,8 @@ class _Estimates:
 def decompose(*, local: ArrayLike, local_shadowed: ArrayLike, direct_passes: ArrayLike, global_passes: ArrayLike,
               bounce_passes: ArrayLike | None = None, object_id: ArrayLike | None = None,
               object_names: Sequence[str] | Mapping[int, str] | None = None,
-              ambient_reflectance: ArrayLike | None = None, confidence: float = 0.95, rng_seed: int = 0,
+              ambient_reflectance: ArrayLike | None = None,
+              object_groups: Mapping[str, Iterable[int]] | None = None, confidence: float = 0.95, rng_seed: int = 0,
               resampling: str = "jackknife", resamples: int = 1000,
               epsilon: float = DEFAULT_EPSILON) -> GapDecomposition:
     """Split the gap between local illumination and path tracing into its causes.
@@ -285,6 +316,13 @@ def decompose(*, local: ArrayLike, local_shadowed: ArrayLike, direct_passes: Arr
         background) or a mapping id → name.  Default ``"object_<id>"``.
     ambient_reflectance : array_like, shape (..., 3), optional
         ρ_a per pixel (dimensionless, ≥ 0), for the ambient fit.
+    object_groups : mapping of str to iterable of int, optional
+        Named unions of object ids (needs ``object_id``): each component's
+        energy fraction over the group's pixels, Σ over its objects of the
+        numerator sums / Σ of their G sums, with its interval from the same
+        replicates (:attr:`GapComponent.per_group`, ``"per_group"`` in
+        :meth:`GapDecomposition.to_dict`).  Ids not present are ignored; none
+        given: nothing of groups is computed or reported.
     confidence : float
         Confidence level of every interval.
     rng_seed : int
@@ -311,6 +349,7 @@ def decompose(*, local: ArrayLike, local_shadowed: ArrayLike, direct_passes: Arr
     given = _check_shapes(local, local_shadowed, direct_passes, global_passes, bounce_passes, ambient_reflectance)
     shape, n_passes, K = given.shape, given.passes, given.bounce_counts
     labels, names = _object_labels(object_id, object_names, shape[:-1])
+    groups = _object_groups(object_groups, labels, names)
     specs = tuple(COMPONENTS.values())
     parts = components_for(K, ambient_fit=given.rho is not None)  # what the registry holds, for these inputs
     total = next(c for c in parts if c.name == TOTAL)
@@ -337,7 +376,7 @@ def decompose(*, local: ArrayLike, local_shadowed: ArrayLike, direct_passes: Arr
     red = reduce(stacks, fixed, rho2, rows, total.terms, labels, n_labels, epsilon, rs.method != "jackknife",
                  originals)
     est = _Estimates(red, rs, rs.counts(n_passes).astype(np.float64),
-                     {name: s for s, (name, _) in enumerate(stacks)}, total, names, shape, n_pix, n_passes)
+                     {name: s for s, (name, _) in enumerate(stacks)}, total, names, shape, n_pix, n_passes, groups)
     fit = None
     if rho2 is not None:
         fit = _fit_ambient(red, est.weights, rs, rho2)
@@ -354,6 +393,8 @@ def decompose(*, local: ArrayLike, local_shadowed: ArrayLike, direct_passes: Arr
     pixel_counts = np.bincount(labels, minlength=n_labels) if labels is not None else np.array([n_pix])
     mG, label_ids = est.mG, sorted(names)
     objects = {names[i]: ObjectInfo(i, int(pixel_counts[i]), float(_ratio(mG[i], mG[-1]))) for i in label_ids}
+    group_info = {g: GroupInfo(tuple(int(i) for i in idx), int(pixel_counts[idx].sum()),
+                               float(_ratio(np.asarray(mG[idx].sum()), mG[-1]))) for g, idx in groups.items()}
     parameters = {
         **rs.to_dict(), "passes": n_passes, "epsilon": epsilon,
         "bounce_counts": K,
@@ -363,4 +404,4 @@ def decompose(*, local: ArrayLike, local_shadowed: ArrayLike, direct_passes: Arr
         "object_names": {str(i): names[i] for i in label_ids},
     }
     return GapDecomposition(tuple(done), ambient, red.mean_g.reshape(shape), red.standard_error.reshape(shape),
-                            float(mG[-1]), est.shares.total_error, objects, parameters, specs)
+                            float(mG[-1]), est.shares.total_error, objects, parameters, specs, group_info)

@@ -21,7 +21,7 @@ from .components import COMPONENTS, FIT_IMAGES, TOTAL, ComponentSpec
 from .display import luminance
 from .results import Estimate, freeze
 
-__all__ = ["AmbientFit", "GapComponent", "GapDecomposition", "ObjectInfo"]
+__all__ = ["AmbientFit", "GapComponent", "GapDecomposition", "GroupInfo", "ObjectInfo"]
 
 
 @dataclass(frozen=True)
@@ -54,6 +54,9 @@ class GapComponent:
         ``relmse_share`` with its confidence interval over the passes (nan
         bounds where the replicates cannot give one: no measurable gap, or a
         jackknife with 2 passes, whose replicates have no variance to correct by).
+    per_group : Mapping of str to Estimate
+        Energy fraction over each object group of :func:`~compare.metrics.decompose`'s
+        ``object_groups`` (empty when none was given).
     """
 
     name: str
@@ -63,10 +66,12 @@ class GapComponent:
     per_object: Mapping[str, Estimate] = field(default_factory=dict)
     bounce: int | None = None
     relmse_share_interval: Estimate | None = None
+    per_group: Mapping[str, Estimate] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         self.image.setflags(write=False)
         object.__setattr__(self, "per_object", MappingProxyType(dict(self.per_object)))
+        object.__setattr__(self, "per_group", MappingProxyType(dict(self.per_group)))
         object.__setattr__(self, "relmse_share", float(self.relmse_share))
 
     @property
@@ -151,6 +156,15 @@ class ObjectInfo:
 
 
 @dataclass(frozen=True)
+class GroupInfo:
+    """A named group of objects: the ids of its objects present, its pixel count and share of the reference energy."""
+
+    objects: tuple[int, ...]
+    pixels: int
+    energy_share: float
+
+
+@dataclass(frozen=True)
 class GapDecomposition:
     """The gap between local illumination and the reference, component by component.
 
@@ -179,6 +193,8 @@ class GapDecomposition:
     specs : tuple of ComponentSpec
         The registry's entries when the decomposition was made (those without
         an instance here too: the JSON reports them as empty).
+    groups : Mapping of str to GroupInfo
+        The object groups asked for (``object_groups``), by name; empty otherwise.
     """
 
     parts: tuple[GapComponent, ...]
@@ -190,9 +206,11 @@ class GapDecomposition:
     objects: Mapping[str, ObjectInfo]
     parameters: Mapping[str, Any]
     specs: tuple[ComponentSpec, ...] = ()
+    groups: Mapping[str, GroupInfo] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         self.reference.setflags(write=False)
+        object.__setattr__(self, "groups", MappingProxyType(dict(self.groups)))
         self.reference_standard_error.setflags(write=False)
         object.__setattr__(self, "parts", tuple(self.parts))
         object.__setattr__(self, "objects", MappingProxyType(dict(self.objects)))
@@ -262,7 +280,10 @@ class GapDecomposition:
         ``"gap.bounces_beyond"`` (None without bounces), ``"ambient_fit"``
         (the fit, with its residual; None without it); then ``"per_object"``
         (by name: ``"id"``, ``"pixels"``, ``"energy_share"`` and each
-        component's energy fraction over the object) and ``"parameters"``.
+        component's energy fraction over the object), ``"per_group"`` (only
+        with ``object_groups``: by group, ``"objects"``, ``"pixels"``,
+        ``"energy_share"`` and each component's energy fraction over the
+        group) and ``"parameters"``.
         """
         out: dict[str, Any] = {
             "reference_energy": float(self.reference_energy),
@@ -285,5 +306,17 @@ class GapDecomposition:
                     entry[spec.name] = found[0].per_object[name].to_dict()
             per_object[name] = entry
         out["per_object"] = per_object
+        if self.groups:  # only when asked for: the layout is otherwise as before
+            out["per_group"] = {name: self._group_dict(name, info) for name, info in self.groups.items()}
         out["parameters"] = plain(dict(self.parameters))
         return out
+
+    def _group_dict(self, name: str, info: GroupInfo) -> dict:
+        entry: dict[str, Any] = {"objects": list(info.objects), "pixels": info.pixels,
+                                 "energy_share": float(info.energy_share)}
+        for spec, found in self._by_spec():
+            if spec.list_name is not None and found:
+                entry[spec.list_name] = [{"bounce": c.bounce, **c.per_group[name].to_dict()} for c in found]
+            elif spec.list_name is None and found:
+                entry[spec.name] = found[0].per_group[name].to_dict()
+        return entry

@@ -29,6 +29,10 @@ from .layers import LOCAL_MODES, stderr_layer_of
 NO_REFERENCE_ENERGY = "the reference has no energy (Σ Y(G) = 0): fractions of it are undefined"
 #: Significance level (Benjamini–Hochberg false discovery rate) of the significance map.
 SIGNIFICANCE_ALPHA = 0.05
+#: The object group of the figures without emitters in view: ``gap.total[no_emitters]`` and so on.
+NO_EMITTERS = "no_emitters"
+#: Why such a figure is undefined.
+NO_SURFACE_ENERGY = "the objects that emit no light have no reference energy in view: fractions of it are undefined"
 
 
 def _json(value: Any) -> Any:
@@ -194,6 +198,26 @@ def _metric_dict(res: Any) -> dict:
     return _json(d)
 
 
+def non_emissive_objects(scene: Scene) -> list[int]:
+    """Ids (index + 1) of the objects that emit no light: neither an emissive material nor an area light's shape."""
+    shapes = {light.object for light in scene.lights if getattr(light, "type", "") == "area"}
+    return [i + 1 for i, o in enumerate(scene.objects)
+            if not scene.material_of(o).is_emissive and o.name not in shapes]
+
+
+def _group_metrics(group: str, entry: dict, names: Mapping[int, str]) -> dict:
+    """A group's component fractions as metrics ``COMPONENT[GROUP]`` (the pixels of its objects only)."""
+    from ..metrics.components import COMPONENTS
+
+    parameters = {"objects": [names.get(i, str(i)) for i in entry.get("objects", [])],
+                  "pixels": entry.get("pixels"), "energy_share": entry.get("energy_share"),
+                  "pixels_left_out": "the background and every emissive object (what an emitter in view adds)"}
+    energy = entry.get("energy_share")
+    undefined = {} if isinstance(energy, float) and energy > 0 else {"undefined": NO_SURFACE_ENERGY}
+    return {f"{spec.name}[{group}]": {**entry[spec.name], "unit": spec.unit, "parameters": parameters, **undefined}
+            for spec in COMPONENTS.values() if spec.list_name is None and isinstance(entry.get(spec.name), dict)}
+
+
 def _decompose(scene: Scene, layers: Mapping[str, np.ndarray], ref: ReferenceRender, object_id: np.ndarray | None,
                rho_a: np.ndarray | None) -> tuple[dict, list[dict]]:
     """:func:`compare.metrics.decompose` → the ``gap.*`` metrics and the per-object table."""
@@ -203,10 +227,12 @@ def _decompose(scene: Scene, layers: Mapping[str, np.ndarray], ref: ReferenceRen
 
     names = {i + 1: o.name for i, o in enumerate(scene.objects)}
     bounce = np.asarray(ref.bounce_passes) if ref.bounce_passes is not None else None
+    groups = {NO_EMITTERS: non_emissive_objects(scene)} if object_id is not None else None
     d = decompose(local=layers["local"], local_shadowed=layers.get("local_shadowed", layers["local"]),
                   direct_passes=ref.direct_passes, global_passes=ref.global_passes, bounce_passes=bounce,
-                  object_id=object_id, object_names=names, ambient_reflectance=rho_a).to_dict()
+                  object_id=object_id, object_names=names, ambient_reflectance=rho_a, object_groups=groups).to_dict()
     per_object = d.pop("per_object", {}) or {}
+    per_group = d.pop("per_group", {}) or {}
     out: dict[str, Any] = {}
     # a black reference (lights off, camera looking away) is a valid scene; fractions of its energy are not
     undefined = {} if d.get("reference_energy", 0.0) > 0 else {"undefined": NO_REFERENCE_ENERGY}
@@ -226,6 +252,8 @@ def _decompose(scene: Scene, layers: Mapping[str, np.ndarray], ref: ReferenceRen
         out["ambient_fit.residual"] = {**fit["residual"], "unit": "fraction of the reference energy", **undefined}
     out["gap.relmse"] = {"value": d.get("relmse"), "parameters": {**d.get("parameters", {}),
                                                                  "reference_energy": d.get("reference_energy")}}
+    for group, entry in per_group.items():
+        out.update(_group_metrics(group, entry, names))
     objects = []
     materials = {o.name: o.material for o in scene.objects}
     for name, entry in per_object.items():

@@ -130,6 +130,17 @@ class Jit:
         """``table[index]`` per lane, 0 (False) where ``active`` is False."""
         return self.dr.gather(type(table), table, index, active)
 
+    def lookup(self, table: Array, size: int, row: Array, t: Array, active: Array = True) -> Array:
+        """Linear interpolation in the rows of a table (row-major, ``size`` points over t ∈ [0, 1])."""
+        dr = self.dr
+        x = dr.clip(t, 0.0, 1.0) * float(size - 1)
+        i = dr.minimum(self.UInt32(x), size - 2)  # the float-to-unsigned conversion floors a non-negative x
+        f = x - self.Float(i)
+        base = row * size + i
+        a = dr.gather(self.Float, table, base, active)
+        b = dr.gather(self.Float, table, base + 1, active)
+        return dr.fma(b - a, f, a)
+
     def eval(self, *xs: Any) -> None:
         self.dr.eval(*xs)
 
@@ -267,6 +278,18 @@ class NumPy:
         if active is True:
             return out
         return np.where(active, out, np.zeros((), dtype=out.dtype))
+
+    @staticmethod
+    def lookup(table: np.ndarray, size: int, row: npt.ArrayLike, t: npt.ArrayLike,
+               active: npt.ArrayLike = True) -> np.ndarray:
+        """Linear interpolation in the rows of a table (row-major, ``size`` points over t ∈ [0, 1])."""
+        x = (np.clip(np.asarray(t, dtype=np.float32), 0.0, 1.0) * np.float32(size - 1)).astype(np.float32)
+        i = np.minimum(x.astype(np.uint32), size - 2)
+        f = x - i.astype(np.float32)
+        base = np.asarray(row, dtype=np.uint32) * np.uint32(size) + i
+        a = NumPy.gather(table, base, active)
+        b = NumPy.gather(table, base + 1, active)
+        return (a + (b - a) * f).astype(np.float32)
 
     @staticmethod
     def eval(*xs: Any) -> None:

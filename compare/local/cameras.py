@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from ..mitsuba.samples import PassSamples, pass_positions
 from ..scene import Camera
 from .arrays import Array, Namespace
 from .options import check_spp
@@ -120,11 +121,33 @@ def film_samples(xp: Namespace, camera: Camera, spp: int, index: Array | None = 
     return x * float(np.float32(1.0 / w)), y * float(np.float32(1.0 / h))
 
 
-def sample_positions(mi: ModuleType, camera: Camera, spp: int, index: Array | None = None) -> Any:
-    """:func:`film_samples` as a Dr.Jit ``Point2f`` of a JIT variant (``index`` a ``UInt32`` array)."""
+#: Which samples a renderer takes: its own stratified grid of ``spp`` samples per pixel (an int), or a
+#: reference pass's own samples (:class:`compare.mitsuba.samples.PassSamples`, JIT variants).
+Samples = int | PassSamples
+
+
+def samples_per_pixel(samples: Samples) -> int:
+    """How many samples per pixel ``samples`` gives a frame."""
+    return samples.count if isinstance(samples, PassSamples) else check_spp(samples)
+
+
+def sample_positions(mi: ModuleType, camera: Camera, samples: Samples, index: Array | None = None) -> Any:
+    """Film positions of samples as a Dr.Jit ``Point2f`` of a JIT variant (``index`` a ``UInt32`` array).
+
+    ``samples`` an int: :func:`film_samples` (the stratum centres); a
+    :class:`~compare.mitsuba.samples.PassSamples`: where Mitsuba's render of
+    that pass put its samples (:func:`compare.mitsuba.samples.pass_positions`),
+    so that both renderers integrate every pixel over the very same points.
+    """
     from .arrays import Jit
 
-    return mi.Point2f(*film_samples(Jit(mi), camera, spp, index))
+    if isinstance(samples, PassSamples):
+        import drjit as dr
+
+        n = camera.width * camera.height * samples.count
+        idx = dr.arange(mi.UInt32, n) if index is None else index
+        return mi.Point2f(*pass_positions(mi, camera.width, camera.height, samples, idx))
+    return mi.Point2f(*film_samples(Jit(mi), camera, samples, index))
 
 
 def camera_directions(xp: Namespace, camera: Camera, d: Array) -> Array:
@@ -134,7 +157,7 @@ def camera_directions(xp: Namespace, camera: Camera, d: Array) -> Array:
     return xp.vector3(xp.dot(d, left), xp.dot(d, up), xp.dot(d, fwd))
 
 
-def sensor_rays(mi: ModuleType, sensor: Any, camera: Camera, spp: int,
+def sensor_rays(mi: ModuleType, sensor: Any, camera: Camera, samples: Samples,
                 index: Array | None = None) -> tuple[Any, Any]:
     """The world-space rays of Mitsuba's ``sensor`` through samples, and their camera-space directions (JIT variants).
 
@@ -154,5 +177,5 @@ def sensor_rays(mi: ModuleType, sensor: Any, camera: Camera, spp: int,
     """
     from .arrays import Jit
 
-    ray, _ = sensor.sample_ray(0.0, 0.0, sample_positions(mi, camera, spp, index), mi.Point2f(0.5, 0.5))
+    ray, _ = sensor.sample_ray(0.0, 0.0, sample_positions(mi, camera, samples, index), mi.Point2f(0.5, 0.5))
     return ray, camera_directions(Jit(mi), camera, ray.d)

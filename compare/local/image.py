@@ -57,6 +57,13 @@ class LocalImage:
         and, for Gouraud, interpolated like the ambient term itself.
     alpha : ndarray, (H, W) float32
         Fraction of the pixel's samples that see a surface.
+    sky : ndarray, (H, W, 3) float32
+        What the ambient light, a uniform sky of radiance L_a, would reflect
+        exactly if nothing occluded it: L_a·(ρ_d + ρ_s·A(θ_v)) on the surfaces
+        seen (A the specular lobe's albedo toward the viewer; 0 on the
+        background and one-sided surfaces seen from behind), in physical units;
+        the ambient term in classic units. Unshadowed, like ``ambient``: the
+        exact counterpart of ρ_a·L_a (docs/design.md §4).
     shading, units : str
     shadows : bool
     spp : int
@@ -73,6 +80,7 @@ class LocalImage:
     normal: np.ndarray
     rho_a: np.ndarray
     alpha: np.ndarray
+    sky: np.ndarray
     shading: str
     units: str
     shadows: bool
@@ -81,7 +89,7 @@ class LocalImage:
     def layers(self) -> dict[str, np.ndarray]:
         """Every image by name (for an EXR writer): the radiance terms and the buffers."""
         names = ("total", "ambient", "diffuse", "specular", "emission",
-                 "object_id", "depth", "normal", "rho_a", "alpha")
+                 "object_id", "depth", "normal", "rho_a", "alpha", "sky")
         return {n: getattr(self, n) for n in names}
 
 
@@ -93,4 +101,4 @@ def sky_image(camera: Camera, ambient: np.ndarray, *, shading: str, units: str, 
     flat = frozen_array(np.zeros((h, w), np.float32))
     return LocalImage(total=sky, ambient=zero, diffuse=zero, specular=zero, emission=sky,
                       object_id=frozen_array(np.zeros((h, w), np.int32)), depth=flat, normal=zero, rho_a=zero,
-                      alpha=flat, shading=shading, units=units, shadows=shadows, spp=spp)
+                      alpha=flat, sky=zero, shading=shading, units=units, shadows=shadows, spp=spp)

@@ -38,7 +38,7 @@ import numpy.typing as npt
 from ..mitsuba import bridge
 from ..mitsuba.meshes import upload_mesh
 from ..scene import Scene
-from .cameras import camera_directions, film_samples, sensor_rays
+from .cameras import Samples, camera_directions, film_samples, sensor_rays
 
 #: Face index of a sample that sees no surface.
 NO_FACE = 0xFFFFFFFF
@@ -85,13 +85,13 @@ class Raycaster:
         self.mi_scene, self.sensor, self.face_offsets = _visibility_scene(scene, mi)
         self.camera = scene.camera
 
-    def rays(self, spp: int, index: Any = None) -> tuple[Any, Any]:
+    def rays(self, samples: Samples, index: Any = None) -> tuple[Any, Any]:
         """World-space sensor rays of samples and their camera-space directions (unevaluated).
 
         See :func:`~compare.local.cameras.sensor_rays`; ``index`` selects the
         samples (all H·W·spp by default).
         """
-        return sensor_rays(self.mi, self.sensor, self.camera, spp, index)
+        return sensor_rays(self.mi, self.sensor, self.camera, samples, index)
 
     def first_face_of(self, ray: Any, active: Any = True) -> Any:
         """Global face index of the first hit of world-space rays, :data:`NO_FACE` if none."""

@@ -37,8 +37,10 @@ import numpy as np
 import numpy.typing as npt
 
 from ..geometry import frozen_array
+from ..mitsuba.samples import PassSamples
 from ..scene import Scene
 from . import arrays
+from .cameras import Samples, samples_per_pixel
 from .image import LocalImage, sky_image
 from .interpolation import GeometryArrays
 from .lights import LocalLight, ambient_radiance, local_lights
@@ -120,12 +122,18 @@ class LocalRenderer:
     """
 
     def __init__(self, scene: Scene, *, spp: int | None = None, mi: ModuleType | None = None,
-                 vertices: VertexBuffer | None = None) -> None:
+                 vertices: VertexBuffer | None = None, samples: PassSamples | None = None) -> None:
         self.mi = mi = mitsuba_variant(mi)
         self.variant: str = mi.variant()
         self.scene = scene
         self.camera = scene.camera
-        self.spp = check_spp(scene.render.local_spp if spp is None else spp)
+        if samples is not None and not mi.variant().startswith(("llvm_", "cuda_")):
+            raise LocalRenderError(f"a reference pass's own samples can be followed in a JIT variant only "
+                                   f"(this is {mi.variant()!r}): Mitsuba's scalar render places them per image block")
+        #: the samples a frame takes (its own stratified grid, or a reference pass's)
+        self.samples: Samples = samples if samples is not None else check_spp(
+            scene.render.local_spp if spp is None else spp)
+        self.spp = samples_per_pixel(self.samples)
         self.vertices = vb = vertices if vertices is not None else VertexBuffer.from_scene(scene)
         self.materials = MaterialTable.from_scene(scene)
         self.lights: tuple[LocalLight, ...] = local_lights(scene)
@@ -168,7 +176,7 @@ class LocalRenderer:
     def _shade_fragments(self, frag: dict[str, Any], shading: str, units: str, per_light: bool) -> dict[str, Any]:
         """The radiance terms of fragments for one shading frequency.
 
-        Returns a dict with ``ambient``, ``emission``, ``rho_a`` (colours) and
+        Returns a dict with ``ambient``, ``emission``, ``rho_a``, ``sky`` (colours) and
         ``diffuse``, ``specular`` (lists of colours: one per light if
         ``per_light``, else one summed over the lights, empty without lights).
         """
@@ -192,7 +200,8 @@ class LocalRenderer:
                 return xp.gather(x, frag["face"], valid)
 
         return {"ambient": at(shaded.ambient), "emission": at(shaded.emission), "rho_a": at(shaded.ambient_reflectance),
-                "diffuse": [at(x) for x in shaded.diffuse], "specular": [at(x) for x in shaded.specular]}
+                "sky": at(shaded.sky), "diffuse": [at(x) for x in shaded.diffuse],
+                "specular": [at(x) for x in shaded.specular]}
 
     def _colours_at(self, kind: str, units: str, per_light: bool) -> Shaded:
         """Flat (per face) or Gouraud (per vertex) colours, evaluated once per option set."""
@@ -264,7 +273,8 @@ class LocalRenderer:
             return xp.select(valid, x, 0.0)
 
         out = {"ambient": keep(terms["ambient"]), "diffuse": keep(diffuse), "specular": keep(specular),
-               "emission": xp.select(valid, terms["emission"], self._sky), "rho_a": keep(terms["rho_a"])}
+               "emission": xp.select(valid, terms["emission"], self._sky), "rho_a": keep(terms["rho_a"]),
+               "sky": keep(terms["sky"])}
         if geometry:
             out["alpha"] = xp.select(valid, 1.0, 0.0)
             out["depth"] = keep(xp.norm(frag["p"]))
@@ -308,7 +318,7 @@ class LocalRenderer:
         if not self.scene.objects:
             return sky_image(self.camera, self.ambient, shading=shading, units=units, shadows=shadows, spp=self.spp)
         first = self._buffers is None
-        names = (["ambient", "diffuse", "specular", "emission", "rho_a"]
+        names = (["ambient", "diffuse", "specular", "emission", "rho_a", "sky"]
                  + (["alpha", "depth", "normal"] if first else []))
         with self._running():
             if self._seen is None:
@@ -321,7 +331,8 @@ class LocalRenderer:
             if self._buffers is None:  # the first frame
                 self._buffers = {"object_id": frozen_array(self._pixel_ids()),
                                  **{k: images[k] for k in ("depth", "normal", "alpha")}}
-        return LocalImage(**{k: images[k] for k in ("total", "ambient", "diffuse", "specular", "emission", "rho_a")},
+        return LocalImage(**{k: images[k] for k in ("total", "ambient", "diffuse", "specular", "emission", "rho_a",
+                                                     "sky")},
                           **self._buffers, shading=shading, units=units, shadows=shadows, spp=self.spp)
 
     def _frame_jit(self, shading: str, units: str, shadows: bool, names: list[str]) -> dict[str, np.ndarray]:
@@ -335,7 +346,7 @@ class LocalRenderer:
             for light in self.lights:
                 if light.index not in self._visibility:
                     new_vis[light.index] = dr.zeros(mi.UInt32, n_pix * spp)
-        colour_names = {"ambient", "diffuse", "specular", "emission", "rho_a"}
+        colour_names = {"ambient", "diffuse", "specular", "emission", "rho_a", "sky"}
         acc0 = [dr.zeros(mi.Color3f if n in colour_names else mi.Vector3f if n == "normal" else mi.Float, n_pix)
                 for n in names]
         pixel = dr.arange(mi.UInt32, n_pix)
@@ -343,7 +354,7 @@ class LocalRenderer:
         def sample(j):
             """Everything sample j of every pixel contributes."""
             index = pixel * spp + j
-            _, d_cam = self.raycaster.rays(spp, index)
+            _, d_cam = self.raycaster.rays(self.samples, index)
             frag = self.geometry.fragments(dr.gather(mi.UInt32, self._seen, index), d_cam)
 
             def visible(light, frag, dl, sl):
@@ -421,7 +432,7 @@ class LocalRenderer:
 
             raycaster = self.raycaster
             assert isinstance(raycaster, Raycaster)  # the JIT variants' raycaster
-            ray, _ = raycaster.rays(self.spp)
+            ray, _ = raycaster.rays(self.samples)
             face = raycaster.first_face_of(ray)
             dr.eval(face)
             self._seen = face
@@ -476,7 +487,7 @@ class LocalRenderer:
         Returns
         -------
         dict
-            ``ambient``, ``diffuse``, ``specular``, ``emission``, ``rho_a``:
+            ``ambient``, ``diffuse``, ``specular``, ``emission``, ``rho_a``, ``sky``:
             (N, 3) float32 arrays (radiance terms summed over the lights).
         """
         xp = self.xp
@@ -496,7 +507,7 @@ class LocalRenderer:
             zero = xp.zero_colour()
             out = {"ambient": terms["ambient"], "diffuse": terms["diffuse"][0] if terms["diffuse"] else zero,
                    "specular": terms["specular"][0] if terms["specular"] else zero, "emission": terms["emission"],
-                   "rho_a": terms["rho_a"]}
+                   "rho_a": terms["rho_a"], "sky": terms["sky"]}
             xp.eval(out)
             return {k: xp.to_numpy(v, faces.shape[0]).astype(np.float32, copy=False) for k, v in out.items()}
 
@@ -528,7 +539,8 @@ def render_local(scene: Scene, *, shading: str = "phong", units: str = "physical
 
 def render_local_set(scene: Scene, *, shadings: Sequence[str] = tuple(SHADINGS),
                      shadows: Sequence[bool] = (False, True), units: str = "physical", spp: int | None = None,
-                     mi: ModuleType | None = None) -> dict[tuple[str, bool], LocalImage]:
+                     mi: ModuleType | None = None,
+                     samples: PassSamples | None = None) -> dict[tuple[str, bool], LocalImage]:
     """Several frames of ``scene`` sharing one visibility pass (and one set of shadow rays).
 
     Parameters
@@ -539,6 +551,9 @@ def render_local_set(scene: Scene, *, shadings: Sequence[str] = tuple(SHADINGS),
         For each shading, a frame without (False) and/or with (True) shadow rays.
     units, spp, mi
         As for :func:`render_local`.
+    samples : PassSamples, optional
+        Take a reference pass's own samples (JIT variants) instead of the
+        stratified grid of ``spp`` (docs/design.md §2).
 
     Returns
     -------
@@ -548,6 +563,6 @@ def render_local_set(scene: Scene, *, shadings: Sequence[str] = tuple(SHADINGS),
     shadings = [check_shading(s) for s in shadings]
     if not shadings or not len(shadows):
         raise LocalRenderError("render_local_set needs at least one shading and one shadows value")
-    renderer = LocalRenderer(scene, spp=spp, mi=mi)
+    renderer = LocalRenderer(scene, spp=spp, mi=mi, samples=samples)
     return {(s, bool(sh)): renderer.render(shading=s, units=units, shadows=bool(sh))
             for s in shadings for sh in shadows}

@@ -33,6 +33,7 @@ from types import ModuleType
 
 import numpy as np
 
+from ..lobes import ALBEDO_TABLE_SIZE, albedo_table
 from ..scene import Scene
 from . import arrays
 from .arrays import Array, Namespace
@@ -58,6 +59,10 @@ class MaterialTable:
         Radiance of the front side [W·m⁻²·sr⁻¹] (0 for non-emissive materials).
     object_material : ndarray, (O,) int32
         Row of each object of the scene.
+    albedo : ndarray, (M, T)
+        The specular lobe's directional albedo A at T cosines evenly spaced in
+        [0, 1] (:func:`compare.lobes.albedo_table`; zeros for a material
+        without a specular term): what the exact sky term interpolates.
     """
 
     names: tuple[str, ...]
@@ -69,6 +74,7 @@ class MaterialTable:
     two_sided: np.ndarray
     emission: np.ndarray
     object_material: np.ndarray
+    albedo: np.ndarray
 
     @property
     def models(self) -> frozenset:
@@ -91,6 +97,8 @@ class MaterialTable:
             emission=np.array([m.emission if m.is_emissive else (0.0, 0.0, 0.0) for m in mats],
                               dtype=np.float64).reshape(-1, 3),
             object_material=np.array([names.index(o.material) for o in scene.objects], dtype=np.int32),
+            albedo=np.array([albedo_table(m.model, m.exponent) if m.has_specular else np.zeros(ALBEDO_TABLE_SIZE)
+                             for m in mats], dtype=np.float64).reshape(-1, ALBEDO_TABLE_SIZE),
         )
 
 
@@ -101,11 +109,16 @@ class Shaded:
     ``diffuse`` and ``specular`` hold one entry per light of ``lights`` (in
     that order) when the shader was asked for them per light, else a single
     entry summed over the lights; both are empty in a scene without lights.
+    ``sky`` is what the ambient light, taken as a uniform sky of radiance L_a
+    and unoccluded, reflects exactly: L_a·(ρ_d + ρ_s·A(θ_v)) in physical units
+    (A the lobe's albedo toward the viewer at θ_v, :func:`compare.lobes.albedo_table`),
+    against the local model's ρ_a·L_a (``ambient``); in classic units it is ``ambient``.
     """
 
     ambient_reflectance: object
     ambient: object
     emission: object
+    sky: object = None
     diffuse: list = field(default_factory=list)
     specular: list = field(default_factory=list)
 
@@ -148,6 +161,9 @@ class Shader:
         self._two_sided = xp.bools(m.two_sided)
         self._any_two_sided = bool(m.two_sided.any())
         self._any_emission = bool((m.emission > 0).any())
+        self._albedo = xp.floats(m.albedo)
+        self._albedo_size = int(m.albedo.shape[1])
+        self._sky_lit = bool((self.ambient_radiance > 0).any()) and units == "physical"
 
     def shade(self, p: Array, n: Array, material: Array, active: Array, *, per_light: bool) -> Shaded:
         """Evaluate the reflection model at camera-space points.
@@ -178,8 +194,11 @@ class Shader:
             seen = active & front
         zero = xp.zero_colour()
         rho_a = xp.gather(self._rho_a, material, seen)
-        out = Shaded(ambient_reflectance=rho_a, ambient=rho_a * xp.colour(self.ambient_radiance),
-                     emission=xp.gather(self._emission, material, active & front) if self._any_emission else zero)
+        ambient = rho_a * xp.colour(self.ambient_radiance)
+        out = Shaded(ambient_reflectance=rho_a, ambient=ambient,
+                     emission=xp.gather(self._emission, material, active & front) if self._any_emission else zero,
+                     sky=self._sky(material, seen, xp.abs(cos_v)) if self._sky_lit else
+                     (ambient if self.units != "physical" else zero))
         if not self.lights:
             return out
         rho_d = xp.gather(self._rho_d, material, seen)
@@ -212,6 +231,20 @@ class Shader:
             out.diffuse.append(diff_sum)
             out.specular.append(spec_sum)
         return out
+
+    def _sky(self, material: Array, seen: Array, cos_v: Array) -> Array:
+        """L_a·(ρ_d + ρ_s·A(θ_v)): the unoccluded uniform sky reflected exactly toward the viewer.
+
+        ``cos_v`` = |n·v| (the normal flipped toward the viewer on two-sided
+        materials); 0 where the point is not ``seen`` (a one-sided material
+        from behind reflects nothing of the sky, as in the reference).
+        """
+        xp = self.xp
+        albedo = xp.gather(self._rho_d, material, seen)
+        if self.models:  # some material has a specular lobe
+            a = xp.lookup(self._albedo, self._albedo_size, material, cos_v, seen)
+            albedo = albedo + xp.gather(self._rho_s, material, seen) * a
+        return xp.select(seen, albedo * xp.colour(self.ambient_radiance), 0.0)
 
 
 def interpolate(values: Sequence[Array], lam: Sequence[Array]) -> Array:

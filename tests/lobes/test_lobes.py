@@ -7,7 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from compare.lobes import INCIDENCE_DEGREES, directional_albedo, lobe_albedo_max
+from compare.lobes import (
+    ALBEDO_TABLE_SIZE,
+    INCIDENCE_DEGREES,
+    albedo_table,
+    directional_albedo,
+    directional_albedos,
+    lobe_albedo_max,
+)
 
 
 def _phong_albedo(n: float, theta_i: float) -> float:
@@ -49,3 +56,26 @@ def test_the_maximum_is_over_the_listed_angles(model, n):
     values = [directional_albedo(model, n, t) for t in np.radians(INCIDENCE_DEGREES)]
     assert lobe_albedo_max(model, n) == max(values)
     assert all(0.0 < v < 1.1 for v in values)
+
+
+@pytest.mark.parametrize("model", ["phong", "blinn-phong"])
+@pytest.mark.parametrize("n", [1.0, 50.0, 1000.0])
+def test_the_albedo_table_interpolates_within_the_quadratures_own_accuracy(model, n):
+    """Linear interpolation in cos θ between the table's points adds less than the quadrature's own error
+    (1e-4) away from grazing, and stays within a few times it at grazing (where A bends sharply)."""
+    table = albedo_table(model, n)
+    assert table.shape == (ALBEDO_TABLE_SIZE,) and not table.flags.writeable
+    points = np.linspace(0.0, 1.0, ALBEDO_TABLE_SIZE)
+    mid = 0.5 * (points[1:] + points[:-1])  # halfway between the points: where interpolation is worst
+    exact = np.asarray(directional_albedos(model, n, np.arccos(mid)))
+    error = np.abs(np.interp(mid, points, table) - exact)
+    assert error[mid >= 0.05].max() <= 1e-4
+    assert error.max() <= 5e-4
+    assert table[-1] == directional_albedo(model, n, 0.0)  # the last point is normal incidence itself
+
+
+def test_blinn_phong_n50_albedo_falls_from_above_one_at_normal_view():
+    """The values the attribution issue quotes: A ≈ 1.03 at normal incidence, ≈ 0.17 at 69° (the lobe loses
+    what falls below the horizon)."""
+    assert directional_albedo("blinn-phong", 50.0, 0.0) == pytest.approx(1.033, abs=2e-3)
+    assert directional_albedo("blinn-phong", 50.0, math.radians(69.0)) == pytest.approx(0.17, abs=5e-3)

@@ -160,6 +160,21 @@ class LocalRenderer:
         self._shaders: dict[str, Shader] = {}
         self._stage_colours: dict[tuple[str, str, bool], Shaded] = {}
 
+    def use_samples(self, samples: PassSamples) -> None:
+        """Take another reference pass's (or share's) samples for the next frames (JIT variants).
+
+        What depends on the samples (the faces they see, their shadow tests,
+        the buffers of the first frame) is dropped; the scene's BVH, the
+        vertex stage, the materials, the shaders and the per-face and
+        per-vertex colours are kept: a pass costs only its frames' kernels.
+        """
+        if not self.variant.startswith(("llvm_", "cuda_")):
+            raise LocalRenderError(f"a reference pass's own samples can be followed in a JIT variant only "
+                                   f"(this is {self.variant!r})")
+        self.samples, self.spp = samples, samples_per_pixel(samples)
+        self._seen, self._buffers = None, None
+        self._visibility = {}
+
     @contextlib.contextmanager
     def _running(self) -> Iterator[None]:
         """This renderer's variant, and NumPy's warnings off (Dr.Jit's arithmetic gives none either)."""

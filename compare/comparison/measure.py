@@ -22,7 +22,7 @@ from ..backends import LocalRender, ReferenceRender
 from ..errors import PipelineError
 from ..jsonable import plain
 from ..reference.statistics import mean_and_stderr
-from ..scene import Scene
+from ..scene import AreaLight, Scene
 from .layers import LOCAL_MODES, stderr_layer_of
 
 #: Why every energy fraction of a black reference is undefined (its ``undefined`` entry).
@@ -200,7 +200,7 @@ def _metric_dict(res: Any) -> dict:
 
 def non_emissive_objects(scene: Scene) -> list[int]:
     """Ids (index + 1) of the objects that emit no light: neither an emissive material nor an area light's shape."""
-    shapes = {light.object for light in scene.lights if getattr(light, "type", "") == "area"}
+    shapes = {light.object for light in scene.lights if isinstance(light, AreaLight)}
     return [i + 1 for i, o in enumerate(scene.objects)
             if not scene.material_of(o).is_emissive and o.name not in shapes]
 

@@ -85,26 +85,35 @@ def _local(name: str, title: str, what: str) -> LayerSpec:
 
 #: Every layer, in report order (a family's members in the order of their number or name).
 LAYERS: tuple[LayerSpec, ...] = (
-    _local("local", "local (Phong shading)", "L: local illumination, the normal interpolated per pixel"),
-    _local("local_gouraud", "local, Gouraud", "local illumination, one colour per vertex, interpolated"),
-    _local("local_flat", "local, flat", "local illumination, one colour per triangle (its face normal)"),
-    _local("local_shadowed", "local + shadow rays", "Lv: local illumination with hard shadow rays to the lights"),
-    _local("local_gouraud_shadowed", "local, Gouraud + shadow rays", "Gouraud shading with shadow rays"),
-    _local("local_flat_shadowed", "local, flat + shadow rays", "flat shading with shadow rays"),
+    _local("local", "local (Phong shading)", "L: local illumination (Phong / Blinn-Phong reflection), the normal "
+           "interpolated per pixel, no shadows, no indirect light; linear radiance [W·m⁻²·sr⁻¹]"),
+    _local("local_gouraud", "local, Gouraud", "local illumination shaded once per vertex, the colours "
+           "interpolated; linear radiance [W·m⁻²·sr⁻¹]"),
+    _local("local_flat", "local, flat", "local illumination, one colour per triangle (its face normal); "
+           "linear radiance [W·m⁻²·sr⁻¹]"),
+    _local("local_shadowed", "local + shadow rays", "Lv: local illumination with hard shadow rays to the "
+           "lights; linear radiance [W·m⁻²·sr⁻¹]"),
+    _local("local_gouraud_shadowed", "local, Gouraud + shadow rays", "Gouraud shading with hard shadow rays; "
+           "linear radiance [W·m⁻²·sr⁻¹]"),
+    _local("local_flat_shadowed", "local, flat + shadow rays", "flat shading with hard shadow rays; linear "
+           "radiance [W·m⁻²·sr⁻¹]"),
     LayerSpec("direct", "radiance", "reference", "Mitsuba direct", "D: Mitsuba, direct illumination "
-              "(mean of the passes)", stderr="stderr_direct"),
+              "only (mean of the passes); linear radiance [W·m⁻²·sr⁻¹]", stderr="stderr_direct"),
     LayerSpec("global", "radiance", "reference", "Mitsuba global", "G: Mitsuba, global illumination "
-              "(path tracing; mean of the passes)", stderr="stderr_global"),
+              "(path tracing; mean of the passes), the reference; linear radiance [W·m⁻²·sr⁻¹]",
+              stderr="stderr_global"),
     LayerSpec("bounce{k}", "radiance", "reference", "bounce {k}", "what bounce k adds, G_k − G_(k−1) "
-              "(G_k: at most k bounces; bounce 1 is the direct light)", stderr="stderr_bounce{k}"),
-    LayerSpec("gap_total", "signed", "gaps", "total gap", "G − L: everything local illumination misses",
+              "(G_k: at most k bounces; bounce 1 is the direct light); linear radiance [W·m⁻²·sr⁻¹]",
+              stderr="stderr_bounce{k}"),
+    LayerSpec("gap_total", "signed", "gaps", "total gap", "G − L: everything local illumination misses; "
+              "signed radiance [W·m⁻²·sr⁻¹], > 0: local too dark",
               stderr="stderr_global"),
     LayerSpec("gap_shadowing", "signed", "gaps", "shadowing", "Lv − L: light the local model adds where "
-              "lights are occluded"),
+              "lights are occluded; signed radiance [W·m⁻²·sr⁻¹], ≤ 0"),
     LayerSpec("gap_light_shape", "signed", "gaps", "light shape", "D − Lv: soft shadows, area-light shape, "
-              "occluded sky", stderr="stderr_direct"),
+              "occluded sky; signed radiance [W·m⁻²·sr⁻¹]", stderr="stderr_direct"),
     LayerSpec("gap_indirect", "signed", "gaps", "indirect", "G − D: interreflection, colour bleeding, "
-              "indirect specular", stderr="stderr_gap_indirect"),
+              "indirect specular; signed radiance [W·m⁻²·sr⁻¹], ≥ 0", stderr="stderr_gap_indirect"),
     LayerSpec("significance_gap_total", "significance", "gaps", "where G − L is significant",
               "+1 where local is significantly too dark, −1 too bright, 0 elsewhere (Benjamini–Hochberg, "
               "false discovery rate 5 %)"),
@@ -112,16 +121,20 @@ LAYERS: tuple[LayerSpec, ...] = (
               "+1 / −1 where the light-shape component differs from 0 beyond the noise"),
     LayerSpec("significance_gap_indirect", "significance", "gaps", "where G − D is significant",
               "+1 / −1 where the indirect component differs from 0 beyond the noise"),
-    LayerSpec("gap_{layer}", "signed", "gaps", "gap {layer}", "a component of the gap (a signed difference)"),
+    LayerSpec("gap_{layer}", "signed", "gaps", "gap {layer}", "a component of the gap: a signed difference "
+              "of radiances [W·m⁻²·sr⁻¹]"),
     LayerSpec("significance_{layer}", "significance", "gaps", "where {layer} is significant",
               "+1 / −1 where a component differs from 0 beyond the noise"),
     LayerSpec("map_{metric}", "metric", "metric maps", "{metric} map", "the per-pixel map of a display metric "
               "of local against global"),
     LayerSpec("stderr_{layer}", "error", "standard errors", "std. error of {layer}", "per-pixel standard error "
-              "of the mean of the passes"),
-    LayerSpec("depth", "depth", "geometry", "depth", "distance from the eye, scene units (0: background)"),
-    LayerSpec("object_id", "id", "geometry", "object id", "0: background, i + 1: the scene's object i"),
-    LayerSpec("normal", "normal", "geometry", "normal", "shading normal, world space (Mitsuba)"),
+              "of the mean of the passes [W·m⁻²·sr⁻¹]; smaller is more certain"),
+    LayerSpec("depth", "depth", "geometry", "depth", "distance from the eye along the ray, scene units "
+              "(0: background)"),
+    LayerSpec("object_id", "id", "geometry", "object id", "which object each pixel sees (most of its samples): "
+              "0 background, i + 1 the scene's object i"),
+    LayerSpec("normal", "normal", "geometry", "normal", "shading normal in world space (Mitsuba's AOV), shown as "
+              "(n + 1)/2 in RGB"),
 )
 
 

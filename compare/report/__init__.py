@@ -2,11 +2,18 @@
 
 Everything is self-contained and works from ``file://`` without a network:
 the pages inline their CSS and JavaScript (``static/``), charts are inline
-SVG (:mod:`.charts`), thumbnails are sibling PNG files (:mod:`.pictures`), and the float data of the
-viewer is a sibling ``.js`` file per sweep point (loaded by a ``<script>``
-tag: ``fetch()`` of local files fails under ``file://``) holding every layer
-as base64 little-endian Float32 (radiance, depth), Float16 (standard errors,
-normals) or Uint32 (object ids).
+SVG (:mod:`.charts`), the index's thumbnails are sibling PNG files
+(:mod:`.pictures`), and the viewer's exact layer values are sibling script
+files, one per layer of each sweep point, loaded by ``<script>`` tags when the
+viewer needs them (``fetch()`` of local files fails under ``file://``;
+:mod:`.payload`).
+
+Each scene page opens on what it found (:mod:`.headline`): the dominant gap
+component with its interval and share of the relMSE, the total gap over the
+whole image and without the emitters in view, and which components are
+significant; then the viewer (wipe local | global by default), the
+decomposition, the metrics, each with its label and explanation from the
+registries (:mod:`.labels`).
 
 Every text that comes from a scene file (description, names, sweep labels)
 is HTML-escaped (Jinja2 autoescape, :func:`html.escape` in the SVG); JSON
@@ -16,11 +23,12 @@ inside ``<script>`` is escaped with :func:`script_json` so that no
 Display model (stated on every page, the same in Python and in the viewer):
 radiance × 2^exposure → tone mapper (clip, Reinhard x/(1+x), or ACES:
 Narkowicz's fit on 0.6·x, as :class:`compare.metrics.DisplayModel`) → sRGB
-transfer function (IEC 61966-2-1) → 8 bits. Thumbnails use ACES and an
-automatic exposure that maps the 99th percentile of the global image's
-luminance to 1. Signed layers (gaps) show the Rec. 709 luminance through a
-blue–white–red map symmetric about 0; standard errors and depth through
-magma (:mod:`compare.metrics.colourmaps`).
+transfer function (IEC 61966-2-1) → 8 bits; exposure and tone mapping apply
+to radiance only.  Signed layers (gaps, differences B − A) show the Rec. 709
+luminance through a blue–white–red map symmetric about 0 on their own scale
+(red: the reference is brighter, i.e. local too dark), standard errors, error
+views and metric maps through magma on their own ranges, significance maps in
+three classes (:mod:`compare.metrics.colourmaps`).
 """
 
 from __future__ import annotations
@@ -36,38 +44,43 @@ from pathlib import Path
 from typing import Any
 
 from ..atomic import write_bytes_atomic, write_text_atomic
-from ..comparison.layers import layer_order
 from ..comparison.result import SceneResult
 from ..rows import Row, Status
 from ..text import page_safe
-from .charts import convergence_plot, fmt, gap_chart, line_plot, pct
+from .charts import convergence_plot, gap_chart, line_plot, ns_pattern, stack_bar
+from .headline import PART, index_summary
+from .labels import fmt, metric_label, metric_value_text, number, pct, undefined_metrics, undefined_reason
 from .pictures import (
     PALETTE,
+    THUMBNAILS,
     TONE_MAPPERS,
     colour_tables,
-    data_script,
     display_ranges,
     encode_png,
     layer_picture,
     script_json,
-    viewer_data,
 )
+from .scene import point_context, sweep_plots, viewer_point
 
 log = logging.getLogger("compare.report")
 
 __all__ = ["write_report", "write_scene_page", "write_index", "report_source_digest", "script_json", "encode_png",
-           "gap_chart", "line_plot", "convergence_plot", "layer_picture", "viewer_data", "display_ranges"]
+           "gap_chart", "line_plot", "convergence_plot", "layer_picture", "display_ranges", "stack_bar"]
+
+#: The static files inlined into a scene page, in this order (one script).
+VIEWER_JS = ("viewer_data.js", "viewer_draw.js", "viewer.js")
+
 
 def _vocabulary() -> dict[str, Any]:
     """What the pages say of metrics and components, read from the registries when a report is written."""
-    from ..metrics import COMPONENTS, help_texts, key_names, map_ranges, titles
+    from ..metrics import COMPONENTS, help_texts, key_names, titles
 
     return {"metric_titles": titles(), "metric_help": help_texts(), "key_metrics": list(key_names()),
             "gap_components": ["gap.total"] + [n for n, s in COMPONENTS.items() if s.additive],
-            "metric_map_ranges": map_ranges()}
+            "component_specs": COMPONENTS}
 
 
-# --------------------------------------------------------------------------- pages
+# --------------------------------------------------------------------------- templates and static files
 
 
 @functools.lru_cache(maxsize=1)
@@ -87,6 +100,8 @@ def _templates():
     env.filters["script_json"] = lambda v: __import__("markupsafe").Markup(script_json(v))
     env.globals["undefined"] = undefined_reason
     env.globals["undefined_metrics"] = undefined_metrics
+    env.globals["metric_label"] = metric_label
+    env.globals["metric_value"] = metric_value_text
     return env
 
 
@@ -94,18 +109,18 @@ def _static(name: str) -> str:
     return resources.files("compare.report").joinpath("static", name).read_text(encoding="utf-8")
 
 
-def _inline_static(name: str):
+def _inline_static(*names: str):
     from markupsafe import Markup
 
-    text = _static(name)
+    text = "\n".join(_static(n) for n in names)
     # inline code must not contain an end tag of its element
     if "</script" in text.lower() or "</style" in text.lower():
-        raise ValueError(f"static/{name} contains an end tag and cannot be inlined")
+        raise ValueError(f"static/{', '.join(names)} contains an end tag and cannot be inlined")
     return Markup(text)
 
 
 def report_source_digest() -> str:
-    """Hash of the templates and static files (a changed report regenerates every page)."""
+    """Hash of the report's code, templates and static files (a changed report regenerates every page)."""
     h = hashlib.sha256()
     for module in sorted(Path(__file__).parent.glob("*.py")):
         h.update(module.read_bytes())
@@ -118,75 +133,30 @@ def report_source_digest() -> str:
     return h.hexdigest()
 
 
-def undefined_reason(entry: Any) -> str | None:
-    """Why a metric's value is undefined (``undefined``, or ``parameters.undefined``), or None."""
-    if not isinstance(entry, Mapping):
-        return None
-    why = entry.get("undefined")
-    if why is None and isinstance(entry.get("parameters"), Mapping):
-        why = entry["parameters"].get("undefined")
-    return str(why) if why else None
-
-
-def undefined_metrics(metrics: Mapping[str, Any]) -> dict[str, list[str]]:
-    """Reason → the metrics it leaves undefined (the scene page states each once)."""
-    out: dict[str, list[str]] = {}
-    for name, entry in metrics.items():
-        why = undefined_reason(entry)
-        if why is not None:
-            out.setdefault(why, []).append(name)
-    return out
-
-
-def _metric_value(m: Mapping[str, Any], name: str) -> Any:
-    e = m.get(name)
-    return e.get("value") if isinstance(e, Mapping) else (e if isinstance(e, (int, float)) else None)
-
-
-def _ordered_metrics(metrics: Mapping[str, Any]) -> list[str]:
-    first = [k for k in _vocabulary()["key_metrics"] if k in metrics]
-    gaps = [k for k in metrics if k.startswith(("gap.", "ambient_fit")) and k not in first]
-    return first + gaps + sorted(k for k in metrics if k not in first and k not in gaps)
-
-
-def _scalar_metrics(points: Sequence[Mapping[str, Any]]) -> list[str]:
-    names: list[str] = []
-    for p in points:
-        for k, v in p["metrics"].items():
-            if isinstance(v, Mapping) and isinstance(v.get("value"), (int, float)) and k not in names:
-                names.append(k)
-    return [k for k in _ordered_metrics({k: None for k in names})]
-
-
-def sweep_plots(points: Sequence[Mapping[str, Any]]) -> list[str]:
-    """One SVG per metric: its value (and CI) at each sweep point."""
-    if len(points) < 2:
-        return []
-    sweeps = [p.get("sweep") or {} for p in points]
-    xs = [s.get("value") for s in sweeps]
-    key = sweeps[0].get("key", "")
-    xlabel = key if isinstance(key, str) else ", ".join(map(str, key))
-    labels = [p["label"] for p in points]
-    titles = _vocabulary()["metric_titles"]
-    plots = []
-    for name in _scalar_metrics(points):
-        ys, lo, hi = [], [], []
-        for p in points:
-            e = p["metrics"].get(name) or {}
-            ys.append(e.get("value"))
-            lo.append(e.get("ci_low"))
-            hi.append(e.get("ci_high"))
-        plots.append(line_plot(titles.get(name, name), xs, labels, ys, lo, hi, xlabel=xlabel))
-    return plots
+# --------------------------------------------------------------------------- the scene page
 
 
 def _thumbs(folder: Path, stem: str, result: SceneResult, display: Mapping[str, Any]) -> dict[str, str]:
     out = {}
-    for name in layer_order(result.layers):
-        rel = f"thumbs/{stem}/{name}.png"
-        write_bytes_atomic(folder / rel, encode_png(layer_picture(name, result.layers[name], display)), durable=False)
-        out[name] = rel
+    for name in THUMBNAILS:
+        if name in result.layers:
+            rel = f"thumbs/{stem}/{name}.png"
+            write_bytes_atomic(folder / rel, encode_png(layer_picture(name, result.layers[name], display)),
+                               durable=False)
+            out[name] = rel
     return out
+
+
+def _remove_stale(folder: Path, keep: set[str]) -> None:
+    """Delete the report's own files (``data/*.js``, ``thumbs/*/*.png``) of this scene that this page no longer uses."""
+    candidates = list((folder / "data").glob("*.js")) + list((folder / "thumbs").glob("*/*.png"))
+    for path in candidates:
+        rel = path.relative_to(folder).as_posix()
+        if rel not in keep and path.is_file() and not path.is_symlink():
+            try:
+                path.unlink()
+            except OSError as err:  # a file that cannot be removed is only unused
+                log.warning("could not remove the stale report file %s: %s", path, err)
 
 
 def write_scene_page(out: Path, name: str, items: Sequence[tuple[Any, SceneResult]], *,
@@ -205,39 +175,27 @@ def write_scene_page(out: Path, name: str, items: Sequence[tuple[Any, SceneResul
     failures : sequence of entries with ``reason``
         Sweep points that failed.
     """
-    folder = out / name
-    points = []
-    for entry, result in items:
-        display = display_ranges(result.layers)
-        thumbs = _thumbs(folder, entry.stem, result, display)
-        data = viewer_data(result, display)
-        data_rel = f"data/{entry.stem}.js"
-        write_text_atomic(folder / data_rel, data_script(entry.stem, data), durable=False)
-        points.append({
-            "stem": entry.stem, "label": entry.label, "sweep": entry.sweep, "data": data_rel,
-            "metrics": result.metrics, "objects": result.objects, "thumbs": thumbs,
-            "metric_names": _ordered_metrics(result.metrics),
-            "layers": layer_order(result.layers), "display": display,
-            "metadata": result.metadata, "convergence_svg": convergence_plot(result.convergence),
-            "gap_svg": gap_chart(result.metrics, result.objects),
-            "width": data["width"], "height": data["height"],
-        })
-    first = items[0][0] if items else None
-    meta = {
-        "scene": name,
-        "points": [{"stem": p["stem"], "label": p["label"], "data": p["data"], "layers": p["layers"],
-                    "display": p["display"], "width": p["width"], "height": p["height"]} for p in points],
-        "colourmaps": dict(colour_tables()),
-        "palette": PALETTE.tolist(),
-        "tone_mappers": list(TONE_MAPPERS),
-    }
     from markupsafe import Markup
 
+    folder = out / name
+    points, viewers, written = [], [], set()
+    for i, (entry, result) in enumerate(items):
+        viewer, files = viewer_point(entry.stem, entry.label, result)
+        for rel, data in files.items():
+            write_bytes_atomic(folder / rel, data, durable=False)
+            written.add(rel)
+        written.update(_thumbs(folder, entry.stem, result, viewer["display"]).values())
+        viewers.append(viewer)
+        points.append(point_context(entry, result, viewer, i))
+    _remove_stale(folder, written)
+    first = items[0][0] if items else None
+    meta = {"scene": name, "points": viewers, "colourmaps": dict(colour_tables()), "palette": PALETTE.tolist(),
+            "tone_mappers": list(TONE_MAPPERS), "epsilon": _epsilon()}
     page = _templates().get_template("scene.html.j2").render(
         name=name, description=getattr(first, "description", "") if first else "",
         source=getattr(first, "source", "") if first else "", points=points,
         plots=[Markup(s) for s in sweep_plots(points)], failures=list(failures), meta=meta,
-        settings=settings or {}, markup=Markup, css=_inline_static("report.css"), js=_inline_static("viewer.js"),
+        settings=settings or {}, markup=Markup, css=_inline_static("report.css"), js=_inline_static(*VIEWER_JS),
         **_vocabulary(),
     )
     path = folder / "index.html"
@@ -245,14 +203,70 @@ def write_scene_page(out: Path, name: str, items: Sequence[tuple[Any, SceneResul
     return path
 
 
+def _epsilon() -> float:
+    from ..metrics import DEFAULT_EPSILON
+
+    return float(DEFAULT_EPSILON)
+
+
+# --------------------------------------------------------------------------- the index
+
+
+def _index_cells(metrics: Mapping[str, Any], keys: Sequence[str], summary: Mapping[str, Any]) -> list[dict]:
+    """The key metrics of one row: text, interval, sort key, whether significant and dominant."""
+    from ..metrics.components import TOTAL
+
+    cells = []
+    for k in [*keys, f"{TOTAL}[{PART}]"]:
+        e = metrics.get(k)
+        if not isinstance(e, Mapping):
+            cells.append({"key": k, "missing": True})
+            continue
+        value, ci, note = metric_value_text(k, e)
+        cells.append({"key": k, "value": value, "interval": ci, "note": note, "sort": e.get("value"),
+                      "undefined": undefined_reason(e), "dominant": k == summary.get("dominant"),
+                      "not_significant": summary["significant"].get(k) is False})
+    return cells
+
+
 def write_index(out: Path, rows: Sequence[Mapping[str, Any]], *, settings: Mapping[str, Any] | None = None) -> Path:
     """Write ``out/index.html``: the sortable table of every scene point (failures with their reason)."""
+    from markupsafe import Markup
+
+    from ..metrics.components import TOTAL
+
+    voc = _vocabulary()
+    keys = voc["key_metrics"]
+    table: list[dict[str, Any]] = [dict(r) for r in rows]
+    done = [r for r in table if r.get("status") == "ok"]
+    summaries = [index_summary(r.get("metrics") or {}) for r in done]
+    totals = [abs((s["headline"]["total"] or {}).get("value") or 0.0) for s in summaries]
+    limit = _stack_limit(done, max(totals + [0.0]))
+    for r, s in zip(done, summaries, strict=True):
+        r["summary"] = s
+        r["cells"] = _index_cells(r.get("metrics") or {}, keys, s)
+        r["bar"] = Markup(stack_bar(r.get("metrics") or {}, limit, s["dominant"]))
+    part_title, part_help = metric_label(f"{TOTAL}[{PART}]")
     page = _templates().get_template("index.html.j2").render(
-        rows=list(rows), settings=settings or {}, value=_metric_value, **_vocabulary(),
+        rows=table, settings=settings or {}, **voc, part_title=part_title, part_help=part_help,
+        bar_limit=pct(limit, sign=False), ns_pattern=Markup(ns_pattern()),
         css=_inline_static("report.css"), js=_inline_static("table.js"))
     path = out / "index.html"
     write_text_atomic(path, page)
     return path
+
+
+def _stack_limit(rows: Sequence[Mapping[str, Any]], floor: float) -> float:
+    """The common scale of the index's bars: the largest stack (positive or negative) of any row."""
+    from ..metrics.components import COMPONENTS
+
+    lim = floor
+    for r in rows:
+        m = r.get("metrics") or {}
+        vals = [v for v in (number((m.get(n) or {}).get("value")) for n, s in COMPONENTS.items() if s.additive)
+                if v is not None]
+        lim = max(lim, sum(v for v in vals if v > 0), -sum(v for v in vals if v < 0))
+    return 1.05 * lim if lim > 0 else 0.01
 
 
 def write_report(out: Path, rows: Sequence[Row], *, settings: Mapping[str, Any],
@@ -298,8 +312,7 @@ def _scene_page(out: Path, name: str, group: Sequence[Row], settings: Mapping[st
         current = json.loads(marker.read_text(encoding="utf-8")).get("key")
     except (OSError, ValueError, AttributeError):
         current = None
-    files = [folder / "index.html"] + [folder / "data" / f"{r.entry.stem}.js" for r in done] + \
-        [folder / "thumbs" / r.entry.stem / "global.png" for r in done]
+    files = [folder / "index.html"] + [folder / "thumbs" / r.entry.stem / "global.png" for r in done]
     if current == page_key and all(f.is_file() for f in files):
         return list(group)
     try:
@@ -332,4 +345,3 @@ def _index_row(r: Row) -> dict[str, Any]:
 class _Failure:
     def __init__(self, entry: Any, reason: str) -> None:
         self.stem, self.label, self.reason = entry.stem, entry.label, reason
-

@@ -1,26 +1,27 @@
-"""Pictures of layers: display settings, 8-bit pictures, PNG files and the viewer's data.
+"""Pictures of layers: display settings, 8-bit pictures and PNG files (the index's thumbnails).
 
 The display model is that of :class:`compare.metrics.DisplayModel` (exposure →
 tone mapper → sRGB transfer function), the colour maps those of
 :mod:`compare.metrics.colourmaps`; the viewer (``static/viewer.js``) repeats
-the same formulas and receives the same colour tables.
+the same formulas and receives the same colour tables.  Exposure and the tone
+mapper apply to radiance only; signed layers (gaps, differences) have their own
+symmetric scale, standard errors and metric maps their own ranges, each
+chosen here from a robust percentile and stated where it is shown.
 """
 
 from __future__ import annotations
 
-import base64
 import functools
 import json
 import math
 import struct
 import zlib
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
-from ..comparison.layers import layer_kind, layer_order, stderr_layer_of
-from ..comparison.result import SceneResult
+from ..comparison.layers import layer_kind
 from ..jsonable import plain
 from ..metrics import display as _display
 from ..metrics.display import luminance
@@ -29,7 +30,12 @@ from ..text import page_safe
 #: The tone mappers of the viewer: :class:`compare.metrics.DisplayModel`'s, its default (ACES) first.
 TONE_MAPPERS = ("aces",) + tuple(t for t in _display.TONE_MAPPERS if t != "aces")
 #: Thumbnails are box-downsampled to at most this many pixels on their long side.
-THUMB_LONG_SIDE = 256
+THUMB_LONG_SIDE = 128
+#: The layers that get a thumbnail (the index shows them; the scene page draws every layer itself).
+THUMBNAILS = ("global", "local")
+#: A metric map whose registry range leaves more than this share of its pixels beyond its bright end is shown
+#: over a robust range instead (its 99th percentile, rounded up to a round number), stated on its colour bar.
+SATURATED = 0.02
 
 
 def script_json(value: Any) -> str:
@@ -55,28 +61,6 @@ def encode_png(image: np.ndarray) -> bytes:
             + chunk(b"IDAT", zlib.compress(raw, 1)) + chunk(b"IEND", b""))
 
 
-#: How the viewer's layer payloads are packed: little-endian values, their bytes regrouped by position
-#: within a value (all first bytes, then all second bytes …: the sign/exponent bytes of neighbouring pixels
-#: are alike and compress well), zlib (RFC 1950, which the browser's DecompressionStream("deflate")
-#: reads), base64.  About a third of the raw size on rendered scenes.
-CODEC = "shuffle+deflate"
-
-
-def pack_layer(a: np.ndarray) -> str:
-    """A layer's values as the viewer receives them (see :data:`CODEC`)."""
-    le = np.ascontiguousarray(a).astype(a.dtype.newbyteorder("<"), copy=False)
-    planes = le.view(np.uint8).reshape(-1, le.dtype.itemsize).T
-    return base64.b64encode(zlib.compress(np.ascontiguousarray(planes).tobytes(), 6)).decode("ascii")
-
-
-def unpack_layer(text: str, dtype: str, shape: Sequence[int]) -> np.ndarray:
-    """Inverse of :func:`pack_layer` (``dtype`` "f32", "f16" or "u32"), as the viewer decodes it."""
-    kind = {"f32": "<f4", "f16": "<f2", "u32": "<u4"}[dtype]
-    size = np.dtype(kind).itemsize
-    planes = np.frombuffer(zlib.decompress(base64.b64decode(text)), np.uint8).reshape(size, -1)
-    return np.ascontiguousarray(planes.T).view(kind).reshape(shape)
-
-
 # --------------------------------------------------------------------------- display
 
 
@@ -98,14 +82,40 @@ def _robust_abs_max(values: np.ndarray, q: float = 99.0) -> float:
     return float(np.percentile(v, q)) if v.size else 1.0
 
 
+def round_up(x: float) -> float:
+    """The smallest of 1, 2, 2.5, 5 × 10^k that is ≥ ``x`` (> 0)."""
+    if not (x > 0 and math.isfinite(x)):
+        return 1.0
+    k = math.floor(math.log10(x))
+    for m in (1.0, 2.0, 2.5, 5.0, 10.0):
+        if m * 10 ** k >= x * (1 - 1e-12):
+            return float(m * 10 ** k)
+    return float(10 ** (k + 1))  # pragma: no cover - 10 × 10^k ≥ x always
+
+
+def map_range(name: str, values: np.ndarray | None) -> tuple[float, float, str]:
+    """(value shown dark, value shown bright, why) of a ``map_<metric>`` layer: the registry's range, or a robust
+    one when the registry's would saturate more than :data:`SATURATED` of the pixels."""
+    lo, hi = metric_range(name)
+    if values is None or not hi > lo:
+        return lo, hi, "the metric's range"
+    v = np.asarray(values, dtype=np.float64)
+    v = v[np.isfinite(v)]
+    if v.size and float(np.mean(v > hi)) > SATURATED:
+        return lo, round_up(float(np.percentile(v, 99))), "99th percentile (the metric's range would saturate)"
+    return lo, hi, "the metric's range"
+
+
 def display_ranges(layers: Mapping[str, np.ndarray]) -> dict:
     """The automatic display settings of one result (shared by thumbnails and viewer)."""
     gap = layers.get("gap_total")
     err = layers.get("stderr_global")
     depth = layers.get("depth")
-    d = {"exposure": auto_exposure(layers.get("global", layers.get("local"))), "tone_mapper": "aces",
-         "signed_limit": _robust_abs_max(luminance(gap)) if gap is not None else 1.0,
-         "error_max": _robust_abs_max(luminance(err)) if err is not None else 1.0}
+    d: dict[str, Any] = {
+        "exposure": auto_exposure(layers.get("global", layers.get("local"))), "tone_mapper": "aces",
+        "signed_limit": _robust_abs_max(luminance(gap)) if gap is not None else 1.0,
+        "error_max": _robust_abs_max(luminance(err)) if err is not None else 1.0,
+        "metric_ranges": {n: list(map_range(n, a)) for n, a in layers.items() if layer_kind(n) == "metric"}}
     if depth is not None:
         fg = depth[np.isfinite(depth) & (depth > 0)]
         d["depth_range"] = [float(fg.min()), float(fg.max())] if fg.size else [0.0, 1.0]
@@ -159,7 +169,7 @@ def layer_picture(name: str, a: np.ndarray, display: Mapping[str, Any]) -> np.nd
         img[~(a > 0)] = 0
         return img
     if kind == "metric":
-        lo, hi = metric_range(name)
+        lo, hi, _ = display.get("metric_ranges", {}).get(name) or map_range(name, None)
         return false_colour(np.clip((np.nan_to_num(a) - lo) / (hi - lo), 0.0, 1.0), vmin=0.0, vmax=1.0).image
     if kind == "significance":
         return diverging(np.clip(np.nan_to_num(a), -1.0, 1.0), limit=1.0).image
@@ -175,49 +185,3 @@ def metric_range(name: str) -> tuple[float, float]:
     from ..metrics.registry import map_ranges
 
     return map_ranges().get(name[len("map_"):], (0.0, 1.0))
-
-
-def viewer_data(result: SceneResult, display: Mapping[str, Any]) -> dict:
-    """Every layer of a result, encoded for the viewer (see the module notes)."""
-    layers = []
-    names = layer_order(result.layers)
-    for name in names:
-        a = np.asarray(result.layers[name])
-        kind = layer_kind(name)
-        if kind == "id":
-            data, dtype = a.astype(np.uint32), "u32"
-        elif kind in ("error", "normal", "metric", "significance"):
-            data, dtype = np.nan_to_num(a).astype(np.float16), "f16"
-        else:
-            data, dtype = a.astype(np.float32), "f32"
-        entry = {"name": name, "kind": kind, "channels": 1 if a.ndim == 2 else int(a.shape[2]),
-                 "dtype": dtype, "codec": CODEC, "data": pack_layer(data),
-                 "stderr": stderr_layer_of(name, result.layers)}
-        if kind == "metric":
-            entry["shown_range"] = list(metric_range(name))
-        layers.append(entry)
-    h, w = np.asarray(result.layers[names[0]]).shape[:2]
-    return {"width": int(w), "height": int(h), "display": dict(display), "layers": layers}
-
-
-def data_script(stem: str, data: Mapping[str, Any]) -> str:
-    """The ``data/STEM.js`` file: ``LIGHTGAP_DATA[stem] = data``, escaped like :func:`script_json`.
-
-    The base64 payloads (``[A-Za-z0-9+/=]`` only) are spliced in unescaped: that keeps a
-    large file from being scanned character by character.
-    """
-    payloads = []
-    light = {**data, "layers": []}
-    for layer in data["layers"]:
-        payloads.append(layer["data"])
-        light["layers"].append({**layer, "data": f"@@{len(payloads) - 1}@@"})
-    text = script_json(light)
-    parts = text.split('"@@')
-    out = [parts[0]]
-    for part in parts[1:]:
-        index, _, rest = part.partition('@@"')
-        out.append('"' + payloads[int(index)] + '"' + rest)
-    return (f"(window.LIGHTGAP_DATA = window.LIGHTGAP_DATA || {{}})[{script_json(stem)}] = "
-            + "".join(out) + ";\n")
-
-

@@ -1,4 +1,8 @@
-"""The report in a real headless Chromium: offline, no errors, a working viewer, and no script injection."""
+"""The report in a real headless Chromium: offline, no errors, an honest viewer that handles like tev, exact values.
+
+Every assertion reads back what the page shows: the pixels of the viewer's pictures (``imagePixels``: a panel's
+picture at image resolution) or of its on-screen canvases, and the DOM.
+"""
 
 from __future__ import annotations
 
@@ -15,11 +19,16 @@ pytestmark = pytest.mark.browser
 XSS = "<script>alert(1)</script>"
 
 
-def _open(page, path, ready=True):
-    page.goto(path.as_uri())
+def _open(page, path, ready=True, hash_=""):
+    page.goto(path.as_uri() + hash_)
     if ready:
         page.wait_for_selector("body[data-ready]", timeout=20000)
+        _settle(page)
     return page
+
+
+def _settle(page):
+    return page.evaluate("() => lightgapViewer.settle()")
 
 
 def _assert_clean(page, out):
@@ -32,27 +41,68 @@ def _assert_clean(page, out):
     assert log.dialogs == []
 
 
-def _pixels(page) -> np.ndarray:
-    data = page.evaluate("""() => { const c = document.getElementById('canvas');
-        return Array.from(c.getContext('2d').getImageData(0, 0, c.width, c.height).data); }""")
-    w, h = page.evaluate("() => [canvas.width, canvas.height]")
+def _image(page, panel=0) -> np.ndarray:
+    """What panel ``panel`` shows, at image resolution (H, W, 4)."""
+    _settle(page)
+    data = page.evaluate(f"() => lightgapViewer.imagePixels({panel})")
+    w, h = page.evaluate("() => [lightgapViewer.state.meta.width, lightgapViewer.state.meta.height]")
     return np.asarray(data, dtype=np.uint8).reshape(h, w, 4)
+
+
+def _screen_pixel(page, sx, sy, panel=0) -> list[int]:
+    """The on-screen canvas's pixel at CSS position (sx, sy) of the panel."""
+    # copied into a fresh 1×1 canvas first: reading the viewer's own canvas again and again would make Chromium warn
+    return page.evaluate(f"""() => {{ const p = lightgapViewer.state.panels[{panel}], d = p.dpr, c = document.createElement('canvas');
+        c.width = c.height = 1; const x = c.getContext('2d');
+        x.drawImage(p.canvas, Math.floor({sx} * d), Math.floor({sy} * d), 1, 1, 0, 0, 1, 1);
+        return Array.from(x.getImageData(0, 0, 1, 1).data); }}""")
+
+
+def _panel_box(page, panel=0):
+    return page.locator(".panel canvas").nth(panel).bounding_box()
 
 
 def _set(page, selector, value):
     page.eval_on_selector(selector, """(el, v) => { el.value = v;
         el.dispatchEvent(new Event(el.tagName === 'SELECT' ? 'change' : 'input', {bubbles: true})); }""", value)
+    _settle(page)
 
 
-def test_index_loads_offline_without_errors_and_sorts(page, report_dir):
+def _state(page, *keys):
+    return page.evaluate(f"() => {{ const s = lightgapViewer.state; return {json.dumps(list(keys))}.map(k => s[k]); }}")
+
+
+def _layers(out, name):
+    return read_exr(out / name / f"{name}.exr")[0]
+
+
+# --------------------------------------------------------------------------- loading, offline, escaping
+
+
+def test_index_loads_offline_marks_significance_and_sorts(page, report_dir):
     _open(page, report_dir / "index.html", ready=False)
     page.wait_for_load_state("load")
     _assert_clean(page, report_dir)
     rows = page.locator("#scenes tbody tr")
     assert rows.count() == 3
     assert page.locator("#scenes img").evaluate_all("imgs => imgs.every(i => i.complete && i.naturalWidth > 0)")
-    # sort by the total gap, both directions
-    head = page.locator("#scenes thead th", has_text="total gap")
+    assert page.locator("#scenes svg.stack-bar").count() == 3
+    # every component cell marked "n.s." exactly when its interval holds 0; one dominant (★) per row
+    doc = json.loads((report_dir / "metrics.json").read_text())
+    from compare.metrics import COMPONENTS
+
+    for scene in doc["scenes"]:
+        row = page.locator(f'#scenes tbody tr[data-stem="{scene["stem"]}"]')
+        assert row.locator("td.dominant").count() == 1
+        for name, spec in COMPONENTS.items():
+            if not spec.additive:
+                continue
+            e = scene["metrics"][name]
+            title = spec.title
+            col = page.evaluate(f"() => [...document.querySelectorAll('#scenes thead th')].findIndex(t => t.textContent.trim() === {json.dumps(title)})")
+            cell = row.locator("td").nth(col)
+            assert ("not-significant" in cell.get_attribute("class")) == (e["ci_low"] <= 0 <= e["ci_high"]), (scene["stem"], name)
+    head = page.locator("#scenes thead th", has_text="total gap").first
     col = page.evaluate("() => [...document.querySelectorAll('#scenes thead th')].findIndex(t => t.textContent.trim() === 'total gap')")
 
     def column():
@@ -64,13 +114,20 @@ def test_index_loads_offline_without_errors_and_sorts(page, report_dir):
     assert column() == sorted(column(), reverse=True)
 
 
-def test_scene_page_loads_offline_without_errors(page, report_dir):
+def test_scene_page_loads_offline_and_opens_on_its_finding_and_a_wipe(page, report_dir):
     _open(page, report_dir / "hostile" / "index.html")
     _assert_clean(page, report_dir)
-    assert page.locator(".thumb").count() >= 20
+    card = page.locator("section.headline:not([hidden])")
+    assert card.count() == 1 and "Local illumination" in card.locator(".finding").inner_text()
+    assert card.locator(".figure.dominant").count() == 1
     assert page.locator("svg.gap-chart").count() == 2  # one per sweep point
     assert page.locator(".sweep-plots svg").count() > 5
+    a, b, mode = _state(page, "a", "b", "mode")
+    assert (a, b, mode) == ("local", "global", "wipe")
     assert page.locator("#display-model").text_content().startswith("Display model: radiance × 2^(")
+    # only the layers the first view needs were loaded: the rest waits for the inspector
+    loaded = page.evaluate("() => Object.keys(lightgapViewer.state.point.loaded)")
+    assert set(loaded) <= {"local", "global"}, loaded
 
 
 def test_texts_from_the_scene_show_as_text_and_run_nothing(page, report_dir):
@@ -80,137 +137,370 @@ def test_texts_from_the_scene_show_as_text_and_run_nothing(page, report_dir):
         body = page.locator("body").inner_text()
         assert XSS in body
         assert page.log.dialogs == []
-        # no element was created from the hostile texts: every <script> is one of ours, no <img src=x>
         scripts = page.evaluate("() => [...document.scripts].map(s => s.src ? 'src' : s.type || 'inline')")
         assert all(s in ("src", "inline", "application/json") for s in scripts)
         assert page.locator("img[src='x']").count() == 0
-    # switch to the other sweep point (its label is a closing script tag)
     other = page.eval_on_selector("#point", "s => s.options[1].value")
     from compare.batch import safe_stem
 
-    assert other == safe_stem("hostile", "</script>bright")  # the label made file-name safe (and unique)
+    assert other == safe_stem("hostile", "</script>bright")
     _set(page, "#point", other)
     page.wait_for_function(f"() => document.body.dataset.ready === '{other}'")
     assert page.log.dialogs == [] and page.log.errors == []
     assert "</script>bright" in page.locator("#point").inner_text()
 
 
-def test_wipe_slider_shows_a_left_of_it_and_b_right_of_it(page, report_dir):
+# --------------------------------------------------------------------------- honest display
+
+
+def test_wipe_shows_a_left_of_its_split_and_b_right_of_it_and_flip_swaps(page, report_dir):
     _open(page, report_dir / "plain" / "index.html")
     _set(page, "#layer-a", "local")
     _set(page, "#layer-b", "gap_total")
-    a = _pixels(page)
-    _set(page, "#mode", "wipe")
-    _set(page, "#wipe", "1000")
-    assert np.array_equal(_pixels(page), a)
+    _set(page, "#mode", "single")
+    a = _image(page)
+    _set(page, "#wipe", "1000")  # moving the wipe shows the wipe
+    assert _state(page, "mode") == ["wipe"] and np.array_equal(_image(page), a)
     _set(page, "#wipe", "0")
-    b = _pixels(page)
+    b = _image(page)
     assert not np.array_equal(b, a)
     _set(page, "#wipe", "500")
-    half = _pixels(page)
+    half = _image(page)
     w = half.shape[1]
     assert np.array_equal(half[:, : w // 2], a[:, : w // 2]) and np.array_equal(half[:, w // 2:], b[:, w // 2:])
-    # flip shows the other layer
-    _set(page, "#mode", "flip")
     page.click("#flip-button")
-    flipped = _pixels(page)
+    flipped = _image(page)
+    assert np.array_equal(flipped, b)
     page.click("#flip-button")
-    assert not np.array_equal(flipped, _pixels(page))
+    assert np.array_equal(_image(page), a)
     _assert_clean(page, report_dir)
 
 
-def test_exposure_and_tone_mapper_change_the_pixels_as_the_display_model_says(page, report_dir):
+def test_exposure_and_tone_mapper_change_radiance_as_the_display_model_says_and_nothing_else(page, report_dir):
     _open(page, report_dir / "plain" / "index.html")
-    layers, _ = read_exr(report_dir / "plain" / "plain.exr")
+    layers = _layers(report_dir, "plain")
     _set(page, "#layer-a", "global")
     _set(page, "#mode", "single")
     for ev, tm in ((0.0, "aces"), (1.5, "aces"), (-2.0, "reinhard"), (3.0, "clip")):
         _set(page, "#tonemap", tm)
         _set(page, "#exposure", str(ev))
-        shown = _pixels(page)[..., :3].astype(int)
+        shown = _image(page)[..., :3].astype(int)
         expected = np.rint(DisplayModel(exposure=ev, tone_mapper=tm).encode(layers["global"]) * 255).astype(int)
         assert np.abs(shown - expected).max() <= 1, (ev, tm)
-    before = _pixels(page)
-    _set(page, "#exposure", "-4")
-    assert not np.array_equal(before, _pixels(page))
     text = page.locator("#display-model").text_content()
-    assert "−4.0" in text or "-4.0" in text
-    # false colour and signed difference views draw something else again
-    _set(page, "#mode", "false")
-    fc = _pixels(page)
-    _set(page, "#layer-b", "local")
-    _set(page, "#mode", "diff")
-    assert not np.array_equal(fc, _pixels(page))
+    assert "+3.0" in text
+    # gap, error and metric layers: the same pixels at any exposure and tone mapper
+    for name in ("gap_total", "gap_indirect", "stderr_global", "map_flip_hdr", "significance_gap_total"):
+        _set(page, "#layer-a", name)
+        _set(page, "#exposure", "0")
+        before = _image(page)
+        _set(page, "#exposure", "4")
+        _set(page, "#tonemap", "reinhard")
+        assert np.array_equal(before, _image(page)), name
+        _set(page, "#tonemap", "aces")
+    # a wipe of local | gap: the exposure changes the left half only
+    _set(page, "#layer-a", "local")
+    _set(page, "#layer-b", "gap_total")
+    _set(page, "#wipe", "500")
+    _set(page, "#exposure", "0")
+    one = _image(page)
+    _set(page, "#exposure", "2")
+    two = _image(page)
+    w = one.shape[1]
+    assert not np.array_equal(one[:, : w // 2], two[:, : w // 2]) and np.array_equal(one[:, w // 2:], two[:, w // 2:])
     _assert_clean(page, report_dir)
 
 
-def test_pixel_inspector_shows_the_exr_values(page, report_dir):
+def test_the_difference_view_and_the_gap_layer_agree_in_sign_and_colour(page, report_dir):
+    from compare.report.pictures import colour_tables
+
     _open(page, report_dir / "plain" / "index.html")
-    layers, _ = read_exr(report_dir / "plain" / "plain.exr")
-    box = page.locator("#canvas").bounding_box()
-    h, w = layers["global"].shape[:2]
+    layers = _layers(report_dir, "plain")
+    rdbu = np.asarray(colour_tables()["rdbu"])
+    _set(page, "#layer-a", "local")
+    _set(page, "#layer-b", "global")
+    _set(page, "#mode", "diff")
+    diff = _image(page)[..., :3].astype(int)
+    _set(page, "#layer-a", "gap_total")
+    _set(page, "#mode", "single")
+    gap = _image(page)[..., :3].astype(int)
+    index = {tuple(c): i for i, c in enumerate(rdbu.tolist())}
+    i_diff = np.vectorize(lambda *c: index[c])(*np.moveaxis(diff, -1, 0))
+    i_gap = np.vectorize(lambda *c: index[c])(*np.moveaxis(gap, -1, 0))
+    assert np.abs(i_diff - i_gap).max() <= 1  # the same colour, to one step of the map (float32 rounding of G − L)
+    y = layers["gap_total"] @ np.array([0.2126, 0.7152, 0.0722])
+    limit = json.loads(page.evaluate("() => JSON.stringify(lightgapViewer.state.meta.display)"))["signed_limit"]
+    clear = np.abs(y) > limit / 64
+    assert clear.any()
+    assert np.array_equal(np.sign(i_diff[clear] - 127.5), np.sign(y[clear]))  # red (upper half) where local is too dark
+    assert np.all(gap[y > limit][..., 0] > gap[y > limit][..., 2])  # and red is red
+    bars = page.evaluate("() => [...document.querySelectorAll('#colourbar .bar')].map(b => [+b.dataset.lo, +b.dataset.hi])")
+    assert bars and bars[0] == [-limit, limit]  # the colour bar states the scale
+    _assert_clean(page, report_dir)
+
+
+def test_signed_and_error_scales_are_adjustable_and_stated(page, report_dir):
+    _open(page, report_dir / "plain" / "index.html")
+    _set(page, "#layer-a", "gap_total")
+    _set(page, "#mode", "single")
+    before = _image(page)
+    lo, hi = page.evaluate("() => { const b = document.querySelector('#colourbar .bar'); return [+b.dataset.lo, +b.dataset.hi]; }")
+    _set(page, "#scale", "2")
+    lo2, hi2 = page.evaluate("() => { const b = document.querySelector('#colourbar .bar'); return [+b.dataset.lo, +b.dataset.hi]; }")
+    assert hi2 == pytest.approx(4 * hi) and lo2 == pytest.approx(4 * lo) and lo == -hi
+    assert not np.array_equal(before, _image(page))
+    for mode in ("abs", "sq", "relabs", "relsq"):
+        _set(page, "#layer-a", "local")
+        _set(page, "#mode", mode)
+        img = _image(page)
+        assert len(np.unique(img.reshape(-1, 4), axis=0)) > 3, mode
+        assert page.locator("#colourbar .bar").count() == 1
+    _assert_clean(page, report_dir)
+
+
+def test_metric_maps_and_significance_show_their_values_on_their_own_scales(page, report_dir):
+    from compare.report.pictures import colour_tables
+
+    _open(page, report_dir / "plain" / "index.html")
+    layers = _layers(report_dir, "plain")
+    tables = {k: np.asarray(v) for k, v in colour_tables().items()}
+    ranges = page.evaluate("() => lightgapViewer.state.meta.display.metric_ranges")
+    _set(page, "#mode", "single")
+    for name, (lo, hi, _why) in ranges.items():
+        _set(page, "#layer-a", name)
+        shown = _image(page)[..., :3].astype(int)
+        t = (layers[name].astype(np.float16).astype(np.float64) - lo) / (hi - lo)
+        expected = tables["magma"][np.rint(np.clip(t, 0, 1) * 255).astype(int)]
+        assert np.mean(np.all(shown == expected, axis=-1)) > 0.99, name
+    sig = layers["significance_gap_total"]
+    _set(page, "#layer-a", "significance_gap_total")
+    shown = _image(page)[..., :3].astype(int)
+    assert np.array_equal(shown, tables["rdbu"][np.rint((0.5 + 0.5 * sig) * 255).astype(int)])
+    legend = page.locator("#colourbar .classes")
+    assert legend.count() == 1 and legend.locator(".class-swatch").count() == 3  # three classes, no continuous bar
+    assert "Benjamini" in legend.text_content() and page.locator("#colourbar canvas").count() == 0
+    _assert_clean(page, report_dir)
+
+
+# --------------------------------------------------------------------------- handling
+
+
+def test_wheel_zooms_at_the_cursor_drag_pans_and_fit_fills_the_panel(page, report_dir):
+    _open(page, report_dir / "plain" / "index.html")
+    _set(page, "#mode", "single")
+    box = _panel_box(page)
+    w, h = _state(page, "meta")[0]["width"], _state(page, "meta")[0]["height"]
+    s0 = page.evaluate("() => lightgapViewer.toScreen(0, 1, 0)[0] - lightgapViewer.toScreen(0, 0, 0)[0]")
+    assert min(box["width"] / w, box["height"] / h) == pytest.approx(s0, rel=1e-6)  # fitted
+    # whole CSS pixels: a wheel event's clientX/Y are integers
+    cx, cy = round(box["x"] + box["width"] * 0.3) - box["x"], round(box["y"] + box["height"] * 0.6) - box["y"]
+    before = page.evaluate(f"() => lightgapViewer.toImage(0, {cx}, {cy})")
+    far = page.evaluate(f"() => lightgapViewer.toImage(0, {box['width'] * 0.9}, {box['height'] * 0.1})")
+    page.mouse.move(box["x"] + cx, box["y"] + cy)
+    page.mouse.wheel(0, -240)
+    _settle(page)
+    after = page.evaluate(f"() => lightgapViewer.toImage(0, {cx}, {cy})")
+    assert after == pytest.approx(before, abs=1e-6)  # the point under the cursor stays there
+    s1 = page.evaluate("() => lightgapViewer.toScreen(0, 1, 0)[0] - lightgapViewer.toScreen(0, 0, 0)[0]")
+    assert s1 == pytest.approx(2 * s0, rel=1e-6)
+    assert page.evaluate(f"() => lightgapViewer.toImage(0, {box['width'] * 0.9}, {box['height'] * 0.1})") != far
+    # what the canvas shows under the cursor is the image pixel there
+    img = _image(page)
+    ix, iy = int(after[0]), int(after[1])
+    assert _screen_pixel(page, cx, cy)[:3] == img[iy, ix, :3].tolist()
+    # drag: the image moves with the pointer, and no pixel is pinned
+    page.mouse.move(box["x"] + cx, box["y"] + cy)
+    page.mouse.down()
+    page.mouse.move(box["x"] + cx + 40, box["y"] + cy + 20, steps=4)
+    page.mouse.up()
+    _settle(page)
+    moved = page.evaluate(f"() => lightgapViewer.toImage(0, {cx + 40}, {cy + 20})")
+    assert moved == pytest.approx(before, abs=1e-6) and _state(page, "pinned") == [None]
+    page.click("#fit")
+    _settle(page)
+    assert page.evaluate("() => lightgapViewer.toScreen(0, 1, 0)[0] - lightgapViewer.toScreen(0, 0, 0)[0]") == pytest.approx(s0)
+    page.click("#one")
+    _settle(page)
+    assert page.evaluate("() => lightgapViewer.toScreen(0, 1, 0)[0] - lightgapViewer.toScreen(0, 0, 0)[0]") == pytest.approx(1)
+    _assert_clean(page, report_dir)
+
+
+def test_the_wipe_handle_is_dragged_on_the_image_and_a_click_pins_a_marked_pixel(page, report_dir):
+    _open(page, report_dir / "plain" / "index.html")
+    box = _panel_box(page)
+    w = _state(page, "meta")[0]["width"]
+    hx = page.evaluate(f"() => lightgapViewer.toScreen(0, Math.round(0.5 * {w}), 0)[0]")
+    page.mouse.move(box["x"] + hx, box["y"] + box["height"] / 2)
+    page.mouse.down()
+    target = page.evaluate(f"() => lightgapViewer.toScreen(0, {w} * 0.25, 0)[0]")
+    page.mouse.move(box["x"] + target, box["y"] + box["height"] / 2, steps=5)
+    page.mouse.up()
+    _settle(page)
+    assert _state(page, "wipe")[0] == pytest.approx(0.25, abs=0.02) and _state(page, "pinned") == [None]
+    # a click pins the pixel under it; the marker is drawn around it
+    sx, sy = page.evaluate("() => lightgapViewer.toScreen(0, 20.5, 8.5)")
+    before = _screen_pixel(page, sx, sy)
+    page.mouse.click(box["x"] + sx, box["y"] + sy)
+    _settle(page)
+    assert _state(page, "pinned") == [[20, 8]]
+    assert page.locator("#pixel").text_content().startswith("pixel (20, 8) — pinned")
+    corner = page.evaluate("() => lightgapViewer.toScreen(0, 20, 8)")
+    ring = [_screen_pixel(page, corner[0] + dx, corner[1] - 1) for dx in range(1, 4)]
+    assert any(p[0] > 200 and p[1] > 180 and p[2] < 80 for p in ring), ring  # yellow
+    assert _screen_pixel(page, sx, sy) == before  # the pixel itself stays visible
+    page.keyboard.press("Escape")
+    _settle(page)
+    assert _state(page, "pinned") == [None]
+    _assert_clean(page, report_dir)
+
+
+def test_keys_move_what_they_should(page, report_dir):
+    _open(page, report_dir / "plain" / "index.html")
+    keys = _state(page, "meta")[0]["keys"]
+    page.keyboard.press("1")
+    page.keyboard.press("Shift+3")
+    _settle(page)
+    assert _state(page, "a", "b") == [keys[0], keys[2]]
+    _set(page, "#mode", "single")
+    page.keyboard.press("2")
+    _settle(page)
+    assert _state(page, "a") == [keys[1]]
+    shown = _image(page)
+    page.keyboard.press("f")
+    _settle(page)
+    assert _state(page, "mode", "showB") == ["flip", True] and not np.array_equal(_image(page), shown)
+    page.keyboard.press("f")
+    _settle(page)
+    assert np.array_equal(_image(page), shown)
+    ev = _state(page, "exposure")[0]
+    page.keyboard.press("e")
+    assert _state(page, "exposure")[0] == pytest.approx(ev + 0.5)
+    page.keyboard.press("Shift+E")
+    page.keyboard.press("Shift+E")
+    assert _state(page, "exposure")[0] == pytest.approx(ev - 0.5)
+    page.keyboard.press("g")
+    _settle(page)
+    assert page.locator(".panel canvas").count() == 4
+    grid = _state(page, "meta")[0]["grid"]
+    assert page.locator(".panel-label").all_text_contents()[2].startswith("total gap")
+    assert len(grid) == 4
+    page.keyboard.press("m")
+    box = _panel_box(page, 1)
+    page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+    _settle(page)
+    assert _state(page, "loupe") == [True]
+    page.keyboard.press("?")
+    assert page.locator("#help").is_visible()
+    page.keyboard.press("Escape")
+    assert not page.locator("#help").is_visible()
+    page.keyboard.press("w")
+    page.mouse.move(10, 10)
+    page.mouse.wheel(0, 0)
+    page.keyboard.press("r")
+    _settle(page)
+    assert _state(page, "mode")[0] == "wipe" and _state(page, "exposure")[0] == pytest.approx(ev)
+    _assert_clean(page, report_dir)
+
+
+def test_the_address_holds_the_view_and_a_reload_restores_it(page, report_dir):
+    _open(page, report_dir / "hostile" / "index.html")
+    stems = page.eval_on_selector("#point", "s => [...s.options].map(o => o.value)")
+    _set(page, "#point", stems[1])
+    page.wait_for_function(f"() => document.body.dataset.ready === {json.dumps(stems[1])}")
+    _set(page, "#layer-a", "local_shadowed")
+    _set(page, "#layer-b", "gap_indirect")
+    _set(page, "#tonemap", "reinhard")
+    _set(page, "#exposure", "1.3")
+    box = _panel_box(page)
+    page.mouse.move(box["x"] + box["width"] * 0.4, box["y"] + box["height"] * 0.5)
+    page.mouse.wheel(0, -240)
+    sx, sy = page.evaluate("() => lightgapViewer.toScreen(0, 5.5, 7.5)")
+    page.mouse.click(box["x"] + sx, box["y"] + sy)
+    _settle(page)
+    page.wait_for_function("() => location.hash === lightgapViewer.hash()")
+    keys = ["a", "b", "mode", "exposure", "tonemap", "pinned", "wipe"]
+    before = _state(page, *keys) + [page.evaluate("() => lightgapViewer.state.meta.stem")]
+    view = page.evaluate("() => lightgapViewer.state.view")
+    shown = _image(page)
+    page.reload()
+    page.wait_for_selector("body[data-ready]", timeout=20000)
+    _settle(page)
+    after = _state(page, *keys) + [page.evaluate("() => lightgapViewer.state.meta.stem")]
+    assert after == before and before[-1] == stems[1] and before[5] == [5, 7]
+    again = page.evaluate("() => lightgapViewer.state.view")
+    assert again["fit"] is False and again["s"] == pytest.approx(view["s"], rel=1e-4)
+    assert again["cx"] == pytest.approx(view["cx"], abs=0.01) and again["cy"] == pytest.approx(view["cy"], abs=0.01)
+    assert np.array_equal(_image(page), shown)
+    assert page.locator("#pixel").text_content().startswith("pixel (5, 7) — pinned")
+    _assert_clean(page, report_dir)
+
+
+# --------------------------------------------------------------------------- exact values, words
+
+
+def test_pixel_inspector_shows_the_exr_values_exactly(page, report_dir):
+    _open(page, report_dir / "plain" / "index.html")
+    layers = _layers(report_dir, "plain")
+    box = _panel_box(page)
     for x, y in ((16, 10), (3, 20), (31, 0)):
-        page.mouse.move(box["x"] + (x + 0.5) * box["width"] / w, box["y"] + (y + 0.5) * box["height"] / h)
+        sx, sy = page.evaluate(f"() => lightgapViewer.toScreen(0, {x} + 0.5, {y} + 0.5)")
+        page.mouse.move(box["x"] + sx, box["y"] + sy)
         page.wait_for_function(f"() => document.getElementById('pixel').textContent.startsWith('pixel ({x}, {y})')")
-        rows = page.evaluate("""() => Object.fromEntries([...document.querySelectorAll('#inspector tbody tr')].map(
+        page.evaluate("() => lightgapViewer.loadAll()")
+        page.mouse.move(box["x"] + sx + 0.1, box["y"] + sy)
+        page.wait_for_function("() => !document.querySelector('#inspector').textContent.includes('loading')")
+        rows = page.evaluate("""() => Object.fromEntries([...document.querySelectorAll('#inspector tbody tr[data-layer]')].map(
             r => [r.dataset.layer, {values: JSON.parse(r.dataset.values), stderr: r.dataset.stderr ? JSON.parse(r.dataset.stderr) : null,
-                                    text: r.cells[1].textContent}]))""")
-        assert set(rows) == set(layers)
-        for name in ("local", "global", "direct", "gap_total", "gap_indirect", "bounce2", "depth"):
+                                    aliases: r.dataset.aliases ? r.dataset.aliases.split(',') : [],
+                                    text: r.cells[1].textContent, help: r.cells[0].title}]))""")
+        shown = set(rows) | {a for r in rows.values() for a in r["aliases"]}
+        assert shown == set(layers)  # every layer, each duplicate on its original's row
+        for name, r in rows.items():
             expected = np.atleast_1d(layers[name][y, x])
-            got = np.asarray(rows[name]["values"], dtype=np.float32)
-            assert np.array_equal(got, expected.astype(np.float32)), name  # the float32 values themselves
-            shown = [float(t) for t in rows[name]["text"].split(",")]
-            # and their text, to 7 significant digits: within half a unit of the 7th, ≤ 5e-7 relative
-            assert np.allclose(shown, expected, rtol=1e-6, atol=0), name
-        assert rows["object_id"]["values"] == [int(layers["object_id"][y, x])]
-        se = np.asarray(rows["global"]["stderr"])
-        # stored as float16: half an ulp is 2⁻¹¹ ≈ 4.9e-4 relative, and 6e-8 (its subnormal step) near 0
-        assert np.allclose(se, layers["stderr_global"][y, x], rtol=1e-3, atol=1e-7)
+            got = np.asarray(r["values"], dtype=expected.dtype)
+            assert np.array_equal(got.view(np.uint8), expected.view(np.uint8)), name  # the stored values themselves
+            for alias in r["aliases"]:
+                assert np.array_equal(np.atleast_1d(layers[alias][y, x]).view(np.uint8), expected.view(np.uint8))
+            if expected.dtype == np.float32:
+                text = [float(t) for t in r["text"].split(",")]
+                assert np.array_equal(np.asarray(text, np.float32).view(np.uint32), expected.view(np.uint32)), name
+            assert r["help"].strip(), name
+        assert np.array_equal(np.asarray(rows["global"]["stderr"], np.float32), layers["stderr_global"][y, x])
         assert rows["gap_total"]["stderr"] == rows["global"]["stderr"]
     _assert_clean(page, report_dir)
 
 
-def test_metric_maps_and_the_significance_map_show_their_values_on_their_own_scales(page, report_dir):
-    """map_* layers: magma over the metric's fixed range, not exposed; significance: blue/white/red at −1/0/+1."""
-    from compare.metrics import map_ranges
-    from compare.report.pictures import colour_tables
-
-    _open(page, report_dir / "plain" / "index.html")
-    layers, _ = read_exr(report_dir / "plain" / "plain.exr")
-    tables = {k: np.asarray(v) for k, v in colour_tables().items()}
-    _set(page, "#mode", "single")
-    for metric, (lo, hi) in map_ranges().items():
-        name = f"map_{metric}"
-        assert layers[name].ndim == 2, name
-        _set(page, "#layer-a", name)
-        shown = _pixels(page)[..., :3].astype(int)
-        t = (layers[name].astype(np.float16).astype(np.float64) - lo) / (hi - lo)
-        expected = tables["magma"][np.rint(np.clip(t, 0, 1) * 255).astype(int)]
-        assert np.mean(np.all(shown == expected, axis=-1)) > 0.99, name
-        _set(page, "#exposure", "3")
-        assert np.array_equal(shown, _pixels(page)[..., :3].astype(int)), name  # metric maps are not exposed
-        _set(page, "#exposure", "0")
-    sig = layers["significance_gap_total"]
-    assert set(np.unique(sig)) <= {-1.0, 0.0, 1.0}
-    _set(page, "#layer-a", "significance_gap_total")
-    shown = _pixels(page)[..., :3].astype(int)
-    assert np.array_equal(shown, tables["rdbu"][np.rint((0.5 + 0.5 * sig) * 255).astype(int)])
-    assert "Benjamini" in page.locator("#colourbar").text_content()
+def test_every_metric_and_layer_shown_has_an_explanation(page, report_dir):
+    _open(page, report_dir / "hostile" / "index.html")
+    rows = page.locator("section.point:not([hidden]) table.metrics tbody tr")
+    assert rows.count() > 30
+    texts = rows.evaluate_all("rs => rs.map(r => [r.querySelector('.metric-title').textContent, r.querySelector('.explain').textContent])")
+    assert all(t.strip() and h.strip() and "no registry entry" not in h for t, h in texts), texts
+    assert len({t for t, _ in texts}) == len(texts)  # no two rows with the same label
+    buttons = page.locator("#layer-picker button")
+    helps = buttons.evaluate_all("bs => bs.map(b => [b.dataset.layer, b.dataset.help, b.textContent])")
+    assert helps and all(h.strip() and t.strip() for _, h, t in helps)
+    names = [n for n, _, _ in helps]
+    assert len(names) == len(set(names)) and "bounce1" not in names  # bounce 1 is Mitsuba's direct light: once
+    options = page.locator("#layer-a option").evaluate_all("os => os.map(o => o.title)")
+    assert all(t.strip() for t in options)
+    groups = page.locator("#layer-picker legend").all_text_contents()
+    assert groups[:3] == ["local", "reference", "gaps"] and "AOVs" in groups
     _assert_clean(page, report_dir)
 
 
 def test_switching_sweep_points_shows_the_last_one_asked_for(page, report_dir):
-    """Layers are inflated asynchronously: switching points quickly must end on the last point chosen."""
+    """Layers are loaded asynchronously: switching points quickly must end on the last point chosen."""
     _open(page, report_dir / "hostile" / "index.html")
     stems = page.eval_on_selector("#point", "s => [...s.options].map(o => o.value)")
     assert len(stems) == 2
-    first = _pixels(page)
+    first = _image(page)
     for stem in (stems[1], stems[0], stems[1]):
-        _set(page, "#point", stem)
+        page.eval_on_selector("#point", "(el, v) => { el.value = v; el.dispatchEvent(new Event('change')); }", stem)
     page.wait_for_function(f"() => document.body.dataset.ready === {json.dumps(stems[1])}")
-    page.wait_for_timeout(200)  # any slower, earlier decode would land now
+    page.wait_for_timeout(200)
     assert page.evaluate("() => document.body.dataset.ready") == stems[1]
-    assert not np.array_equal(first, _pixels(page))  # k_diffuse 0.2 → 0.7: the other picture
+    assert not np.array_equal(first, _image(page))  # k_diffuse 0.2 → 0.7: the other picture
+    assert page.locator("section.headline:not([hidden])").get_attribute("data-stem") == stems[1]
     assert page.evaluate("() => document.body.dataset.error") is None
     _assert_clean(page, report_dir)

@@ -1,4 +1,4 @@
-"""The report's files without a browser: escaping, self-containment, PNGs, charts, page reuse."""
+"""The report's files without a browser: escaping, self-containment, exact payloads, labels, numbers, charts, reuse."""
 
 from __future__ import annotations
 
@@ -11,6 +11,8 @@ import numpy as np
 import pytest
 
 from compare.report import encode_png, gap_chart, line_plot, script_json
+from compare.report.labels import fmt, layer_label, metric_label, pct, pct_interval
+from compare.report.payload import chunk_script, layer_entries, pack, unpack
 
 XSS = "<script>alert(1)</script>"
 
@@ -34,6 +36,16 @@ def _decode_png(data: bytes) -> np.ndarray:
     return rows[:, 1:].reshape(h, w, 3)
 
 
+def _script_text(path) -> str:
+    """A report script file as the browser reads it: UTF-16 when it starts with a byte-order mark, else UTF-8."""
+    raw = path.read_bytes()
+    return raw[2:].decode("utf-16-le") if raw[:2] == b"\xff\xfe" else raw.decode("utf-8")
+
+
+def _payload(text: str) -> str:
+    return text[text.index('= "') + 3:text.rindex('"')]
+
+
 def test_png_round_trip():
     img = np.random.default_rng(0).integers(0, 256, size=(5, 7, 3), dtype=np.uint8)
     assert np.array_equal(_decode_png(encode_png(img)), img)
@@ -52,18 +64,114 @@ def test_script_json_turns_non_finite_numbers_into_null():
     assert json.loads(script_json([float("nan"), float("inf"), np.float32(1.5)])) == [None, None, 1.5]
 
 
-def test_charts_escape_their_texts():
+# --------------------------------------------------------------------------- exact payloads
+
+
+def test_packed_values_come_back_bit_for_bit():
+    rng = np.random.default_rng(1)
+    a = rng.standard_normal((17, 13, 3)).astype(np.float32) * 1e3
+    a[0, 0] = [np.nan, np.inf, -np.inf]
+    a[0, 1] = [-0.0, np.finfo(np.float32).tiny / 8, np.finfo(np.float32).max]
+    text, nbytes = pack(a)
+    units = np.frombuffer(text, "<u2")
+    assert units.min() >= 0x1000 and units.max() <= 0x8FFF  # no quote, backslash, line break or surrogate
+    assert len(text) <= 2 * (8 * nbytes // 15 + 1)  # 16 bits of text per 15 bits of data
+    back = unpack(text, nbytes, "f32", a.shape)
+    assert np.array_equal(back.view(np.uint32), a.view(np.uint32))
+    ids = rng.integers(0, 2**32 - 1, size=(5, 4), dtype=np.uint64).astype(np.uint32)
+    assert np.array_equal(unpack(*pack(ids), "u32", ids.shape), ids)
+
+
+def test_chunks_are_utf16_scripts_and_each_layer_takes_its_smallest_exact_form():
+    rng = np.random.default_rng(2)
+    local = rng.uniform(0, 1, (6, 5, 3)).astype(np.float32)
+    glob = rng.uniform(0, 2, (6, 5, 3)).astype(np.float32)
+    layers = {"local": local, "global": glob, "direct": glob.copy(), "bounce1": glob.copy(),
+              "gap_total": (glob.astype(np.float64) - local).astype(np.float32),
+              "gap_indirect": np.zeros_like(glob) + np.float32(0.5),  # not G − D: must be stored
+              "significance_gap_total": np.sign(rng.standard_normal((6, 5))).astype(np.float32),
+              "object_id": rng.integers(0, 4, (6, 5)).astype(np.uint32)}
+    entries, files = layer_entries("s@1", layers)
+    by = {e["name"]: e for e in entries}
+    assert by["gap_total"]["form"] == "derived" and by["gap_total"]["terms"] == [["global", 1.0], ["local", -1.0]]
+    assert by["gap_indirect"]["form"] == "chunk"  # the check found it is not G − D bit for bit
+    assert by["direct"]["form"] == "alias" and by["bounce1"]["form"] == "alias"  # both identical to global
+    assert by["significance_gap_total"]["dtype"] == "i8" and by["object_id"]["dtype"] == "u8"
+    for e in entries:
+        if e["form"] != "chunk":
+            continue
+        raw = files[e["file"]]
+        assert raw[:2] == b"\xff\xfe"
+        text = raw[2:].decode("utf-16-le")
+        assert text.startswith('(window.LIGHTGAP_CHUNKS = window.LIGHTGAP_CHUNKS || {})["s@1/' + e["name"] + '"] = "')
+        back = unpack(_payload(text), e["bytes"], e["dtype"], layers[e["name"]].shape)
+        assert np.array_equal(back.astype(layers[e["name"]].dtype), layers[e["name"]]), e["name"]
+    assert chunk_script("a", "b", b"")[:2] == b"\xff\xfe"
+
+
+# --------------------------------------------------------------------------- words and numbers
+
+
+def test_numbers_have_no_signed_zero_and_sensible_digits():
+    assert pct(-0.00004) == "0.00 %" or pct(-0.00004).startswith("−0.004")  # never "−0.0 %"
+    assert pct(-1e-9, 1) == "0.0 %" and pct(1e-9, 1) == "0.0 %"
+    assert fmt(-0.0) == "0" and fmt(-1e-12, 3) == "−1e-12"
+    assert fmt(1234567.0) == "1.23e6" and fmt(0.000123456) == "1.23e-4" and fmt(12.3456) == "12.3"
+    value, ci = pct_interval({"value": 0.19654, "ci_low": 0.19487, "ci_high": 0.19821})
+    assert (value, ci) == ("+19.7 %", "[19.5, 19.8]")
+    value, ci = pct_interval({"value": -5.55e-5, "ci_low": -1.25e-4, "ci_high": 1.4e-5})
+    assert value == "−0.006 %" and ci == "[−0.013, 0.001]"
+
+
+def test_every_layer_and_metric_of_a_batch_has_a_title_and_an_explanation(report_dir):
+    summary = json.loads((report_dir / "plain" / "plain.json").read_text())
+    from compare.exr import read_exr
+
+    layers, _ = read_exr(report_dir / "plain" / "plain.exr")
+    for name in layers:
+        title, help_text = layer_label(name)
+        assert title.strip() and help_text.strip() and title != name or name in ("depth", "normal"), name
+    for key in summary["metrics"]:
+        title, help_text = metric_label(key)
+        assert title.strip() and help_text.strip() and "no registry entry" not in help_text, key
+    assert metric_label("relmse[local_gouraud]")[0] == "relMSE, local, Gouraud vs Mitsuba global"
+    assert "emit no light" in metric_label("gap.total[no_emitters]")[1]
+
+
+# --------------------------------------------------------------------------- charts
+
+
+def test_charts_escape_their_texts_and_scale_to_their_container():
     metrics = {"gap.total": {"value": 0.2, "ci_low": 0.1, "ci_high": 0.3},
-               "gap.shadowing": {"value": -0.1}, "gap.light_shape": {"value": 0.0}, "gap.indirect": {"value": 0.3}}
+               "gap.shadowing": {"value": -0.1, "ci_low": -0.11, "ci_high": -0.09},
+               "gap.light_shape": {"value": 0.001, "ci_low": -0.01, "ci_high": 0.012},
+               "gap.indirect": {"value": 0.3, "ci_low": 0.29, "ci_high": 0.31}}
     svg = gap_chart(metrics, [{"name": XSS, "pixels": 3, **metrics}])
     assert XSS not in svg and "&lt;script&gt;" in svg
+    assert re.match(r'<svg [^>]*viewBox="0 0 [\d.]+ [\d.]+"', svg) and " width=" not in svg.split(">")[0]
+    assert "url(#gap-ns)" in svg  # the light shape's interval includes 0: hatched
     plot = line_plot(XSS, ["a", "b"], [XSS, "x"], [1.0, 2.0])
     assert XSS not in plot and plot.count("&lt;script&gt;") >= 2
 
 
+def test_sweep_plots_do_not_exaggerate_noise_and_show_their_bands():
+    # ±0.0007 around 0: the axis spans at least 1 percentage point and holds 0
+    plot = line_plot("gap", [1, 2, 3], ["1", "2", "3"], [0.0007, -0.0007, 0.0003], [0.0, -0.0012, -0.0002],
+                     [0.0014, -0.0002, 0.0008], fraction=True, reference=0.0)
+    ticks = [float(t.replace("−", "-").rstrip(" %")) for t in re.findall(r'class="tick">([^<]*%)</text>', plot)]
+    assert max(ticks) - min(ticks) >= 0.9 and min(ticks) <= 0 <= max(ticks)
+    assert '<polygon class="band"' in plot
+    # an error metric's axis starts at its value for identical images
+    plot = line_plot("relMSE", [1, 2], ["1", "2"], [0.27, 0.28], reference=0.0)
+    assert re.search(r'class="tick">0</text>', plot)
+
+
+# --------------------------------------------------------------------------- the written report
+
+
 def test_report_files_are_self_contained_and_escaped(report_dir):
     for path in list(report_dir.rglob("*.html")) + list(report_dir.rglob("*.js")):
-        text = path.read_text(encoding="utf-8")
+        text = _script_text(path) if path.suffix == ".js" else path.read_text(encoding="utf-8")
         # no URL that would leave the machine, no fetch() of local files
         assert not re.search(r"(https?:)?//[a-z0-9.-]+\.[a-z]{2,}/", text, re.I) or "w3.org" in text, path
         assert "fetch(" not in text and "XMLHttpRequest" not in text, path
@@ -75,27 +183,33 @@ def test_report_files_are_self_contained_and_escaped(report_dir):
     assert "&lt;script&gt;alert(1)&lt;/script&gt;" in index
 
 
-def test_every_layer_has_a_thumbnail_and_viewer_data(report_dir):
+def test_every_layer_has_exact_viewer_data_and_the_index_its_thumbnails(report_dir):
     from compare.exr import read_exr
 
     layers, _ = read_exr(report_dir / "plain" / "plain.exr")
-    for name, a in layers.items():
-        png = _decode_png((report_dir / "plain" / "thumbs" / "plain" / f"{name}.png").read_bytes())
-        assert png.shape[:2] == a.shape[:2]
-    js = (report_dir / "plain" / "data" / "plain.js").read_text()
-    data = json.loads(js[js.index("= {") + 2:].rstrip().rstrip(";"))
-    assert sorted(l["name"] for l in data["layers"]) == sorted(layers)
-    by = {l["name"]: l for l in data["layers"]}
-    from compare.report.pictures import unpack_layer
-
-    glob = unpack_layer(by["global"]["data"], by["global"]["dtype"], layers["global"].shape)
-    assert np.array_equal(glob, layers["global"])
-    ids = unpack_layer(by["object_id"]["data"], by["object_id"]["dtype"], layers["object_id"].shape)
-    assert np.array_equal(ids, layers["object_id"])
+    page = (report_dir / "plain" / "index.html").read_text()
+    meta = json.loads(re.search(r'<script type="application/json" id="lg-meta">(.*?)</script>', page, re.S).group(1))
+    (point,) = meta["points"]
+    by = {e["name"]: e for e in point["layers"]}
+    assert sorted(by) == sorted(layers)
+    for name, e in by.items():
+        if e["form"] == "chunk":
+            text = _script_text(report_dir / "plain" / e["file"])
+            back = unpack(_payload(text), e["bytes"], e["dtype"], layers[name].shape).astype(layers[name].dtype)
+            assert np.array_equal(back.view(np.uint8), layers[name].view(np.uint8)), name
+        elif e["form"] == "alias":
+            assert np.array_equal(layers[name].view(np.uint8), layers[e["of"]].view(np.uint8)), name
+        else:
+            assert e["form"] == "derived", name
+        assert e["title"].strip() and e["help"].strip()
     assert by["global"]["stderr"] == "stderr_global" and by["local"]["stderr"] is None
+    for name in ("global", "local"):
+        png = _decode_png((report_dir / "plain" / "thumbs" / "plain" / f"{name}.png").read_bytes())
+        assert png.shape[:2] == layers[name].shape[:2]  # 32×24: no downsampling below 128 px
+    assert sorted(p.name for p in (report_dir / "plain" / "thumbs" / "plain").iterdir()) == ["global.png", "local.png"]
 
 
-def test_unchanged_scene_pages_are_not_rewritten(tmp_path):
+def test_unchanged_scene_pages_are_not_rewritten_and_stale_files_go(tmp_path):
     import sys
     from pathlib import Path
 
@@ -109,8 +223,13 @@ def test_unchanged_scene_pages_are_not_rewritten(tmp_path):
     run_batch([scenes], out=out, backend=FAKE)
     pages = {p: p.stat().st_mtime_ns for p in out.glob("*/index.html")}
     data = {p: p.stat().st_mtime_ns for p in out.glob("*/data/*.js")}
+    stale = [out / "b" / "data" / "b.js", out / "b" / "thumbs" / "b" / "gap_total.png"]  # an older report's files
+    for p in stale:
+        p.write_bytes(b"old")
     (scenes / "b.toml").write_text((scenes / "b.toml").read_text().replace("20.0", "25.0"))
     run_batch([scenes], out=out, backend=FAKE)
     assert (out / "a" / "index.html").stat().st_mtime_ns == pages[out / "a" / "index.html"]
-    assert (out / "a" / "data" / "a.js").stat().st_mtime_ns == data[out / "a" / "data" / "a.js"]
+    assert all((out / "a" / "data" / p.name).stat().st_mtime_ns == t for p, t in data.items() if p.parent.parent.name == "a")
     assert (out / "b" / "index.html").stat().st_mtime_ns != pages[out / "b" / "index.html"]
+    assert not any(p.exists() for p in stale)
+    assert (out / "b" / "data" / "b.global.js").is_file()

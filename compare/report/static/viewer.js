@@ -1,415 +1,642 @@
-// lightgap scene viewer: plain JavaScript on a canvas, no network, works from file://.
-// Layers arrive in data/STEM.js, loaded by a script tag (which works under file://): little-endian arrays,
-// their bytes grouped by position within a value, zlib-compressed, base64 (compare.report.pictures.CODEC).
-// Display model (as compare.metrics.DisplayModel): x = 2^EV · L → tone mapper → sRGB OETF → 8 bit.
-(function () {
+// lightgap scene viewer: canvases, no network, works from file:// (data: viewer_data.js, pictures: viewer_draw.js).
+// Handles like tev / JERI: fit by default, wheel zoom at the cursor, drag to pan, the wipe handle dragged on the
+// image, 2×2 synced view with a magnifier, a marker on the pinned pixel, keys (? lists them), and the view in the
+// address (#p=…&a=…&b=…&m=…&ev=…), so that a link reproduces it. The inspector shows the EXR's float32 values.
+(function (LG) {
   "use strict";
   var META = JSON.parse(document.getElementById("lg-meta").textContent);
-  var MAGMA = META.colourmaps.magma, RDBU = META.colourmaps.rdbu, PALETTE = META.palette;
-  var W709 = [0.2126, 0.7152, 0.0722];
+  var D = LG.data, P = new LG.draw.Painter(META), VIEWS = LG.draw.VIEWS;
   var $ = function (id) { return document.getElementById(id); };
-  var canvas = $("canvas"), ctx = canvas.getContext("2d", {willReadFrequently: true});  // pixels are computed on the CPU anyway
+  var MODES = ["wipe", "single", "flip", "grid", "diff", "abs", "sq", "relabs", "relsq", "flipmap", "false"];
   var state = {
-    point: null, data: null, layers: {}, a: null, b: null, mode: "single", wipe: 0.5,
-    exposure: 0, tonemap: "aces", zoom: 1, showB: false, pinned: null, timer: null, last: null
+    point: null, meta: null, a: null, b: null, mode: "wipe", wipe: 0.5, exposure: 0, tonemap: "aces", scale: 0,
+    view: {fit: true, s: 1, cx: 0, cy: 0}, pinned: null, hover: null, loupe: false, showB: false, timer: null,
+    requested: null, drag: null, panels: [], cache: {}, order: [], lastDraw: 0, ready: false
   };
+  var points = {};
 
-  // ------------------------------------------------------------------ decoding
+  // ------------------------------------------------------------------ what each panel shows
 
-  function bytesOf(b64) {
-    var s = atob(b64), n = s.length, out = new Uint8Array(n);
-    for (var i = 0; i < n; i++) out[i] = s.charCodeAt(i);
-    return out;
+  function panelCount() { return state.mode === "grid" ? 4 : 1; }
+  function contentOf(i) {
+    var m = state.mode;
+    if (m === "grid") return {type: "layer", layer: state.meta.grid[i] || state.a};
+    if (m === "wipe") return {type: "wipe", left: state.a, right: state.b};
+    if (m === "flip") return {type: "layer", layer: state.showB ? state.b : state.a};
+    if (VIEWS[m]) return {type: "view", mode: m, a: state.a, b: state.b};
+    if (m === "false") return {type: "false", layer: state.a};
+    if (m === "flipmap") return {type: "layer", layer: state.point.entries.map_flip_hdr ? "map_flip_hdr" : state.a};
+    return {type: "layer", layer: state.a};
   }
-  function halfToFloat(h) {
-    var s = (h & 0x8000) ? -1 : 1, e = (h >> 10) & 0x1f, f = h & 0x3ff;
-    if (e === 0) return s * Math.pow(2, -14) * (f / 1024);
-    if (e === 31) return f ? NaN : s * Infinity;
-    return s * Math.pow(2, e - 15) * (1 + f / 1024);
-  }
-  var SIZES = {f32: 4, f16: 2, u32: 4};
-  // Payloads: the values' bytes grouped by position within a value, zlib-compressed, base64 (pictures.CODEC).
-  function inflate(bytes) {  // → Promise of the zlib stream's bytes (the browser's own decompressor)
-    var stream = new Blob([bytes]).stream().pipeThrough(new DecompressionStream("deflate"));
-    return new Response(stream).arrayBuffer().then(function (b) { return new Uint8Array(b); });
-  }
-  function unshuffle(planes, size) {
-    var n = planes.length / size, out = new Uint8Array(planes.length);
-    for (var k = 0; k < size; k++) {
-      var base = k * n;
-      for (var i = 0; i < n; i++) out[i * size + k] = planes[base + i];
+  function neededLayers() {
+    var need = [];
+    for (var i = 0; i < panelCount(); i++) {
+      var c = contentOf(i);
+      [c.layer, c.left, c.right, c.a, c.b].forEach(function (n) { if (n && need.indexOf(n) < 0) need.push(n); });
     }
-    return out;
+    return need;
   }
-  function typed(dtype, bytes) {
-    if (dtype === "f32") return new Float32Array(bytes.buffer);
-    if (dtype === "u32") return new Uint32Array(bytes.buffer);
-    var h = new Uint16Array(bytes.buffer), out = new Float32Array(h.length);
-    for (var i = 0; i < h.length; i++) out[i] = halfToFloat(h[i]);
-    return out;
+  function layerKey(name) {
+    var l = state.point.loaded[name], k = l.kind;
+    if (k === "radiance") return "L|" + name + "|" + state.exposure + "|" + state.tonemap;
+    if (k === "signed" || k === "error") return "L|" + name + "|" + state.scale;
+    return "L|" + name;
   }
-  function decode(layer) {  // → Promise of the layer's values
-    var bytes = bytesOf(layer.data);
-    if (layer.codec !== "shuffle+deflate") return Promise.resolve(typed(layer.dtype, bytes));
-    return inflate(bytes).then(function (planes) { return typed(layer.dtype, unshuffle(planes, SIZES[layer.dtype])); });
+  function viewRange(mode, A, B) {  // [low, high] of an error view: B − A on the gap layers' scale, errors their own
+    var f = Math.pow(2, state.scale), d = state.meta.display;
+    if (mode === "diff") return [-d.signed_limit * f, d.signed_limit * f];
+    var key = state.meta.stem + "|E|" + mode + "|" + A.name + "|" + B.name;
+    if (!state.cache[key]) state.cache[key] = {values: LG.draw.errorMap(mode, A, B, META.epsilon)};
+    var c = state.cache[key];
+    if (c.p99 === undefined) c.p99 = D.percentile(c.values, 0.99, false);
+    return [0, c.p99 * f];
+  }
+  function falseRange(A) {
+    if (!A.logRange) {
+      var y = D.scalar(A), hi = D.percentile(y, 0.99, false), lo = D.percentile(y, 0.01, false);
+      A.logRange = [Math.max(lo, hi * 1e-4), hi > 0 ? hi : 1];
+    }
+    return A.logRange;
+  }
+  // the picture (an image-sized canvas) of a layer, an error view or the false colour of a layer, cached
+  function picture(kind, a, b) {
+    var pt = state.point, key, make;
+    if (kind === "layer") {
+      key = layerKey(a);
+      make = function () { return P.layer(pt.loaded[a], settings()); };
+    } else if (kind === "false") {
+      var r = falseRange(pt.loaded[a]);
+      key = "F|" + a;
+      make = function () { var A = pt.loaded[a]; return P.scalar(halvesOf(pt.meta.stem + "|Y|" + a, D.scalar(A)), P.logLut(r[0], r[1])); };
+    } else {
+      var A = pt.loaded[a], B = pt.loaded[b], rg = viewRange(kind, A, B);
+      key = "V|" + kind + "|" + a + "|" + b + "|" + state.scale;
+      make = function () {
+        var ek = pt.meta.stem + "|E|" + kind + "|" + a + "|" + b, values = kind === "diff" ? (state.cache[ek] = state.cache[ek] ||
+          {values: LG.draw.errorMap(kind, A, B, META.epsilon)}).values : state.cache[ek].values;
+        var lut = kind === "diff" ? P.signedLut(rg[1]) : P.rangeLut(rg[0], rg[1], false);
+        return P.scalar(halvesOf(ek, values), lut);
+      };
+    }
+    key = pt.meta.stem + "|" + key;
+    if (!state.cache[key]) {
+      var rgba = make(), c = document.createElement("canvas");
+      c.width = pt.meta.width; c.height = pt.meta.height;
+      c.getContext("2d").putImageData(new ImageData(new Uint8ClampedArray(rgba.buffer), c.width, c.height), 0, 0);
+      state.cache[key] = {canvas: c, rgba: rgba};
+      state.order.push(key);
+      while (state.order.length > 12) delete state.cache[state.order.shift()];
+    }
+    return state.cache[key];
+  }
+  function halvesOf(key, values) {
+    var c = state.cache[key] = state.cache[key] || {values: values};
+    return c.halves || (c.halves = D.halves(values));
+  }
+  function settings() {
+    return {exposure: state.exposure, tonemap: state.tonemap, scale: state.scale, display: state.meta.display};
+  }
+  function pictureOf(c, side) {  // the picture a panel's content draws (side: "left"/"right" of a wipe)
+    if (c.type === "wipe") return picture("layer", side === "right" ? c.right : c.left);
+    if (c.type === "view") return picture(c.mode, c.a, c.b);
+    if (c.type === "false") return picture("false", c.layer);
+    return picture("layer", c.layer);
   }
 
-  // ------------------------------------------------------------------ display
+  // ------------------------------------------------------------------ the view: fit, zoom, pan
 
-  function srgb(v) {  // IEC 61966-2-1 transfer function, display-linear [0, 1] → encoded [0, 1]
-    v = v <= 0 ? 0 : (v >= 1 ? 1 : v);
-    return v <= 0.0031308 ? 12.92 * v : 1.055 * Math.pow(v, 1 / 2.4) - 0.055;
+  function fitScale(p) { return Math.min(p.w / state.meta.width, p.h / state.meta.height); }
+  function transformOf(p) {
+    var v = state.view, s = v.fit ? fitScale(p) : v.s, cx = v.fit ? state.meta.width / 2 : v.cx,
+      cy = v.fit ? state.meta.height / 2 : v.cy;
+    return {s: s, ox: p.w / 2 - cx * s, oy: p.h / 2 - cy * s};
   }
-  function tone(x, op) {
-    if (!(x > 0)) return 0;
-    if (op === "clip") return x > 1 ? 1 : x;
-    if (op === "reinhard") return x / (1 + x);
-    x = 0.6 * x;  // ACES, Narkowicz's fit on 0.6·x, clamped to [0, 1]
-    var y = (x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14);
-    return y > 1 ? 1 : (y < 0 ? 0 : y);
+  function toImage(p, sx, sy) { var t = transformOf(p); return [(sx - t.ox) / t.s, (sy - t.oy) / t.s]; }
+  function toScreen(p, ix, iy) { var t = transformOf(p); return [t.ox + ix * t.s, t.oy + iy * t.s]; }
+  function unfit(p) {
+    if (!state.view.fit) return;
+    state.view = {fit: false, s: fitScale(p), cx: state.meta.width / 2, cy: state.meta.height / 2};
   }
-  function lut(table, t) {
-    var i = Math.round((t < 0 ? 0 : (t > 1 ? 1 : t)) * 255);
-    return table[i];
+  function zoomAt(p, sx, sy, factor) {  // keep the image point under (sx, sy) where it is
+    unfit(p);
+    var before = toImage(p, sx, sy), v = state.view;
+    v.s = Math.max(fitScale(p) / 8, Math.min(256, v.s * factor));
+    v.cx = before[0] - (sx - p.w / 2) / v.s;
+    v.cy = before[1] - (sy - p.h / 2) / v.s;
+    changed();
   }
-  function lum(arr, i) { return W709[0] * arr[3 * i] + W709[1] * arr[3 * i + 1] + W709[2] * arr[3 * i + 2]; }
-  function value(layer, i) { return layer.channels === 3 ? lum(layer.values, i) : layer.values[i]; }
+  function fit() { state.view = {fit: true, s: 1, cx: 0, cy: 0}; changed(); }
+  function oneToOne() {
+    var p = state.panels[0], c = transformOf(p), centre = [(p.w / 2 - c.ox) / c.s, (p.h / 2 - c.oy) / c.s];
+    state.view = {fit: false, s: 1, cx: centre[0], cy: centre[1]};
+    changed();
+  }
 
-  function percentile(values, q) {
-    var v = [];
-    for (var i = 0; i < values.length; i++) if (isFinite(values[i]) && values[i] > 0) v.push(values[i]);
-    if (!v.length) return 1;
-    v.sort(function (x, y) { return x - y; });
-    return v[Math.min(v.length - 1, Math.floor(q * (v.length - 1)))];
+  // ------------------------------------------------------------------ panels and drawing
+
+  function buildPanels() {
+    var box = $("panels"), n = panelCount();
+    box.classList.toggle("grid", n === 4);
+    while (box.children.length > n) box.removeChild(box.lastChild);
+    while (box.children.length < n) {
+      var div = document.createElement("div"), cv = document.createElement("canvas"), label = document.createElement("p");
+      div.className = "panel"; div.setAttribute("data-panel", String(box.children.length));
+      label.className = "panel-label";
+      div.appendChild(cv); div.appendChild(label); box.appendChild(div);
+    }
+    state.panels = [].map.call(box.children, function (div) {
+      var cv = div.querySelector("canvas");
+      if (!cv.lgListening) { listen(cv); cv.lgListening = true; }
+      return {el: div, canvas: cv, label: div.querySelector(".panel-label")};
+    });
+    if (state.meta) box.style.setProperty("--lg-aspect", state.meta.width + " / " + state.meta.height);
+    sizePanels();
   }
-
-  function gain() { return Math.pow(2, state.exposure); }
-
-  // one pixel of a layer as the viewer shows it by default → [r, g, b] in 0..255
-  function shade(layer, i, out) {
-    var d = state.data.display, k = layer.kind, v = layer.values, c;
-    if (k === "radiance") {
-      var g = gain();
-      out[0] = Math.round(255 * srgb(tone(g * v[3 * i], state.tonemap)));
-      out[1] = Math.round(255 * srgb(tone(g * v[3 * i + 1], state.tonemap)));
-      out[2] = Math.round(255 * srgb(tone(g * v[3 * i + 2], state.tonemap)));
+  function sizePanels() {
+    var dpr = window.devicePixelRatio || 1;
+    state.panels.forEach(function (p) {
+      var r = p.canvas.getBoundingClientRect();
+      p.w = Math.max(1, r.width); p.h = Math.max(1, r.height); p.dpr = dpr;
+      var W = Math.round(p.w * dpr), H = Math.round(p.h * dpr);
+      if (p.canvas.width !== W || p.canvas.height !== H) { p.canvas.width = W; p.canvas.height = H; }
+    });
+  }
+  function paint(p, i) {
+    var ctx = p.canvas.getContext("2d"), t = transformOf(p), c = contentOf(i), w = state.meta.width, h = state.meta.height;
+    ctx.setTransform(p.dpr, 0, 0, p.dpr, 0, 0);
+    ctx.fillStyle = "#1b1b1b";
+    ctx.fillRect(0, 0, p.w, p.h);
+    ctx.imageSmoothingEnabled = t.s < 1;
+    if (c.type === "wipe") {
+      var split = t.ox + Math.round(state.wipe * w) * t.s;
+      ctx.drawImage(pictureOf(c, "left").canvas, t.ox, t.oy, w * t.s, h * t.s);
+      ctx.save();
+      ctx.beginPath(); ctx.rect(split, 0, p.w - split, p.h); ctx.clip();
+      ctx.drawImage(pictureOf(c, "right").canvas, t.ox, t.oy, w * t.s, h * t.s);
+      ctx.restore();
+      ctx.fillStyle = "rgba(255,255,255,0.9)";
+      ctx.fillRect(split - 0.75, Math.max(0, t.oy), 1.5, Math.min(p.h, h * t.s));
+      ctx.beginPath(); ctx.arc(split, Math.min(p.h - 12, Math.max(12, t.oy + h * t.s / 2)), 7, 0, 2 * Math.PI); ctx.fill();
+    } else {
+      ctx.drawImage(pictureOf(c).canvas, t.ox, t.oy, w * t.s, h * t.s);
+    }
+    if (state.loupe && state.hover) loupe(ctx, p, t, c);
+    if (state.pinned) marker(ctx, t, state.pinned);
+    p.label.textContent = labelOf(c);
+  }
+  function loupe(ctx, p, t, c) {
+    var hx = state.hover[0], hy = state.hover[1], sx = t.ox + hx * t.s, sy = t.oy + hy * t.s, R = 64;
+    var sl = Math.max(8, t.s * 6), side = c.type === "wipe" && hx >= Math.round(state.wipe * state.meta.width) ? "right" : "left";
+    ctx.save();
+    ctx.beginPath(); ctx.arc(sx, sy, R, 0, 2 * Math.PI); ctx.clip();
+    ctx.fillStyle = "#000"; ctx.fillRect(sx - R, sy - R, 2 * R, 2 * R);
+    ctx.imageSmoothingEnabled = false;
+    ctx.drawImage(pictureOf(c, side).canvas, sx - hx * sl, sy - hy * sl, state.meta.width * sl, state.meta.height * sl);
+    ctx.restore();
+    ctx.strokeStyle = "#fff"; ctx.lineWidth = 2;
+    ctx.beginPath(); ctx.arc(sx, sy, R, 0, 2 * Math.PI); ctx.stroke();
+  }
+  function marker(ctx, t, px) {
+    var x = t.ox + px[0] * t.s, y = t.oy + px[1] * t.s, s = t.s;
+    ctx.lineWidth = 1;
+    if (s >= 6) {
+      ctx.strokeStyle = "#000"; ctx.strokeRect(x - 1.5, y - 1.5, s + 3, s + 3);
+      ctx.strokeStyle = "#ffd400"; ctx.lineWidth = 2; ctx.strokeRect(x - 0.5, y - 0.5, s + 1, s + 1);
       return;
     }
-    if (k === "id") {
-      var id = v[i];
-      c = PALETTE[id === 0 ? 0 : 1 + (id - 1) % (PALETTE.length - 1)];
-    } else if (k === "normal") {
-      c = [255 * (0.5 + 0.5 * v[3 * i]), 255 * (0.5 + 0.5 * v[3 * i + 1]), 255 * (0.5 + 0.5 * v[3 * i + 2])];
-      c = c.map(function (x) { return Math.round(Math.max(0, Math.min(255, x))); });
-    } else if (k === "depth") {
-      var r = d.depth_range || [0, 1], z = v[i];
-      c = z > 0 ? lut(MAGMA, (z - r[0]) / ((r[1] - r[0]) || 1)) : [0, 0, 0];
-    } else if (k === "signed") {
-      c = lut(RDBU, 0.5 + 0.5 * value(layer, i) * gain() / d.signed_limit);
-    } else if (k === "metric") {  // a metric's own scale: no exposure
-      var sr = layer.shown_range;
-      c = lut(MAGMA, (v[i] - sr[0]) / (sr[1] - sr[0]));
-    } else if (k === "significance") {
-      c = lut(RDBU, 0.5 + 0.5 * v[i]);
-    } else {
-      c = lut(MAGMA, value(layer, i) * gain() / d.error_max);
-    }
-    out[0] = c[0]; out[1] = c[1]; out[2] = c[2];
+    var cx = x + s / 2, cy = y + s / 2;
+    [["#000", 3], ["#ffd400", 1.5]].forEach(function (st) {
+      ctx.strokeStyle = st[0]; ctx.lineWidth = st[1];
+      ctx.beginPath();
+      ctx.moveTo(cx - 12, cy); ctx.lineTo(cx - 4, cy); ctx.moveTo(cx + 4, cy); ctx.lineTo(cx + 12, cy);
+      ctx.moveTo(cx, cy - 12); ctx.lineTo(cx, cy - 4); ctx.moveTo(cx, cy + 4); ctx.lineTo(cx, cy + 12);
+      ctx.stroke();
+    });
+  }
+  function title(name) { var e = state.point.entries[name]; return e ? e.title : name; }
+  function labelOf(c) {
+    if (c.type === "wipe") return "A: " + title(c.left) + "  |  B: " + title(c.right);
+    if (c.type === "view") return VIEWS[c.mode].title + " — A: " + title(c.a) + ", B: " + title(c.b);
+    if (c.type === "false") return "false colour (log luminance) of " + title(c.layer);
+    return title(c.layer);
   }
 
-  function falseColour(layer, i, out, range) {  // luminance of A, magma, log scale
-    var y = value(layer, i) * gain(), t = 0;
-    if (y > 0) t = (Math.log(y) - Math.log(range[0])) / (Math.log(range[1]) - Math.log(range[0]) || 1);
-    var c = lut(MAGMA, t);
-    out[0] = c[0]; out[1] = c[1]; out[2] = c[2];
+  var pendingFrame = 0;
+  function schedule() {
+    if (!pendingFrame) pendingFrame = requestAnimationFrame(function () { pendingFrame = 0; drawNow(); });
   }
-
-  function difference(a, b, i, out, limit) {  // signed luminance A − B, blue–white–red
-    var c = lut(RDBU, 0.5 + 0.5 * (value(a, i) - value(b, i)) * gain() / limit);
-    out[0] = c[0]; out[1] = c[1]; out[2] = c[2];
-  }
-
-  function rangeOf(layer) {
-    if (!layer.range) {
-      var n = state.data.width * state.data.height, ys = new Float64Array(n);
-      for (var i = 0; i < n; i++) ys[i] = value(layer, i);
-      var hi = percentile(ys, 0.99), lo = percentile(ys, 0.01);
-      layer.range = [Math.max(lo, hi * 1e-4), hi > 0 ? hi : 1];
-    }
-    return layer.range;
-  }
-  function diffLimit(a, b) {
-    var key = a.name + "|" + b.name;
-    state.diffLimits = state.diffLimits || {};
-    if (!(key in state.diffLimits)) {
-      var n = state.data.width * state.data.height, ys = new Float64Array(n);
-      for (var i = 0; i < n; i++) ys[i] = Math.abs(value(a, i) - value(b, i));
-      state.diffLimits[key] = percentile(ys, 0.99);
-    }
-    return state.diffLimits[key];
-  }
-
-  function displayModelText() {
-    var tm = {aces: "ACES (Narkowicz 2016 fit on 0.6·x, clamped)", reinhard: "Reinhard x/(1+x)", clip: "clip to [0, 1]"}[state.tonemap];
-    var ev = (state.exposure >= 0 ? "+" : "") + state.exposure.toFixed(1);
-    var d = state.data ? state.data.display : {};
-    var parts = ["Display model: radiance × 2^(" + ev + " EV) → " + tm + " → sRGB (IEC 61966-2-1) → 8 bit."];
-    if (state.mode === "false") parts.push("False colour: Rec. 709 luminance of A × 2^EV, magma, log scale.");
-    else if (state.mode === "diff") parts.push("Difference: Rec. 709 luminance of A − B × 2^EV, blue (−) – white – red (+), ±99th percentile of |A − B|.");
-    else parts.push("Gap layers: luminance × 2^EV, blue–white–red, ±" + fmt(d.signed_limit) + "; errors: magma 0…" + fmt(d.error_max) + ".");
-    return parts.join(" ");
-  }
-
-  // ------------------------------------------------------------------ colour bar
-
-  function colourBar() {
-    var bar = $("colourbar");
-    while (bar.firstChild) bar.removeChild(bar.firstChild);
-    var A = state.layers[state.a], B = state.layers[state.b] || A, d = state.data.display, g = gain();
-    var table = null, lo = 0, hi = 0, what = "";
-    if (state.mode === "false") { var r = rangeOf(A); table = MAGMA; lo = r[0] / g; hi = r[1] / g; what = "luminance of " + A.name + " (log)"; }
-    else if (state.mode === "diff") { var l = diffLimit(A, B) || 1; table = RDBU; lo = -l / g; hi = l / g; what = "luminance of " + A.name + " − " + B.name; }
-    else if (A.kind === "signed") { table = RDBU; lo = -d.signed_limit / g; hi = d.signed_limit / g; what = "luminance of " + A.name; }
-    else if (A.kind === "error") { table = MAGMA; lo = 0; hi = d.error_max / g; what = "luminance of " + A.name; }
-    else if (A.kind === "metric") { table = MAGMA; lo = A.shown_range[0]; hi = A.shown_range[1]; what = A.name.slice(4) + " per pixel (not exposed)"; }
-    else if (A.kind === "significance") { table = RDBU; lo = -1; hi = 1; what = A.name.slice(13) + " beyond the noise: −1 significantly negative, +1 positive (Benjamini–Hochberg)"; }
-    else if (A.kind === "depth") { table = MAGMA; lo = (d.depth_range || [0, 1])[0]; hi = (d.depth_range || [0, 1])[1]; what = "depth"; }
-    if (!table) return;
-    var c = document.createElement("canvas");
-    c.width = 256; c.height = 12;
-    var x = c.getContext("2d"), im = x.createImageData(256, 12);
-    for (var i = 0; i < 256; i++) for (var j = 0; j < 12; j++) {
-      var o = 4 * (j * 256 + i); im.data[o] = table[i][0]; im.data[o + 1] = table[i][1]; im.data[o + 2] = table[i][2]; im.data[o + 3] = 255;
-    }
-    x.putImageData(im, 0, 0);
-    var left = document.createElement("span"), right = document.createElement("span"), label = document.createElement("span");
-    left.textContent = fmt(lo) + " "; right.textContent = " " + fmt(hi); label.textContent = "  " + what;
-    bar.appendChild(left); bar.appendChild(c); bar.appendChild(right); bar.appendChild(label);
-  }
-
-  // ------------------------------------------------------------------ drawing
-
-  function draw() {
-    if (!state.data) return;
-    var w = state.data.width, h = state.data.height;
-    if (canvas.width !== w || canvas.height !== h) { canvas.width = w; canvas.height = h; }
-    canvas.style.width = (w * state.zoom) + "px";
-    canvas.style.height = (h * state.zoom) + "px";
-    var img = ctx.createImageData(w, h), px = img.data, out = [0, 0, 0];
-    var A = state.layers[state.a], B = state.layers[state.b] || A;
-    var mode = state.mode, split = Math.round(state.wipe * w);
-    var range = mode === "false" ? rangeOf(A) : null, limit = mode === "diff" ? (diffLimit(A, B) || 1) : 0;
-    for (var y = 0; y < h; y++) {
-      for (var x = 0; x < w; x++) {
-        var i = y * w + x;
-        if (mode === "false") falseColour(A, i, out, range);
-        else if (mode === "diff") difference(A, B, i, out, limit);
-        else if (mode === "wipe") shade(x < split ? A : B, i, out);
-        else if (mode === "flip") shade(state.showB ? B : A, i, out);
-        else shade(A, i, out);
-        var o = 4 * i;
-        px[o] = out[0]; px[o + 1] = out[1]; px[o + 2] = out[2]; px[o + 3] = 255;
-      }
-    }
-    ctx.putImageData(img, 0, 0);
-    var line = $("wipe-line");
-    line.hidden = mode !== "wipe";
-    line.style.left = (state.wipe * w * state.zoom) + "px";
-    line.style.height = (h * state.zoom) + "px";
+  function drawNow() {  // draw every panel now (the pictures are built as needed); → milliseconds taken
+    if (!state.point || !state.ready) return 0;
+    var pt = state.point;
+    if (neededLayers().some(function (n) { return !pt.loaded[n]; })) return 0;  // drawn once they are loaded
+    var t0 = performance.now();
+    if (state.panels.length !== panelCount()) buildPanels();
+    state.panels.forEach(paint);
+    state.lastDraw = performance.now() - t0;
+    legend();
     $("display-model").textContent = displayModelText();
-    colourBar();
-    $("flip-button").textContent = mode === "flip" ? (state.showB ? "showing B: " + state.b : "showing A: " + state.a) : "flip";
-    if (state.last) inspect(state.last[0], state.last[1]);
+    $("flip-button").textContent = state.mode === "flip" ? (state.showB ? "showing B" : "showing A") : "flip";
+    if (state.pinned) inspect(state.pinned[0], state.pinned[1]);
+    return state.lastDraw;
   }
 
-  // ------------------------------------------------------------------ inspector
+  // ------------------------------------------------------------------ colour bar and display model
 
   function fmt(v) {
     if (v === undefined || v === null || !isFinite(v)) return String(v);
     if (v === 0) return "0";
-    var a = Math.abs(v);
-    return (a >= 1e-3 && a < 1e6) ? Number(v.toPrecision(7)).toString() : v.toExponential(6);
+    var a = Math.abs(v), s = (a >= 1e-3 && a < 1e5) ? String(Number(v.toPrecision(3))) : v.toExponential(2);
+    return s.replace("-", "−");
   }
-
-  function inspect(x, y) {
-    var w = state.data.width, h = state.data.height;
-    if (x < 0 || y < 0 || x >= w || y >= h) return;
-    state.last = [x, y];
-    var i = y * w + x;
-    $("pixel").textContent = "pixel (" + x + ", " + y + ")" + (state.pinned ? " — pinned (click to unpin)" : "");
-    var body = $("inspector").tBodies[0];
-    while (body.firstChild) body.removeChild(body.firstChild);
-    state.data.layers.forEach(function (layer) {
-      var L = state.layers[layer.name], vals = [];
-      for (var c = 0; c < L.channels; c++) vals.push(L.values[L.channels * i + c]);
-      var se = null;
-      if (layer.stderr && state.layers[layer.stderr]) {
-        var S = state.layers[layer.stderr];
-        se = [];
-        for (var c2 = 0; c2 < S.channels; c2++) se.push(S.values[S.channels * i + c2]);
+  function bar(table, lo, hi, text, extra) {
+    var span = document.createElement("span"), c = document.createElement("canvas"), l = document.createElement("span"),
+      r = document.createElement("span"), t = document.createElement("span");
+    span.className = "bar"; span.setAttribute("data-lo", String(lo)); span.setAttribute("data-hi", String(hi));
+    c.width = 256; c.height = 1;
+    var im = c.getContext("2d").createImageData(256, 1);
+    new Uint32Array(im.data.buffer).set(table.length === 256 ? table : table.slice(0, 256));
+    c.getContext("2d").putImageData(im, 0, 0);
+    l.textContent = extra && extra.left ? extra.left : fmt(lo);
+    r.textContent = extra && extra.right ? extra.right : fmt(hi);
+    t.textContent = text;
+    span.appendChild(l); span.appendChild(c); span.appendChild(r); span.appendChild(t);
+    return span;
+  }
+  function classes(text) {
+    var span = document.createElement("span");
+    span.className = "bar classes";
+    [["significantly < 0 (blue)", P.classes[0]], ["within the noise", P.classes[1]], ["significantly > 0 (red)", P.classes[2]]]
+      .forEach(function (c) {
+        var s = document.createElement("span"), sw = document.createElement("i"), v = c[1];
+        sw.className = "class-swatch";
+        sw.style.background = "rgb(" + (v & 255) + "," + ((v >>> 8) & 255) + "," + ((v >>> 16) & 255) + ")";
+        s.appendChild(sw); s.appendChild(document.createTextNode(c[0] + "  "));
+        span.appendChild(s);
+      });
+    span.appendChild(document.createTextNode(text));
+    return span;
+  }
+  function legendOf(name) {  // the colour bar of one layer
+    var l = state.point.loaded[name];
+    if (!l) return null;
+    var r = P.range(l, settings()), t = l.entry.title;
+    if (l.kind === "signed") return bar(P.rdbu, r[0], r[1], t + ": luminance, red > 0 (local too dark), blue < 0; not exposed");
+    if (l.kind === "error") return bar(P.magma, r[0], r[1], t + ": luminance, not exposed");
+    if (l.kind === "metric") {
+      var why = ((state.meta.display.metric_ranges || {})[name] || [])[2] || "";
+      return bar(P.magma, r[0], r[1], t + (why ? " (" + why + ")" : "") + ", not exposed");
+    }
+    if (l.kind === "significance") return classes(t + " (Benjamini–Hochberg, false discovery rate 5 %)");
+    if (l.kind === "depth") return bar(P.magma, r[0], r[1], t + " (scene units)");
+    var s = document.createElement("span");
+    s.textContent = l.kind === "radiance" ? t + ": radiance × 2^(" + ev() + " EV), " + state.tonemap
+      : (l.kind === "id" ? t + ": one colour per object" : t + ": (n + 1) / 2 as RGB");
+    return s;
+  }
+  function legend() {
+    var box = $("colourbar"), seen = {};
+    while (box.firstChild) box.removeChild(box.firstChild);
+    for (var i = 0; i < panelCount(); i++) {
+      var c = contentOf(i), el = null, key;
+      if (c.type === "view") {
+        var rg = viewRange(c.mode, state.point.loaded[c.a], state.point.loaded[c.b]);
+        key = "view";
+        el = c.mode === "diff" ? bar(P.rdbu, rg[0], rg[1], "B − A, luminance: red where B is brighter (A = local too dark, as in the gap layers)")
+          : bar(P.magma, rg[0], rg[1], VIEWS[c.mode].title + " (mean of the channels; 99th percentile × scale" +
+            (c.mode.indexOf("rel") === 0 ? "; ε = " + META.epsilon : "") + ")");
+      } else if (c.type === "false") {
+        var fr = falseRange(state.point.loaded[c.layer]);
+        key = "false";
+        el = bar(P.magma, fr[0], fr[1], "luminance of " + title(c.layer) + ", log scale (1st–99th percentile)");
+      } else {
+        [c.layer, c.left, c.right].forEach(function (n) {
+          if (n && !seen[n]) { seen[n] = true; var e = legendOf(n); if (e) box.appendChild(e); }
+        });
+        continue;
       }
-      var tr = document.createElement("tr");
-      tr.setAttribute("data-layer", layer.name);
+      if (!seen[key]) { seen[key] = true; box.appendChild(el); }
+    }
+  }
+  function ev() { return (state.exposure >= 0 ? "+" : "−") + Math.abs(state.exposure).toFixed(1); }
+  function displayModelText() {
+    var tm = {aces: "ACES (Narkowicz 2016 fit on 0.6·x, clamped)", reinhard: "Reinhard x/(1+x)", clip: "clip to [0, 1]"}[state.tonemap];
+    var d = state.meta.display, f = Math.pow(2, state.scale);
+    return "Display model: radiance × 2^(" + ev() + " EV) → " + tm + " → sRGB (IEC 61966-2-1) → 8 bit, for radiance layers only. " +
+      "Gap layers and B − A: Rec. 709 luminance, blue–white–red, ±" + fmt(d.signed_limit * f) +
+      " W·m⁻²·sr⁻¹ (99th percentile of |total gap| × " + fmt(f) + "); standard errors: magma 0…" + fmt(d.error_max * f) +
+      "; error views: magma 0…99th percentile × " + fmt(f) + "; none of them exposed.";
+  }
+
+  // ------------------------------------------------------------------ inspector
+
+  function f32text(v) {  // the shortest decimal that reads back as the same float32
+    if (typeof v !== "number" || !isFinite(v)) return String(v);
+    if (v === 0) return 1 / v < 0 ? "-0" : "0";
+    for (var p = 1; p <= 9; p++) { var s = v.toPrecision(p); if (Math.fround(Number(s)) === v) return String(Number(s)); }
+    return String(v);
+  }
+  function valuesAt(layer, i) {
+    var out = [];
+    for (var c = 0; c < layer.channels; c++) out.push(layer.values[layer.channels * i + c]);
+    return out;
+  }
+  var inspecting = null;
+  function inspect(x, y) {
+    var m = state.meta;
+    if (!m || x < 0 || y < 0 || x >= m.width || y >= m.height) return;
+    var i = y * m.width + x, pt = state.point, body = $("inspector").tBodies[0];
+    $("pixel").textContent = "pixel (" + x + ", " + y + ")" + (state.pinned ? " — pinned (click it again or Esc to unpin)" : "");
+    if (!inspecting) {  // the exact values of every layer, loaded the first time a pixel is inspected
+      inspecting = pt.getAll(pt.names()).then(function () { inspecting = "done"; if (state.last) inspect(state.last[0], state.last[1]); });
+    }
+    state.last = [x, y];
+    while (body.firstChild) body.removeChild(body.firstChild);
+    m.groups.forEach(function (g) {
+      var head = document.createElement("tr"), td = document.createElement("td");
+      head.className = "group"; td.colSpan = 3; td.textContent = g[0]; head.appendChild(td); body.appendChild(head);
+      g[1].forEach(function (name) { body.appendChild(row(pt, name, i)); });
+    });
+  }
+  function row(pt, name, i) {
+    var e = pt.entries[name], L = pt.loaded[name], tr = document.createElement("tr"), aliases = pt.aliases(name);
+    var td1 = document.createElement("td"), td2 = document.createElement("td"), td3 = document.createElement("td");
+    tr.setAttribute("data-layer", name);
+    if (aliases.length) tr.setAttribute("data-aliases", aliases.join(","));
+    td1.textContent = e.title + (aliases.length ? " = " + aliases.map(title).join(" = ") : "");
+    td1.title = e.help + (e.form === "derived" ? " (computed here from the exact layers, bit for bit as stored)" : "");
+    if (name === state.a || name === state.b) tr.className = "selected";
+    if (L) {
+      var vals = valuesAt(L, i);
       tr.setAttribute("data-values", JSON.stringify(vals));
-      if (se) tr.setAttribute("data-stderr", JSON.stringify(se));
-      if (layer.name === state.a || layer.name === state.b) tr.className = "selected";
-      var td1 = document.createElement("td"), td2 = document.createElement("td"), td3 = document.createElement("td");
-      td1.textContent = layer.name;
-      td2.textContent = vals.map(fmt).join(", ");
-      td3.textContent = se ? se.map(fmt).join(", ") : (layer.kind === "radiance" && layer.name.indexOf("local") === 0 ? "exact (deterministic)" : "");
-      tr.appendChild(td1); tr.appendChild(td2); tr.appendChild(td3);
-      body.appendChild(tr);
+      td2.textContent = vals.map(f32text).join(", ");
+      var S = e.stderr ? pt.loaded[e.stderr] : null;
+      if (S) { var se = valuesAt(S, i); tr.setAttribute("data-stderr", JSON.stringify(se)); td3.textContent = se.map(f32text).join(", "); }
+      else if (e.kind === "radiance" && name.indexOf("local") === 0) td3.textContent = "exact (deterministic)";
+    } else td2.textContent = "loading…";
+    tr.appendChild(td1); tr.appendChild(td2); tr.appendChild(td3);
+    return tr;
+  }
+
+  // ------------------------------------------------------------------ pointer, wheel, keys
+
+  function panelOf(canvas) { return state.panels.filter(function (p) { return p.canvas === canvas; })[0]; }
+  function local(p, ev) { var r = p.canvas.getBoundingClientRect(); return [ev.clientX - r.left, ev.clientY - r.top]; }
+  function nearWipe(p, sx) {
+    if (state.mode !== "wipe") return false;
+    var t = transformOf(p);
+    return Math.abs(sx - (t.ox + Math.round(state.wipe * state.meta.width) * t.s)) <= 8;
+  }
+  function listen(canvas) {
+    canvas.addEventListener("pointerdown", function (ev) {
+      var p = panelOf(canvas); if (!p || !state.ready || ev.button !== 0) return;
+      var at = local(p, ev), t = transformOf(p);
+      canvas.setPointerCapture(ev.pointerId);
+      state.drag = {p: p, x0: at[0], y0: at[1], t: t, moved: false, wipe: nearWipe(p, at[0])};
     });
+    canvas.addEventListener("pointermove", function (ev) {
+      var p = panelOf(canvas); if (!p || !state.ready) return;
+      var at = local(p, ev), d = state.drag, im = toImage(p, at[0], at[1]);
+      if (d) {
+        if (d.wipe) { state.wipe = Math.max(0, Math.min(1, im[0] / state.meta.width)); $("wipe").value = Math.round(state.wipe * 1000); changed(); return; }
+        if (!d.moved && Math.hypot(at[0] - d.x0, at[1] - d.y0) > 3) { d.moved = true; unfit(p); canvas.classList.add("panning"); }
+        if (d.moved) {
+          state.view.cx = (p.w / 2 - d.t.ox) / d.t.s - (at[0] - d.x0) / d.t.s;
+          state.view.cy = (p.h / 2 - d.t.oy) / d.t.s - (at[1] - d.y0) / d.t.s;
+          changed();
+          return;
+        }
+      }
+      canvas.classList.toggle("near-wipe", nearWipe(p, at[0]));
+      state.hover = im;
+      if (!state.pinned) inspect(Math.floor(im[0]), Math.floor(im[1]));
+      if (state.loupe) schedule();
+    });
+    canvas.addEventListener("pointerup", function (ev) {
+      var p = panelOf(canvas), d = state.drag; state.drag = null; canvas.classList.remove("panning");
+      if (!p || !d || d.moved || d.wipe) return;
+      var at = local(p, ev), im = toImage(p, at[0], at[1]), px = [Math.floor(im[0]), Math.floor(im[1])];
+      if (px[0] < 0 || px[1] < 0 || px[0] >= state.meta.width || px[1] >= state.meta.height) return;
+      state.pinned = state.pinned && state.pinned[0] === px[0] && state.pinned[1] === px[1] ? null : px;
+      inspect(px[0], px[1]);
+      changed();
+    });
+    canvas.addEventListener("pointerleave", function () { if (state.loupe) { state.hover = null; schedule(); } });
+    canvas.addEventListener("wheel", function (ev) {
+      var p = panelOf(canvas); if (!p || !state.ready) return;
+      ev.preventDefault();
+      var at = local(p, ev), dy = ev.deltaMode === 1 ? ev.deltaY * 16 : ev.deltaY;
+      zoomAt(p, at[0], at[1], Math.pow(2, Math.max(-1, Math.min(1, -dy / 240))));
+    }, {passive: false});
+  }
+  function pick(which, name) {
+    if (!name || !state.point.entries[name]) return;
+    name = state.point.original(name);
+    if (which === "b") state.b = name; else state.a = name;
+    if (state.mode === "grid") state.mode = which === "b" ? "wipe" : "single";
+    changed(true);
+  }
+  function setExposure(v) { state.exposure = Math.round(Math.max(-20, Math.min(20, v)) * 10) / 10; changed(); }
+  function setScale(v) { state.scale = Math.max(-8, Math.min(8, v)); changed(); }
+  function flip() {
+    if (state.mode !== "flip") { state.mode = "flip"; state.showB = false; }
+    state.showB = !state.showB;
+    changed(true);
+  }
+  function reset() {
+    var d = state.meta.display;
+    state.exposure = d.exposure || 0; state.tonemap = d.tone_mapper || "aces"; state.scale = 0; state.wipe = 0.5;
+    state.view = {fit: true, s: 1, cx: 0, cy: 0};
+    changed();
+  }
+  var KEYS = {
+    e: function () { setExposure(state.exposure + 0.5); }, E: function () { setExposure(state.exposure - 0.5); },
+    f: flip, F: flip, r: reset, R: reset, "0": fit,
+    w: function () { setMode("wipe"); }, g: function () { setMode("grid"); }, d: function () { setMode("diff"); },
+    m: function () { toggleLoupe(); }, "[": function () { setScale(state.scale - 0.5); }, "]": function () { setScale(state.scale + 0.5); },
+    "+": function () { zoomCentre(1.25); }, "=": function () { zoomCentre(1.25); }, "-": function () { zoomCentre(0.8); },
+    "?": function () { $("help").hidden = !$("help").hidden; },
+    Escape: function () { $("help").hidden = true; if (state.pinned) { state.pinned = null; changed(); } }
+  };
+  function zoomCentre(f) { var p = state.panels[0]; zoomAt(p, p.w / 2, p.h / 2, f); }
+  document.addEventListener("keydown", function (e) {
+    var tag = e.target && e.target.tagName;
+    if (!state.ready || e.ctrlKey || e.metaKey || e.altKey || tag === "INPUT" || tag === "SELECT" || tag === "TEXTAREA") return;
+    var digit = /^Digit([1-9])$/.exec(e.code || "");
+    if (digit) { pick(e.shiftKey ? "b" : "a", state.meta.keys[+digit[1] - 1]); e.preventDefault(); return; }
+    var f = KEYS[e.key];
+    if (f) { f(); e.preventDefault(); }
+  });
+  function setMode(m) { if (MODES.indexOf(m) >= 0) { state.mode = m; changed(true); } }
+  function toggleLoupe() { state.loupe = !state.loupe; $("magnifier").setAttribute("aria-pressed", String(state.loupe)); changed(); }
+
+  // ------------------------------------------------------------------ the address holds the view
+
+  function hashOf() {
+    var q = new URLSearchParams(), v = state.view;
+    q.set("p", state.meta.stem); q.set("a", state.a); q.set("b", state.b); q.set("m", state.mode);
+    q.set("ev", String(state.exposure)); q.set("tm", state.tonemap);
+    if (state.scale) q.set("sc", String(state.scale));
+    if (state.mode === "wipe") q.set("w", state.wipe.toFixed(4));
+    if (!v.fit) { q.set("z", v.s.toPrecision(5)); q.set("x", v.cx.toFixed(2)); q.set("y", v.cy.toFixed(2)); }
+    if (state.pinned) q.set("pin", state.pinned.join(","));
+    if (state.loupe) q.set("loupe", "1");
+    if (state.showB) q.set("fb", "1");
+    return "#" + q.toString();
+  }
+  function readHash(h) {  // → the stem asked for (the old form "#STEM" too), applying the rest to the state
+    h = (h || "").replace(/^#/, "");
+    if (h.indexOf("=") < 0) return h ? decodeURIComponent(h) : null;
+    var q = new URLSearchParams(h), num = function (k, d) { var x = parseFloat(q.get(k)); return isFinite(x) ? x : d; };
+    if (q.get("a")) state.a = q.get("a");
+    if (q.get("b")) state.b = q.get("b");
+    if (MODES.indexOf(q.get("m")) >= 0) state.mode = q.get("m");
+    if (q.has("ev")) { state.exposure = num("ev", state.exposure); state.exposureSet = true; }
+    if (["aces", "reinhard", "clip"].indexOf(q.get("tm")) >= 0) state.tonemap = q.get("tm");
+    state.scale = num("sc", 0); state.wipe = Math.max(0, Math.min(1, num("w", state.wipe)));
+    state.view = q.has("z") ? {fit: false, s: num("z", 1), cx: num("x", 0), cy: num("y", 0)} : {fit: true, s: 1, cx: 0, cy: 0};
+    var pin = (q.get("pin") || "").split(",").map(Number);
+    state.pinned = pin.length === 2 && pin.every(isFinite) ? pin : null;
+    state.loupe = q.get("loupe") === "1"; state.showB = q.get("fb") === "1";
+    return q.get("p");
+  }
+  var hashTimer = null, written = null;
+  function writeHash() {
+    clearTimeout(hashTimer);
+    hashTimer = setTimeout(function () { written = hashOf(); history.replaceState(null, "", written); }, 80);
   }
 
-  function pixelAt(ev) {
-    var r = canvas.getBoundingClientRect();
-    return [Math.floor((ev.clientX - r.left) / r.width * state.data.width),
-            Math.floor((ev.clientY - r.top) / r.height * state.data.height)];
-  }
+  // ------------------------------------------------------------------ controls
 
-  // ------------------------------------------------------------------ loading a sweep point
-
-  var loading = {};
-  function loadScript(point, done) {
-    var store = window.LIGHTGAP_DATA || {};
-    if (store[point.stem]) { done(store[point.stem]); return; }
-    if (loading[point.stem]) { loading[point.stem].push(done); return; }
-    loading[point.stem] = [done];
-    var s = document.createElement("script");
-    s.src = point.data;
-    s.onload = function () {
-      var d = (window.LIGHTGAP_DATA || {})[point.stem];
-      loading[point.stem].forEach(function (f) { f(d); });
-      delete loading[point.stem];
-    };
-    s.onerror = function () { $("pixel").textContent = "cannot load " + point.data; };
-    document.body.appendChild(s);
-  }
-
-  function fillSelect(sel, names, chosen) {
+  function fillSelect(sel, chosen) {
     while (sel.firstChild) sel.removeChild(sel.firstChild);
-    names.forEach(function (n) {
-      var o = document.createElement("option");
-      o.value = n; o.textContent = n;
-      if (n === chosen) o.selected = true;
-      sel.appendChild(o);
+    state.meta.groups.forEach(function (g) {
+      var og = document.createElement("optgroup");
+      og.label = g[0];
+      g[1].forEach(function (n) {
+        var o = document.createElement("option"), k = state.meta.keys.indexOf(n), e = state.point.entries[n];
+        o.value = n; o.textContent = (k >= 0 ? (k + 1) + "  " : "") + e.title; o.title = e.help;
+        if (n === chosen) o.selected = true;
+        og.appendChild(o);
+      });
+      sel.appendChild(og);
     });
   }
+  function buildPicker() {
+    var box = $("layer-picker");
+    while (box.firstChild) box.removeChild(box.firstChild);
+    state.meta.groups.forEach(function (g) {
+      var fs = document.createElement("fieldset"), lg = document.createElement("legend");
+      lg.textContent = g[0]; fs.appendChild(lg);
+      g[1].forEach(function (n) {
+        var e = state.point.entries[n], b = document.createElement("button"), k = state.meta.keys.indexOf(n);
+        b.type = "button"; b.setAttribute("data-layer", n); b.setAttribute("data-help", e.help);
+        b.title = e.help + " — click: A, shift-click: B" + (k >= 0 ? " (key " + (k + 1) + ")" : "");
+        if (k >= 0) { var s = document.createElement("span"); s.className = "key"; s.textContent = String(k + 1); b.appendChild(s); }
+        b.appendChild(document.createTextNode(e.title));
+        b.addEventListener("click", function (ev) { pick(ev.shiftKey ? "b" : "a", n); });
+        fs.appendChild(b);
+      });
+      box.appendChild(fs);
+    });
+  }
+  function syncControls() {
+    $("exposure").value = state.exposure; $("exposure-value").textContent = state.exposure.toFixed(1);
+    $("tonemap").value = state.tonemap; $("mode").value = state.mode; $("wipe").value = Math.round(state.wipe * 1000);
+    $("scale").value = state.scale; $("scale-value").textContent = "×" + fmt(Math.pow(2, state.scale));
+    if ($("layer-a").value !== state.a) fillSelect($("layer-a"), state.a);
+    if ($("layer-b").value !== state.b) fillSelect($("layer-b"), state.b);
+    [].forEach.call(document.querySelectorAll("#layer-picker button"), function (b) {
+      var n = b.getAttribute("data-layer");
+      b.classList.toggle("is-a", n === state.a); b.classList.toggle("is-b", n === state.b);
+    });
+    $("magnifier").setAttribute("aria-pressed", String(state.loupe));
+  }
+  // after any change of the state: load what the panels need, then draw (layers: the set of shown layers changed)
+  function changed(layers) {
+    if (!state.point) return;
+    syncControls();
+    writeHash();
+    if (panelCount() !== state.panels.length) buildPanels();
+    var need = neededLayers(), pt = state.point;
+    if (layers || need.some(function (n) { return !pt.loaded[n]; })) {
+      pt.getAll(need).then(function () { if (state.point === pt) schedule(); }, fail);
+    } else schedule();
+  }
+  function fail(e) { document.body.setAttribute("data-error", String(e)); $("pixel").textContent = String(e); }
+
+  function bind() {
+    $("layer-a").addEventListener("change", function (e) { pick("a", e.target.value); });
+    $("layer-b").addEventListener("change", function (e) { pick("b", e.target.value); });
+    $("mode").addEventListener("change", function (e) { setMode(e.target.value); });
+    $("wipe").addEventListener("input", function (e) { state.wipe = e.target.value / 1000; if (state.mode !== "wipe") state.mode = "wipe"; changed(true); });
+    $("exposure").addEventListener("input", function (e) { setExposure(parseFloat(e.target.value)); });
+    $("scale").addEventListener("input", function (e) { setScale(parseFloat(e.target.value)); });
+    $("tonemap").addEventListener("change", function (e) { state.tonemap = e.target.value; changed(); });
+    $("flip-button").addEventListener("click", flip);
+    $("flip-auto").addEventListener("change", function (e) {
+      if (state.timer) { clearInterval(state.timer); state.timer = null; }
+      if (e.target.checked) { if (state.mode !== "flip") flip(); state.timer = setInterval(flip, 700); }
+    });
+    $("reset").addEventListener("click", reset);
+    $("fit").addEventListener("click", fit);
+    $("one").addEventListener("click", oneToOne);
+    $("magnifier").addEventListener("click", toggleLoupe);
+    $("help-button").addEventListener("click", KEYS["?"]);
+    if ($("point")) $("point").addEventListener("change", function (e) { showPoint(e.target.value); });
+    if ($("description")) $("description").addEventListener("click", function () { this.classList.toggle("open"); });
+    window.addEventListener("hashchange", function () {
+      if (location.hash === written) return;
+      var stem = readHash(location.hash);
+      if (stem && (!state.meta || stem !== state.meta.stem)) showPoint(stem); else changed(true);
+    });
+    if (window.ResizeObserver) new ResizeObserver(function () { sizePanels(); schedule(); }).observe($("panels"));
+  }
+
+  // ------------------------------------------------------------------ sweep points
 
   function showPoint(stem) {
-    var point = META.points.filter(function (p) { return p.stem === stem; })[0] || META.points[0];
-    if (!point) return;
-    document.querySelectorAll("section.point").forEach(function (s) { s.hidden = s.getAttribute("data-stem") !== point.stem; });
-    if ($("point")) $("point").value = point.stem;
-    state.requested = point.stem;
-    loadScript(point, function (data) {
-      Promise.all(data.layers.map(decode)).then(function (values) {
-        if (state.requested === point.stem) show(point, data, values);  // the last point asked for wins
-      }, function (e) {
-        document.body.setAttribute("data-error", String(e));
-        throw e;
-      });
-    });
+    var meta = META.points.filter(function (p) { return p.stem === stem; })[0] || META.points[0];
+    if (!meta) return;
+    document.querySelectorAll("section.point, section.headline").forEach(function (s) { s.hidden = s.getAttribute("data-stem") !== meta.stem; });
+    if ($("point")) $("point").value = meta.stem;
+    state.requested = meta.stem;
+    var pt = points[meta.stem] = points[meta.stem] || new D.Point(meta);
+    var names = pt.names();
+    var a = names.indexOf(state.a) >= 0 ? pt.original(state.a) : (names.indexOf("local") >= 0 ? "local" : names[0]);
+    var b = names.indexOf(state.b) >= 0 ? pt.original(state.b) : (names.indexOf("global") >= 0 ? "global" : names[names.length > 1 ? 1 : 0]);
+    var need = [a, b].concat(state.mode === "grid" ? meta.grid : []);
+    pt.getAll(need).then(function () {
+      if (state.requested !== meta.stem) return;  // the last point asked for wins
+      var first = !state.meta;
+      state.point = pt; state.meta = meta; state.a = a; state.b = b; state.ready = true; inspecting = null;
+      if (first && !state.exposureSet) { state.exposure = meta.display.exposure || 0; }
+      buildPicker(); fillSelect($("layer-a"), a); fillSelect($("layer-b"), b); buildPanels();
+      changed();
+      drawNow();
+      document.body.setAttribute("data-ready", meta.stem);
+    }, fail);
   }
 
-  function show(point, data, values) {
-    state.point = point; state.data = data; state.layers = {}; state.diffLimits = {};
-    data.layers.forEach(function (l, i) {
-      state.layers[l.name] = {name: l.name, kind: l.kind, channels: l.channels, values: values[i], shown_range: l.shown_range};
-    });
-    var names = data.layers.map(function (l) { return l.name; });
-    if (!state.layers[state.a]) state.a = names.indexOf("local") >= 0 ? "local" : names[0];
-    if (!state.layers[state.b]) state.b = names.indexOf("global") >= 0 ? "global" : names[names.length > 1 ? 1 : 0];
-    fillSelect($("layer-a"), names, state.a);
-    fillSelect($("layer-b"), names, state.b);
-    if (state.first === undefined) {
-      state.first = true;
-      state.exposure = data.display.exposure || 0;
-      state.tonemap = data.display.tone_mapper || "aces";
-      state.zoom = Math.max(1, Math.min(16, Math.floor(640 / data.width)));
-      syncControls();
-    }
-    draw();
-    document.body.setAttribute("data-ready", point.stem);
-  }
-
-  function syncControls() {
-    $("exposure").value = state.exposure;
-    $("exposure-value").textContent = state.exposure.toFixed(1);
-    $("tonemap").value = state.tonemap;
-    var z = $("zoom");
-    if (![].some.call(z.options, function (o) { return +o.value === state.zoom; })) {
-      var o = document.createElement("option");
-      o.value = state.zoom; o.textContent = state.zoom + "×";
-      z.appendChild(o);
-    }
-    z.value = String(state.zoom);
-    $("mode").value = state.mode;
-    $("wipe").value = Math.round(state.wipe * 1000);
-  }
-
-  // ------------------------------------------------------------------ events
-
-  $("layer-a").addEventListener("change", function (e) { state.a = e.target.value; draw(); });
-  $("layer-b").addEventListener("change", function (e) { state.b = e.target.value; draw(); });
-  $("mode").addEventListener("change", function (e) { state.mode = e.target.value; draw(); });
-  $("wipe").addEventListener("input", function (e) { state.wipe = e.target.value / 1000; draw(); });
-  $("exposure").addEventListener("input", function (e) {
-    state.exposure = parseFloat(e.target.value); $("exposure-value").textContent = state.exposure.toFixed(1); draw();
-  });
-  $("tonemap").addEventListener("change", function (e) { state.tonemap = e.target.value; draw(); });
-  $("zoom").addEventListener("change", function (e) { state.zoom = parseInt(e.target.value, 10); draw(); });
-  $("flip-button").addEventListener("click", function () {
-    if (state.mode !== "flip") { state.mode = "flip"; state.showB = false; syncControls(); }
-    state.showB = !state.showB; draw();
-  });
-  $("flip-auto").addEventListener("change", function (e) {
-    if (state.timer) { clearInterval(state.timer); state.timer = null; }
-    if (e.target.checked) {
-      state.mode = "flip"; syncControls();
-      state.timer = setInterval(function () { state.showB = !state.showB; draw(); }, 700);
-    }
-  });
-  $("reset").addEventListener("click", function () {
-    if (!state.data) return;
-    state.exposure = state.data.display.exposure || 0; state.tonemap = state.data.display.tone_mapper || "aces";
-    state.mode = "single"; state.wipe = 0.5; syncControls(); draw();
-  });
-  document.addEventListener("keydown", function (e) {
-    if (e.target && (e.target.tagName === "INPUT" || e.target.tagName === "SELECT")) return;
-    if (e.key === "f" || e.key === "F") $("flip-button").click();
-  });
-  canvas.addEventListener("mousemove", function (e) {
-    if (!state.data || state.pinned) return;
-    var p = pixelAt(e); inspect(p[0], p[1]);
-  });
-  canvas.addEventListener("click", function (e) {
-    if (!state.data) return;
-    if (state.pinned) { state.pinned = null; } else { state.pinned = pixelAt(e); }
-    var p = state.pinned || pixelAt(e); inspect(p[0], p[1]);
-  });
-  canvas.addEventListener("wheel", function (e) {
-    if (!e.ctrlKey && !e.altKey) return;
-    e.preventDefault();
-    state.zoom = Math.max(1, Math.min(16, state.zoom + (e.deltaY < 0 ? 1 : -1)));
-    syncControls(); draw();
-  }, {passive: false});
-  document.querySelectorAll(".thumb").forEach(function (f) {
-    f.addEventListener("click", function (e) {
-      var name = f.getAttribute("data-layer");
-      if (e.shiftKey) state.b = name; else state.a = name;
-      fillSelect($("layer-a"), state.data.layers.map(function (l) { return l.name; }), state.a);
-      fillSelect($("layer-b"), state.data.layers.map(function (l) { return l.name; }), state.b);
-      draw();
-      $("viewer").scrollIntoView({behavior: "smooth"});
-    });
-  });
-  if ($("point")) $("point").addEventListener("change", function (e) {
-    history.replaceState(null, "", "#" + encodeURIComponent(e.target.value)); showPoint(e.target.value);
-  });
-  window.addEventListener("hashchange", function () { showPoint(decodeURIComponent(location.hash.slice(1))); });
-
-  window.lightgapViewer = {state: state, draw: draw, inspect: inspect, show: showPoint};
-  showPoint(decodeURIComponent(location.hash.slice(1)) || (META.points[0] && META.points[0].stem));
-})();
+  window.lightgapViewer = {
+    state: state, draw: drawNow, schedule: schedule, inspect: inspect, show: showPoint, hash: hashOf,
+    toImage: function (i, sx, sy) { return toImage(state.panels[i || 0], sx, sy); },
+    toScreen: function (i, ix, iy) { return toScreen(state.panels[i || 0], ix, iy); },
+    // what panel i shows at image resolution (a wipe composed at its split column): RGBA bytes, row by row
+    imagePixels: function (i) {
+      var c = contentOf(i || 0), w = state.meta.width, h = state.meta.height;
+      if (c.type !== "wipe") return Array.from(new Uint8Array(pictureOf(c).rgba.buffer));
+      var L = pictureOf(c, "left").rgba, R = pictureOf(c, "right").rgba, out = new Uint32Array(w * h), split = Math.round(state.wipe * w);
+      for (var y = 0; y < h; y++) for (var x = 0; x < w; x++) out[y * w + x] = (x < split ? L : R)[y * w + x];
+      return Array.from(new Uint8Array(out.buffer));
+    },
+    set: function (o) { Object.keys(o).forEach(function (k) { state[k] = o[k]; }); changed(true); return this.settle(); },
+    // → Promise, resolved once the layers the panels show are loaded and drawn: the milliseconds the draw took
+    settle: function () {
+      if (!state.point) return Promise.resolve(0);
+      return state.point.getAll(neededLayers()).then(function () { return drawNow(); });
+    },
+    loadAll: function () { return state.point.getAll(state.point.names()).then(function () { return true; }); }
+  };
+  bind();
+  showPoint(readHash(location.hash) || (META.points[0] && META.points[0].stem));
+})(window.LIGHTGAP = window.LIGHTGAP || {});

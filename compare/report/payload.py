@@ -1,0 +1,185 @@
+"""The viewer's data: every layer's exact values, one script file per layer, loaded when the viewer needs it.
+
+The viewer runs from ``file://``, where ``fetch()`` of local files fails, so its
+data arrive by ``<script>`` tags: ``data/STEM.LAYER.js`` assigns one layer's
+payload to ``window.LIGHTGAP_CHUNKS["STEM/LAYER"]``.  What is written, per
+layer of the EXR file, is the smallest exact form:
+
+``alias``
+    a layer bit-identical to an earlier one (bounce 1 is Mitsuba's direct
+    light): no data, the other layer's values.
+``derived``
+    a gap layer that its component's coefficients over the layers in the file
+    reproduce bit for bit (float64 arithmetic left to right, then rounded to
+    float32, as :func:`compare.comparison.measure.gap_layers` and the viewer do):
+    no data, checked here for every pixel before it is left out.
+``chunk``
+    the values themselves: float32 (``f32``), or a narrower integer type that
+    holds every value exactly (``i8`` for the significance maps' −1/0/+1,
+    ``u8``/``u16``/``u32`` for object ids); little-endian, the bytes regrouped
+    by position within a value (the sign/exponent bytes of neighbouring pixels
+    are alike), zlib level 9, then written as text at 15 bits per character:
+    UTF-16LE (with its byte-order mark, which every browser honours for a
+    script) of U+1000 + each 15-bit group, so that no character needs an
+    escape — 16/15 of the compressed size, where base64 takes 4/3.
+
+The inspector therefore shows the EXR's float32 values exactly; the display
+uses the same values (rounded to half floats only for the colour lookup).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import zlib
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from ..comparison.layers import layer_kind, layer_order, stderr_layer_of
+
+#: How a chunk's values are packed (see the module notes).
+CODEC = "shuffle+deflate+utf16x15"
+#: The first character of the 15-bit alphabet (U+1000 … U+8FFF: no quote, backslash, line break or surrogate).
+BASE = 0x1000
+_DTYPES = {"f32": "<f4", "f16": "<f2", "u32": "<u4", "u16": "<u2", "u8": "u1", "i8": "i1"}
+
+
+def chunk_name(stem: str, layer: str) -> str:
+    """The data file of one layer of one sweep point, relative to the scene's folder."""
+    return f"data/{stem}.{layer}.js"
+
+
+# --------------------------------------------------------------------------- packing
+
+
+def pack(values: np.ndarray) -> tuple[bytes, int]:
+    """(UTF-16LE text of the packed values, the number of compressed bytes it holds)."""
+    le = np.ascontiguousarray(values).astype(values.dtype.newbyteorder("<"), copy=False)
+    planes = le.view(np.uint8).reshape(-1, le.dtype.itemsize).T
+    raw = zlib.compress(np.ascontiguousarray(planes).tobytes(), 9)
+    stream = np.unpackbits(np.frombuffer(raw, np.uint8), bitorder="little")
+    groups = np.concatenate([stream, np.zeros(-len(stream) % 15, np.uint8)]).reshape(-1, 15).astype(np.uint16)
+    units = (groups << np.arange(15, dtype=np.uint16)).sum(axis=1, dtype=np.uint16) + np.uint16(BASE)
+    return units.astype("<u2").tobytes(), len(raw)
+
+
+def unpack(text: bytes | str, nbytes: int, dtype: str, shape: Sequence[int]) -> np.ndarray:
+    """Inverse of :func:`pack` (``text`` as UTF-16LE bytes, or the decoded string), as the viewer does it."""
+    if isinstance(text, str):
+        text = text.encode("utf-16-le")
+    units = np.frombuffer(text, "<u2").astype(np.uint16) - np.uint16(BASE)
+    bits = ((units[:, None] >> np.arange(15, dtype=np.uint16)) & 1).astype(np.uint8).reshape(-1)
+    raw = np.packbits(bits[: 8 * nbytes], bitorder="little").tobytes()
+    kind = np.dtype(_DTYPES[dtype])
+    planes = np.frombuffer(zlib.decompress(raw), np.uint8).reshape(kind.itemsize, -1)
+    return np.ascontiguousarray(planes.T).view(kind).reshape(shape)
+
+
+def chunk_script(stem: str, layer: str, text: bytes) -> bytes:
+    """The whole data file: a byte-order mark, then ``LIGHTGAP_CHUNKS["STEM/LAYER"] = "…";`` in UTF-16LE."""
+    from .pictures import script_json
+
+    head = f'(window.LIGHTGAP_CHUNKS = window.LIGHTGAP_CHUNKS || {{}})[{script_json(stem + "/" + layer)}] = "'
+    return b"\xff\xfe" + head.encode("utf-16-le") + text + '";\n'.encode("utf-16-le")
+
+
+# --------------------------------------------------------------------------- the smallest exact form
+
+
+def combine_like_the_viewer(terms: Sequence[tuple[str, float]], layers: Mapping[str, np.ndarray]) -> np.ndarray:
+    """Σ c_i·x_i in float64, left to right (±1: an addition or subtraction), rounded once to float32."""
+    (first, c0), rest = terms[0], terms[1:]
+    acc = np.asarray(layers[first], dtype=np.float64)
+    acc = acc if c0 == 1.0 else (-acc if c0 == -1.0 else acc * c0)
+    for name, c in rest:
+        x = np.asarray(layers[name], dtype=np.float64)
+        acc = acc + x if c == 1.0 else (acc - x if c == -1.0 else acc + c * x)
+    return acc.astype(np.float32)
+
+
+def _derivation(name: str, layers: Mapping[str, np.ndarray]) -> list[list[Any]] | None:
+    """The terms over stored layers that reproduce ``name`` bit for bit, or None."""
+    from ..metrics.components import COMPONENTS
+
+    spec = next((s for s in COMPONENTS.values() if s.layer == name), None)
+    if spec is None or spec.fit is not None:
+        return None
+    terms = []
+    for image, c in spec.terms:
+        source = image if image in layers else ("local" if image == "local_shadowed" else None)
+        if source is None or source == name or layer_kind(source) != "radiance":
+            return None
+        terms.append((source, c))
+    target = np.asarray(layers[name])
+    if target.dtype != np.float32 or any(np.shape(layers[s]) != target.shape for s, _ in terms):
+        return None
+    mine = combine_like_the_viewer(terms, layers)
+    return [[s, c] for s, c in terms] if np.array_equal(mine.view(np.uint32), target.view(np.uint32)) else None
+
+
+def _narrow(a: np.ndarray) -> tuple[np.ndarray, str]:
+    """The narrowest of the chunk types that holds every value of ``a`` exactly."""
+    if a.dtype == np.float32:
+        small = a.astype(np.int8)
+        if np.array_equal(small.astype(np.float32).view(np.uint32), a.view(np.uint32)):
+            return small, "i8"
+        return a, "f32"
+    if a.dtype == np.float16:
+        return a, "f16"
+    if np.issubdtype(a.dtype, np.integer) or a.dtype == np.bool_:
+        top = int(a.max()) if a.size else 0
+        if int(a.min() if a.size else 0) >= 0:
+            for dtype, kind in ((np.uint8, "u8"), (np.uint16, "u16"), (np.uint32, "u32")):
+                if top <= np.iinfo(dtype).max:
+                    return a.astype(dtype), kind
+    return np.asarray(a, dtype=np.float32), "f32"
+
+
+def layer_entries(stem: str, layers: Mapping[str, np.ndarray]) -> tuple[list[dict], dict[str, bytes]]:
+    """Every layer's entry for the viewer (its form, type, channels, standard-error layer) and the data files.
+
+    Returns
+    -------
+    entries : list of dict
+        In report order: ``name``, ``kind``, ``channels``, ``form`` (``chunk``,
+        ``derived`` with ``terms``, ``alias`` with ``of``), ``dtype`` and
+        ``file``/``bytes`` for a chunk, ``stderr``.
+    files : dict of str to bytes
+        Relative path → the data file's bytes.
+    """
+    names = layer_order(layers)
+    entries: dict[str, dict] = {}
+    files: dict[str, bytes] = {}
+    seen: dict[tuple, str] = {}
+    stderr = [n for n in names if n.startswith("stderr_")]
+    # the test and the reference first: should another layer equal them, it is the alias
+    main = sorted((n for n in names if n not in stderr), key=lambda n: n not in ("local", "global"))
+    for name in main:
+        entries[name] = _entry(stem, name, layers, seen, files)
+    # then the standard errors, those of the originals first (stderr_direct, not stderr_bounce1, is kept)
+    for name in sorted(stderr, key=lambda n: entries.get(n[len("stderr_"):], {}).get("form") == "alias"):
+        entries[name] = _entry(stem, name, layers, seen, files)
+    return [entries[n] for n in names], files
+
+
+def _entry(stem: str, name: str, layers: Mapping[str, np.ndarray], seen: dict[tuple, str],
+           files: dict[str, bytes]) -> dict:
+    """One layer's entry: an alias of a layer in ``seen``, derived, or a chunk added to ``files``."""
+    a = np.asarray(layers[name])
+    entry: dict[str, Any] = {"name": name, "kind": layer_kind(name), "channels": 1 if a.ndim == 2 else int(a.shape[2]),
+                             "stderr": stderr_layer_of(name, layers)}
+    digest = (a.dtype.str, a.shape, hashlib.sha256(np.ascontiguousarray(a).tobytes()).hexdigest())
+    terms = _derivation(name, layers)
+    if digest in seen:
+        entry.update(form="alias", of=seen[digest])
+    elif terms is not None:
+        entry.update(form="derived", terms=terms)
+    else:
+        values, dtype = _narrow(a)
+        text, nbytes = pack(values)
+        rel = chunk_name(stem, name)
+        files[rel] = chunk_script(stem, name, text)
+        entry.update(form="chunk", dtype=dtype, file=rel, bytes=nbytes, codec=CODEC)
+    seen.setdefault(digest, name)
+    return entry

@@ -1,0 +1,179 @@
+// lightgap viewer, data: a sweep point's layers, loaded when needed and decoded exactly (compare.report.payload).
+// Under file:// a fetch of local files fails, so each layer arrives as data/STEM.LAYER.js through a <script> tag: UTF-16 text of
+// 15-bit groups (U+1000 + v) of a zlib stream of the little-endian values, their bytes grouped by position.
+// "alias" layers share another layer's values; "derived" ones are recomputed from their terms exactly as the
+// pipeline computed them (float64, left to right, rounded once to float32), which the writer checked bit for bit.
+(function (LG) {
+  "use strict";
+  var BASE = 0x1000;
+  var SIZES = {f32: 4, f16: 2, u32: 4, u16: 2, u8: 1, i8: 1};
+  var W709 = [0.2126, 0.7152, 0.0722];
+
+  function unpack15(text, nbytes) {
+    var out = new Uint8Array(nbytes), acc = 0, nb = 0, o = 0, n = text.length;
+    for (var i = 0; i < n && o < nbytes; i++) {
+      acc |= (text.charCodeAt(i) - BASE) << nb;
+      nb += 15;
+      while (nb >= 8 && o < nbytes) { out[o++] = acc & 255; acc >>>= 8; nb -= 8; }
+    }
+    return out;
+  }
+  function inflate(bytes) {  // → Promise of the zlib stream's bytes (the browser's own decompressor)
+    var stream = new Blob([bytes]).stream().pipeThrough(new DecompressionStream("deflate"));
+    return new Response(stream).arrayBuffer().then(function (b) { return new Uint8Array(b); });
+  }
+  function unshuffle(planes, size) {
+    if (size === 1) return planes;
+    var n = planes.length / size, out = new Uint8Array(planes.length);
+    for (var k = 0; k < size; k++) {
+      var base = k * n;
+      for (var i = 0; i < n; i++) out[i * size + k] = planes[base + i];
+    }
+    return out;
+  }
+  function halfToFloat(h) {
+    var s = (h & 0x8000) ? -1 : 1, e = (h >> 10) & 0x1f, f = h & 0x3ff;
+    if (e === 0) return s * Math.pow(2, -24) * f;
+    if (e === 31) return f ? NaN : s * Infinity;
+    return s * Math.pow(2, e - 15) * (1 + f / 1024);
+  }
+  // float32 values → the bits of the nearest half floats (round to nearest even): what the colour lookups index
+  function halves(src) {
+    var u = new Uint32Array(src.buffer, src.byteOffset, src.length), out = new Uint16Array(src.length);
+    for (var i = 0; i < u.length; i++) {
+      var x = u[i], sign = (x >>> 16) & 0x8000, e = (x >>> 23) & 0xff, m = x & 0x7fffff, he = e - 112;
+      if (e === 255) { out[i] = sign | 0x7c00 | (m ? 0x200 : 0); continue; }
+      if (he >= 31) { out[i] = sign | 0x7c00; continue; }
+      if (he <= 0) {
+        if (he < -10) { out[i] = sign; continue; }
+        var mm = m | 0x800000, shift = 14 - he, hm = mm >>> shift, rem = mm & ((1 << shift) - 1), half = 1 << (shift - 1);
+        if (rem > half || (rem === half && (hm & 1))) hm++;
+        out[i] = sign | hm;
+        continue;
+      }
+      var h = sign | (he << 10) | (m >>> 13), r = m & 0x1fff;
+      if (r > 0x1000 || (r === 0x1000 && (h & 1))) h++;
+      out[i] = h;
+    }
+    return out;
+  }
+  function typed(dtype, bytes, n) {
+    if (dtype === "f32") return new Float32Array(bytes.buffer, bytes.byteOffset, n);
+    if (dtype === "u32") return new Uint32Array(bytes.buffer, bytes.byteOffset, n);
+    if (dtype === "u16") return Uint32Array.from(new Uint16Array(bytes.buffer, bytes.byteOffset, n));
+    if (dtype === "u8") return Uint32Array.from(bytes.subarray(0, n));
+    if (dtype === "i8") return Float32Array.from(new Int8Array(bytes.buffer, bytes.byteOffset, n));
+    var h = new Uint16Array(bytes.buffer, bytes.byteOffset, n), out = new Float32Array(n);
+    for (var i = 0; i < n; i++) out[i] = halfToFloat(h[i]);
+    return out;
+  }
+  // Σ c_i·x_i in doubles, left to right (±1: an addition or subtraction), rounded once to float32 (the store)
+  function combine(terms, sources, n) {
+    var out = new Float32Array(n), x0 = sources[0], c0 = terms[0][1], k = terms.length;
+    for (var i = 0; i < n; i++) {
+      var acc = x0[i];
+      if (c0 === -1) acc = -acc; else if (c0 !== 1) acc = acc * c0;
+      for (var j = 1; j < k; j++) {
+        var c = terms[j][1], x = sources[j][i];
+        if (c === 1) acc = acc + x; else if (c === -1) acc = acc - x; else acc = acc + c * x;
+      }
+      out[i] = acc;
+    }
+    return out;
+  }
+
+  // ------------------------------------------------------------------ script loading (works from file://)
+
+  function chunkUrl(file) { return file.split("/").map(encodeURIComponent).join("/"); }
+  function loadChunk(file, key) {  // → Promise of the chunk's text
+    return new Promise(function (resolve, reject) {
+      var s = document.createElement("script");
+      s.src = chunkUrl(file);
+      s.onload = function () {
+        var store = window.LIGHTGAP_CHUNKS || {}, text = store[key];
+        delete store[key];
+        s.remove();
+        if (typeof text !== "string") reject(new Error(file + " holds no data for " + key)); else resolve(text);
+      };
+      s.onerror = function () { s.remove(); reject(new Error("cannot load " + file)); };
+      document.head.appendChild(s);
+    });
+  }
+
+  // ------------------------------------------------------------------ a sweep point
+
+  function Point(meta) {
+    this.meta = meta;
+    this.n = meta.width * meta.height;
+    this.entries = {};
+    this.promises = {};
+    this.loaded = {};
+    var self = this;
+    meta.layers.forEach(function (e) { self.entries[e.name] = e; });
+  }
+  Point.prototype.names = function () { return this.meta.layers.map(function (e) { return e.name; }); };
+  Point.prototype.original = function (name) {  // an alias's original layer
+    var e = this.entries[name];
+    while (e && e.form === "alias") e = this.entries[e.of];
+    return e ? e.name : name;
+  };
+  Point.prototype.aliases = function (name) {
+    var self = this;
+    return this.meta.layers.filter(function (e) { return e.form === "alias" && self.original(e.name) === name; })
+      .map(function (e) { return e.name; });
+  };
+  Point.prototype.get = function (name) {  // → Promise of the layer {name, kind, channels, values, entry}
+    var self = this, e = this.entries[name];
+    if (!e) return Promise.reject(new Error("no layer " + name));
+    if (this.promises[name]) return this.promises[name];
+    var values;
+    if (e.form === "alias") values = this.get(e.of).then(function (l) { return l.values; });
+    else if (e.form === "derived") {
+      values = Promise.all(e.terms.map(function (t) { return self.get(t[0]); })).then(function (src) {
+        return combine(e.terms, src.map(function (l) { return l.values; }), self.n * e.channels);
+      });
+    } else {
+      values = loadChunk(e.file, this.meta.stem + "/" + name).then(function (text) {
+        return inflate(unpack15(text, e.bytes));
+      }).then(function (planes) {
+        return typed(e.dtype, unshuffle(planes, SIZES[e.dtype]), self.n * e.channels);
+      });
+    }
+    this.promises[name] = values.then(function (v) {
+      var layer = {name: name, kind: e.kind, channels: e.channels, values: v, entry: e};
+      self.loaded[name] = layer;
+      return layer;
+    });
+    return this.promises[name];
+  };
+  Point.prototype.getAll = function (names) {
+    var self = this;
+    return Promise.all(names.map(function (n) { return self.get(n); }));
+  };
+
+  // one value per pixel: the Rec. 709 luminance of a 3-channel layer, the value of a 1-channel one
+  function scalar(layer) {
+    if (layer.scalar) return layer.scalar;
+    var v = layer.values, n = v.length / layer.channels, out;
+    if (layer.channels === 1) out = v instanceof Float32Array ? v : Float32Array.from(v);
+    else {
+      out = new Float32Array(n);
+      for (var i = 0; i < n; i++) out[i] = W709[0] * v[3 * i] + W709[1] * v[3 * i + 1] + W709[2] * v[3 * i + 2];
+    }
+    layer.scalar = out;
+    return out;
+  }
+  function percentile(values, q, abs) {  // robust percentile of the finite (non-zero) values, from ≤ 65536 samples
+    var n = values.length, step = Math.max(1, Math.floor(n / 65536)), v = [];
+    for (var i = 0; i < n; i += step) {
+      var x = abs ? Math.abs(values[i]) : values[i];
+      if (isFinite(x) && x > 0) v.push(x);
+    }
+    if (!v.length) return 1;
+    v.sort(function (a, b) { return a - b; });
+    return v[Math.min(v.length - 1, Math.floor(q * (v.length - 1)))];
+  }
+
+  LG.data = {Point: Point, halves: halves, halfToFloat: halfToFloat, scalar: scalar, percentile: percentile,
+             combine: combine, unpack15: unpack15, W709: W709};
+})(window.LIGHTGAP = window.LIGHTGAP || {});

@@ -1,0 +1,153 @@
+// lightgap viewer, drawing: every layer kind and error view as 8-bit RGBA, through 65 536-entry lookup tables.
+// Values are looked up by the bits of their nearest half float (relative step 2⁻¹¹, far below one 8-bit level),
+// so a slider move rebuilds one table (≤ 31 744 evaluations) and does one typed-array lookup per pixel.
+// Display model (as compare.metrics.DisplayModel): radiance × 2^EV → tone mapper → sRGB OETF → 8 bit; exposure and
+// tone mapping apply to radiance only. Signed layers and B − A: luminance, blue–white–red, symmetric ±S (red > 0:
+// the reference brighter, local too dark); standard errors and error views: magma over [0, E]; metric maps: magma
+// over their range; significance: three classes; depth: magma; ids: a palette; normals: (n + 1)/2.
+(function (LG) {
+  "use strict";
+  var D = LG.data, HALF = new Float32Array(65536);
+  for (var h = 0; h < 65536; h++) HALF[h] = D.halfToFloat(h);
+
+  function srgb(v) {  // IEC 61966-2-1 transfer function, display-linear [0, 1] → encoded [0, 1]
+    v = v <= 0 ? 0 : (v >= 1 ? 1 : v);
+    return v <= 0.0031308 ? 12.92 * v : 1.055 * Math.pow(v, 1 / 2.4) - 0.055;
+  }
+  function tone(x, op) {
+    if (!(x > 0)) return 0;
+    if (x === Infinity) return 1;
+    if (op === "clip") return x > 1 ? 1 : x;
+    if (op === "reinhard") return x / (1 + x);
+    x = 0.6 * x;  // ACES, Narkowicz's fit on 0.6·x, clamped to [0, 1]
+    var y = (x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14);
+    return y > 1 ? 1 : (y < 0 ? 0 : y);
+  }
+  function pack(c) { return (0xff000000 | (c[2] << 16) | (c[1] << 8) | c[0]) >>> 0; }
+  function packTable(table) { return table.map(pack); }
+
+  var tables = {};  // memo: key → lookup table
+  function memo(key, make) {
+    if (!tables[key]) {
+      var keys = Object.keys(tables);
+      if (keys.length > 24) delete tables[keys[0]];
+      tables[key] = make();
+    }
+    return tables[key];
+  }
+  function radianceLut(gain, op) {  // half bits → 8-bit sRGB level of the tone-mapped exposed radiance
+    return memo("rad|" + gain + "|" + op, function () {
+      var lut = new Uint8Array(65536);
+      for (var h = 1; h < 0x7c00; h++) lut[h] = Math.round(255 * srgb(tone(gain * HALF[h], op)));
+      lut[0x7c00] = 255;  // +inf; NaN and negative values stay black
+      return lut;
+    });
+  }
+  function colourLut(key, colours, t) {  // half bits → packed RGBA of colours[t(value) ∈ [0, 1]], NaN grey
+    return memo(key, function () {
+      var lut = new Uint32Array(65536), grey = pack([128, 128, 128]), n = colours.length - 1;
+      for (var h = 0; h < 65536; h++) {
+        var x = t(HALF[h]);
+        lut[h] = x !== x ? grey : colours[Math.round((x < 0 ? 0 : (x > 1 ? 1 : x)) * n)];
+      }
+      return lut;
+    });
+  }
+
+  function Painter(meta) {
+    this.magma = packTable(meta.colourmaps.magma);
+    this.rdbu = packTable(meta.colourmaps.rdbu);
+    this.palette = packTable(meta.palette);
+    this.classes = [this.rdbu[0], this.rdbu[128], this.rdbu[255]];
+  }
+  Painter.prototype.signedLut = function (limit) {
+    var l = limit > 0 ? limit : 1;
+    return colourLut("signed|" + l, this.rdbu, function (v) { return 0.5 + 0.5 * v / l; });
+  };
+  Painter.prototype.rangeLut = function (lo, hi, black) {
+    var span = (hi - lo) || 1;
+    return colourLut("range|" + lo + "|" + hi + "|" + !!black, this.magma, black
+      ? function (v) { return v > 0 ? (v - lo) / span : -1; } : function (v) { return (v - lo) / span; });
+  };
+  Painter.prototype.logLut = function (lo, hi) {
+    var a = Math.log(lo), b = Math.log(hi) - a || 1;
+    return colourLut("log|" + lo + "|" + hi, this.magma, function (v) { return v > 0 ? (Math.log(v) - a) / b : 0; });
+  };
+
+  // the picture of one layer as the viewer shows it: a Uint32Array of packed RGBA, one per pixel
+  Painter.prototype.layer = function (layer, s) {
+    var n = layer.values.length / layer.channels, out = new Uint32Array(n), k = layer.kind, i;
+    if (k === "radiance") {
+      var lut = radianceLut(Math.pow(2, s.exposure), s.tonemap), hb = layer.halves || (layer.halves = D.halves(layer.values));
+      for (i = 0; i < n; i++) {
+        var j = 3 * i;
+        out[i] = (0xff000000 | (lut[hb[j + 2]] << 16) | (lut[hb[j + 1]] << 8) | lut[hb[j]]) >>> 0;
+      }
+      return out;
+    }
+    if (k === "id") {
+      var p = this.palette, m = p.length - 1, v = layer.values;
+      for (i = 0; i < n; i++) out[i] = v[i] === 0 ? p[0] : p[1 + (v[i] - 1) % m];
+      return out;
+    }
+    if (k === "normal") {
+      var nv = layer.values;
+      for (i = 0; i < n; i++) {
+        var c = [0, 1, 2].map(function (ch) { var x = Math.round(255 * (0.5 + 0.5 * nv[3 * i + ch])); return x < 0 ? 0 : (x > 255 ? 255 : x); });
+        out[i] = pack(c);
+      }
+      return out;
+    }
+    if (k === "significance") {
+      var sv = layer.values, cl = this.classes;
+      for (i = 0; i < n; i++) out[i] = sv[i] > 0 ? cl[2] : (sv[i] < 0 ? cl[0] : cl[1]);
+      return out;
+    }
+    return this.scalar(layer.scalarHalves || (layer.scalarHalves = D.halves(D.scalar(layer))), this.lutFor(layer, s), out);
+  };
+  Painter.prototype.scalar = function (hb, lut, out) {
+    out = out || new Uint32Array(hb.length);
+    for (var i = 0; i < hb.length; i++) out[i] = lut[hb[i]];
+    return out;
+  };
+  Painter.prototype.lutFor = function (layer, s) {  // the colour table of a scalar layer kind
+    var r = this.range(layer, s);
+    if (layer.kind === "signed") return this.signedLut(r[1]);
+    return this.rangeLut(r[0], r[1], layer.kind === "depth");
+  };
+  Painter.prototype.range = function (layer, s) {  // [low, high] of what a scalar layer shows, as its colour bar says
+    var d = s.display, f = Math.pow(2, s.scale);
+    if (layer.kind === "signed") return [-d.signed_limit * f, d.signed_limit * f];
+    if (layer.kind === "error") return [0, d.error_max * f];
+    if (layer.kind === "metric") { var m = (d.metric_ranges || {})[layer.name] || [0, 1]; return [m[0], m[1]]; }
+    if (layer.kind === "depth") return d.depth_range || [0, 1];
+    return [0, 1];
+  };
+
+  // the error views between A (test) and B (reference): one value per pixel
+  var VIEWS = {
+    diff: {title: "difference B − A", signed: true},
+    abs: {title: "|A − B|", f: function (a, b) { return Math.abs(a - b); }},
+    sq: {title: "(A − B)²", f: function (a, b) { return (a - b) * (a - b); }},
+    relabs: {title: "|A − B| / (|B| + ε)", f: function (a, b, e) { return Math.abs(a - b) / (Math.abs(b) + e); }},
+    relsq: {title: "(A − B)² / (B² + ε)", f: function (a, b, e) { return (a - b) * (a - b) / (b * b + e); }}
+  };
+  // per channel, then the mean over the channels (the metrics' convention); B − A on the luminance
+  function errorMap(mode, A, B, eps) {
+    var n = A.values.length / A.channels, out = new Float32Array(n), i;
+    if (mode === "diff") {
+      var ya = D.scalar(A), yb = D.scalar(B);
+      for (i = 0; i < n; i++) out[i] = yb[i] - ya[i];
+      return out;
+    }
+    var f = VIEWS[mode].f, c = Math.min(A.channels, B.channels), a = A.values, b = B.values;
+    for (i = 0; i < n; i++) {
+      var sum = 0;
+      for (var ch = 0; ch < c; ch++) sum += f(a[A.channels * i + ch], b[B.channels * i + ch], eps);
+      out[i] = sum / c;
+    }
+    return out;
+  }
+
+  LG.draw = {Painter: Painter, VIEWS: VIEWS, errorMap: errorMap, srgb: srgb, tone: tone, pack: pack};
+})(window.LIGHTGAP = window.LIGHTGAP || {});

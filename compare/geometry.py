@@ -9,6 +9,13 @@ origin, ``rectangle`` [-1, 1]² in the z = 0 plane facing +z, ``disk`` radius 1
 in z = 0 facing +z, ``cube`` [-1, 1]³. Triangles are wound counter-clockwise
 seen from the side their normal points to: the face normal is
 (v₂ − v₁) × (v₃ − v₁), as in the lecture and in Mitsuba.
+
+Texture coordinates follow glTF (and Mitsuba's ``bitmap``): (u, v) = (0, 0) is
+the top-left corner of the image, v grows downward. The built-in flat shapes
+map [-1, 1]² to the whole image seen upright from their front (u = (x + 1)/2,
+v = (1 − y)/2); Wavefront ``vt`` records count v upward and are flipped on
+reading (v → 1 − v, as Mitsuba's OBJ loader does); PLY ``u``/``v`` (or
+``s``/``t``, ``texture_u``/``texture_v``) are taken as they are.
 """
 
 from __future__ import annotations
@@ -47,17 +54,23 @@ class TriangleMesh:
     normals : ndarray, (V, 3) float64, or None
         Unit vertex normals for smooth shading; ``None`` for a faceted mesh
         (every renderer then uses the face normal).
+    uvs : ndarray, (V, 2) float64, or None
+        Texture coordinates per vertex (module notes: (0, 0) is the image's
+        top-left corner); ``None`` for a mesh without them.
     """
 
     positions: np.ndarray
     faces: np.ndarray
     normals: np.ndarray | None = None
+    uvs: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "positions", frozen_array(np.asarray(self.positions, dtype=np.float64)))
         object.__setattr__(self, "faces", frozen_array(np.asarray(self.faces, dtype=np.int64)))
         if self.normals is not None:
             object.__setattr__(self, "normals", frozen_array(np.asarray(self.normals, dtype=np.float64)))
+        if self.uvs is not None:
+            object.__setattr__(self, "uvs", frozen_array(np.asarray(self.uvs, dtype=np.float64)))
 
     @property
     def vertex_count(self) -> int:
@@ -82,7 +95,8 @@ class TriangleMesh:
         """The mesh in the frame ``world_from_object`` maps to.
 
         Positions are carried by the matrix, normals by the normal matrix
-        (M⁻¹)ᵀ of its upper 3×3 block, then renormalised.
+        (M⁻¹)ᵀ of its upper 3×3 block, then renormalised; texture
+        coordinates stay as they are.
         """
         m = np.asarray(world_from_object, dtype=np.float64)
         p = self.positions @ m[:3, :3].T + m[:3, 3]
@@ -90,10 +104,10 @@ class TriangleMesh:
         if self.normals is not None:
             n = self.normals @ normal_matrix(m).T
             n /= np.linalg.norm(n, axis=1, keepdims=True)
-        return TriangleMesh(p, self.faces, n)
+        return TriangleMesh(p, self.faces, n, self.uvs)
 
     def with_flipped_winding(self) -> TriangleMesh:
-        return TriangleMesh(self.positions, self.faces[:, ::-1], self.normals)
+        return TriangleMesh(self.positions, self.faces[:, ::-1], self.normals, self.uvs)
 
     def check(self) -> None:
         """Raise :class:`MeshError` if the mesh is unusable."""
@@ -117,6 +131,11 @@ class TriangleMesh:
                 raise MeshError(f"normals have shape {self.normals.shape}, expected {self.positions.shape}")
             if not np.isfinite(self.normals).all():
                 raise MeshError("vertex normals contain NaN or infinite values")
+        if self.uvs is not None:
+            if self.uvs.shape != (self.vertex_count, 2):
+                raise MeshError(f"texture coordinates have shape {self.uvs.shape}, expected ({self.vertex_count}, 2)")
+            if not np.isfinite(self.uvs).all():
+                raise MeshError("texture coordinates contain NaN or infinite values")
         if not (self.face_areas() > 0).any():
             raise MeshError("every face of the mesh is degenerate (zero area)")
 
@@ -272,7 +291,16 @@ def rectangle(subdivisions: int = 1) -> TriangleMesh:
     v00 = (j * (n + 1) + i).ravel()
     v10, v01, v11 = v00 + 1, v00 + n + 1, v00 + n + 2
     faces = np.concatenate([np.stack([v00, v10, v11], -1), np.stack([v00, v11, v01], -1)])
-    return TriangleMesh(positions, faces, None)
+    return TriangleMesh(positions, faces, None, planar_uvs(positions))
+
+
+def planar_uvs(positions: np.ndarray) -> np.ndarray:
+    """The flat shapes' texture coordinates: [-1, 1]² onto the whole image, upright seen from +z.
+
+    u = (x + 1)/2, v = (1 − y)/2 (v grows downward, the image's first row at y = 1).
+    """
+    p = np.asarray(positions, dtype=np.float64)
+    return np.stack([(p[:, 0] + 1.0) * 0.5, (1.0 - p[:, 1]) * 0.5], -1)
 
 
 def disk(segments: int = 64) -> TriangleMesh:
@@ -283,7 +311,7 @@ def disk(segments: int = 64) -> TriangleMesh:
     positions = np.concatenate([[[0.0, 0.0, 0.0]], np.stack([np.cos(phi), np.sin(phi), np.zeros(segments)], -1)])
     s = np.arange(segments)
     faces = np.stack([np.zeros(segments, dtype=np.int64), 1 + s, 1 + (s + 1) % segments], -1)
-    return TriangleMesh(positions, faces, None)
+    return TriangleMesh(positions, faces, None, planar_uvs(positions))
 
 
 def cube(subdivisions: int = 1) -> TriangleMesh:
@@ -298,7 +326,8 @@ def cube(subdivisions: int = 1) -> TriangleMesh:
     positions = np.concatenate([p.positions for p in parts])
     offsets = np.cumsum([0] + [p.vertex_count for p in parts[:-1]])
     faces = np.concatenate([p.faces + o for p, o in zip(parts, offsets, strict=True)])
-    return TriangleMesh(np.round(positions, 15), faces, None)
+    uvs = np.concatenate([face.uvs for _ in parts])  # each face shows the whole image, as the rectangle does
+    return TriangleMesh(np.round(positions, 15), faces, None, uvs)
 
 
 # --------------------------------------------------------------------------- mesh files
@@ -340,18 +369,36 @@ def load_mesh(path: Path, smooth: bool, *, data: bytes | None = None,
         except InputFileError as e:
             raise MeshError(f"cannot read {path}: {e.reason}") from None
     if suffix == ".obj":
-        positions, faces, normals = _read_obj(data, path.name, coordinate_limit)
+        positions, faces, normals, uvs = _read_obj(data, path.name, coordinate_limit)
     else:
-        positions, faces, normals = _read_ply(data, path.name, coordinate_limit)
-    mesh = TriangleMesh(positions, faces, None)
+        positions, faces, normals, uvs = _read_ply(data, path.name, coordinate_limit)
+    return mesh_from_arrays(positions, faces, normals, uvs, smooth)
+
+
+def mesh_from_arrays(positions: ArrayLike, faces: ArrayLike, normals: ArrayLike | None, uvs: ArrayLike | None,
+                     smooth: bool) -> TriangleMesh:
+    """A checked mesh from the arrays a mesh file holds (every mesh reader ends here).
+
+    ``smooth`` keeps the vertex normals given, normalised (or computes
+    area-weighted ones where none are given, or some are unusable);
+    ``smooth=False`` drops them. Texture coordinates are kept either way.
+
+    Raises
+    ------
+    MeshError
+        The mesh is unusable (:meth:`TriangleMesh.check`).
+    """
+    mesh = TriangleMesh(np.asarray(positions), np.asarray(faces), None, None if uvs is None else np.asarray(uvs))
     mesh.check()
-    if smooth:
-        if normals is not None and normals.shape == positions.shape and np.isfinite(normals).all():
-            length = np.linalg.norm(normals, axis=1, keepdims=True)
+    if not smooth:
+        return mesh
+    if normals is not None:
+        n = np.asarray(normals, dtype=np.float64)
+        if n.shape == mesh.positions.shape and np.isfinite(n).all():
+            length = np.linalg.norm(n, axis=1, keepdims=True)
             if (length > 0).all():
-                return TriangleMesh(positions, faces, normals / length)
-        return TriangleMesh(positions, faces, vertex_normals_from_faces(mesh.positions, mesh.faces))
-    return mesh
+                return TriangleMesh(mesh.positions, mesh.faces, n / length, mesh.uvs)
+    return TriangleMesh(mesh.positions, mesh.faces, vertex_normals_from_faces(mesh.positions, mesh.faces), mesh.uvs)
 
 
 def _beyond(xyz: Iterable[float], limit: float | None) -> float | None:
@@ -361,18 +408,23 @@ def _beyond(xyz: Iterable[float], limit: float | None) -> float | None:
     return next((x for x in xyz if abs(x) > limit), None)
 
 
-def _read_obj(data: bytes, name: str,
-              coordinate_limit: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """Wavefront OBJ: ``v``, ``vn`` and ``f`` records; other records are ignored.
+_MeshArrays = tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]
 
-    Vertices that are referenced with different normals are split, so the
-    result has one normal per vertex.
+
+# long: one loop over the file's records
+def _read_obj(data: bytes, name: str, coordinate_limit: float | None = None) -> _MeshArrays:
+    """Wavefront OBJ: ``v``, ``vt``, ``vn`` and ``f`` records; other records are ignored.
+
+    Vertices that are referenced with different normals or texture
+    coordinates are split, so the result has one of each per vertex;
+    ``vt``'s v is flipped (v → 1 − v: OBJ counts it upward).
     """
     positions: list[list[float]] = []
     normals: list[list[float]] = []
-    corners: list[tuple[int, int]] = []  # (position index, normal index or -1)
+    texcoords: list[list[float]] = []
+    corners: list[tuple[int, int, int]] = []  # (position index, normal index or -1, texcoord index or -1)
     polygons: list[list[int]] = []
-    key_of: dict[tuple[int, int], int] = {}
+    key_of: dict[tuple[int, int, int], int] = {}
     with io.TextIOWrapper(io.BytesIO(data), encoding="utf-8", errors="replace") as f:
         for lineno, line in enumerate(f, 1):
             parts = line.split()
@@ -392,6 +444,12 @@ def _read_obj(data: bytes, name: str,
                     normals.append([float(x) for x in parts[1:4]])
                     if len(normals[-1]) != 3:
                         raise ValueError("a normal needs 3 components")
+                elif tag == "vt":
+                    texcoords.append([float(x) for x in parts[1:3]])
+                    if len(texcoords[-1]) == 1:
+                        texcoords[-1].append(0.0)
+                    if not texcoords[-1] or not all(math.isfinite(x) for x in texcoords[-1]):
+                        raise ValueError("a texture coordinate needs 1 or 2 finite numbers")
                 elif tag == "f":
                     if len(parts) < 4:
                         raise ValueError("a face needs at least 3 vertices")
@@ -400,15 +458,20 @@ def _read_obj(data: bytes, name: str,
                         fields = ref.split("/")
                         vi = int(fields[0])
                         vi = vi - 1 if vi > 0 else len(positions) + vi
-                        ni = -1
+                        ni = ti = -1
                         if len(fields) >= 3 and fields[2]:
                             ni = int(fields[2])
                             ni = ni - 1 if ni > 0 else len(normals) + ni
                             if not 0 <= ni < len(normals):
                                 raise ValueError(f"normal index {fields[2]} out of range")
+                        if len(fields) >= 2 and fields[1]:
+                            ti = int(fields[1])
+                            ti = ti - 1 if ti > 0 else len(texcoords) + ti
+                            if not 0 <= ti < len(texcoords):
+                                raise ValueError(f"texture coordinate index {fields[1]} out of range")
                         if not 0 <= vi < len(positions):
                             raise ValueError(f"vertex index {fields[0]} out of range (have {len(positions)})")
-                        key = (vi, ni)
+                        key = (vi, ni, ti)
                         if key not in key_of:
                             key_of[key] = len(corners)
                             corners.append(key)
@@ -420,26 +483,38 @@ def _read_obj(data: bytes, name: str,
         raise MeshError(f"{name} has no faces")
     tris = [(p[0], p[k], p[k + 1]) for p in polygons for k in range(1, len(p) - 1)]
     pos = np.array(positions, dtype=np.float64)[[c[0] for c in corners]]
-    nrm = None
+    nrm = uv = None
     if normals and all(c[1] >= 0 for c in corners):
         nrm = np.array(normals, dtype=np.float64)[[c[1] for c in corners]]
-    return pos, np.array(tris, dtype=np.int64), nrm
+    if texcoords and all(c[2] >= 0 for c in corners):
+        uv = np.array(texcoords, dtype=np.float64)[[c[2] for c in corners]]
+        uv[:, 1] = 1.0 - uv[:, 1]  # OBJ's v counts upward, lightgap's (glTF's) downward
+    return pos, np.array(tris, dtype=np.int64), nrm, uv
 
 
-def _read_ply(data: bytes, name: str,
-              coordinate_limit: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+#: Names of a PLY vertex's texture coordinates, in the order they are looked for.
+PLY_UV_NAMES = (("u", "v"), ("s", "t"), ("texture_u", "texture_v"), ("texture_s", "texture_t"))
+
+
+def _read_ply(data: bytes, name: str, coordinate_limit: float | None = None) -> _MeshArrays:
+    """A PLY file's positions, triangles (polygons as fans), normals and texture coordinates, if any."""
     from plyfile import PlyData
 
-    try:
-        ply = PlyData.read(io.BytesIO(data))
-    except Exception as e:  # plyfile raises several types on malformed files
-        raise MeshError(f"{name} is not a valid PLY file: {e}") from None
-    names = [el.name for el in ply.elements]
-    if "vertex" not in names:
-        raise MeshError(f"{name} has no 'vertex' element")
-    if "face" not in names:
-        raise MeshError(f"{name} has no faces")
-    v = ply["vertex"].data
+    fast = _read_binary_triangles(data)
+    if fast is not None:
+        v, faces = fast
+    else:
+        try:
+            ply = PlyData.read(io.BytesIO(data))
+        except Exception as e:  # plyfile raises several types on malformed files
+            raise MeshError(f"{name} is not a valid PLY file: {e}") from None
+        names = [el.name for el in ply.elements]
+        if "vertex" not in names:
+            raise MeshError(f"{name} has no 'vertex' element")
+        if "face" not in names:
+            raise MeshError(f"{name} has no faces")
+        v = ply["vertex"].data
+        faces = _ply_polygons(ply["face"].data, name)
     try:
         pos = np.stack([v["x"], v["y"], v["z"]], -1).astype(np.float64)
     except (ValueError, KeyError):
@@ -451,11 +526,19 @@ def _read_ply(data: bytes, name: str,
             x = _beyond(pos[i], coordinate_limit)
             raise MeshError(f"{name}: vertex {i} (counting from 0) has coordinate {x:g}, beyond "
                             f"±{coordinate_limit:g} (the renderers work in 32-bit floats)")
-    nrm = None
-    if all(k in v.dtype.names for k in ("nx", "ny", "nz")):
+    fields = v.dtype.names or ()
+    nrm = uv = None
+    if all(k in fields for k in ("nx", "ny", "nz")):
         nrm = np.stack([v["nx"], v["ny"], v["nz"]], -1).astype(np.float64)
-    fdata = ply["face"].data
-    key = next((k for k in ("vertex_indices", "vertex_index") if k in fdata.dtype.names), None)
+    uv_names = next((pair for pair in PLY_UV_NAMES if all(k in fields for k in pair)), None)
+    if uv_names is not None:
+        uv = np.stack([v[uv_names[0]], v[uv_names[1]]], -1).astype(np.float64)
+    return pos, faces, nrm, uv
+
+
+def _ply_polygons(fdata: np.ndarray, name: str) -> np.ndarray:
+    """The triangles of a PLY face element read by plyfile (polygons as fans)."""
+    key = next((k for k in ("vertex_indices", "vertex_index") if k in (fdata.dtype.names or ())), None)
     if key is None:
         raise MeshError(f"{name}: faces need a 'vertex_indices' list property")
     tris: list[tuple[int, int, int]] = []
@@ -466,20 +549,72 @@ def _read_ply(data: bytes, name: str,
         tris.extend((poly[0], poly[k], poly[k + 1]) for k in range(1, len(poly) - 1))
     if not tris:
         raise MeshError(f"{name} has no faces")
-    return pos, np.array(tris, dtype=np.int64), nrm
+    return np.array(tris, dtype=np.int64)
 
 
-def write_ply(path: Path, mesh: TriangleMesh) -> None:
-    """Write a binary little-endian PLY (positions, normals if any, triangles)."""
-    from plyfile import PlyData, PlyElement
+def _read_binary_triangles(data: bytes) -> tuple[np.ndarray, np.ndarray] | None:
+    """(vertex records, triangles) of a binary PLY of triangles only, read at once with NumPy; None otherwise.
 
-    fields = [("x", "f4"), ("y", "f4"), ("z", "f4")]
+    The common layout (``vertex`` then ``face`` with one list property, every
+    list of length 3, nothing after them) is read without a Python loop over
+    faces; any other file (ASCII, polygons, more elements, a malformed one)
+    gives None and is read by plyfile, which reports what is wrong.
+    """
+    from plyfile import PlyData, PlyListProperty
+
+    try:
+        stream = io.BytesIO(data)
+        header = PlyData._parse_header(stream)  # plyfile's own header parser (its reader loops over faces)
+    except Exception:
+        return None
+    elements = list(header.elements)
+    if header.text or [e.name for e in elements] != ["vertex", "face"]:
+        return None
+    order = header.byte_order
+    vertex, face = elements
+    if any(isinstance(p, PlyListProperty) for p in vertex.properties):
+        return None
+    lists = [p for p in face.properties if isinstance(p, PlyListProperty)]
+    if len(face.properties) != 1 or len(lists) != 1 or lists[0].name not in ("vertex_indices", "vertex_index"):
+        return None
+    v_dtype = np.dtype([(p.name, p.dtype(order)) for p in vertex.properties])
+    f_dtype = np.dtype([("n", order + lists[0].len_dtype), ("i", order + lists[0].val_dtype, (3,))])
+    start = stream.tell()
+    v_end = start + vertex.count * v_dtype.itemsize
+    if v_end + face.count * f_dtype.itemsize != len(data) or face.count == 0:
+        return None
+    records = np.frombuffer(data, dtype=v_dtype, count=vertex.count, offset=start)
+    f = np.frombuffer(data, dtype=f_dtype, count=face.count, offset=v_end)
+    if not (f["n"] == 3).all():
+        return None
+    return records, f["i"].astype(np.int64)
+
+
+def ply_bytes(mesh: TriangleMesh) -> bytes:
+    """A binary little-endian PLY of the mesh: float32 positions, normals and ``u``/``v`` if any, int32 triangles.
+
+    Reading it back (:func:`load_mesh`) gives the same mesh wherever its
+    values are float32 numbers (as a glTF file's are).
+    """
+    fields = [("x", "<f4"), ("y", "<f4"), ("z", "<f4")]
     if mesh.normals is not None:
-        fields += [("nx", "f4"), ("ny", "f4"), ("nz", "f4")]
+        fields += [("nx", "<f4"), ("ny", "<f4"), ("nz", "<f4")]
+    if mesh.uvs is not None:
+        fields += [("u", "<f4"), ("v", "<f4")]
     vertex = np.empty(mesh.vertex_count, dtype=fields)
     vertex["x"], vertex["y"], vertex["z"] = mesh.positions.T
     if mesh.normals is not None:
         vertex["nx"], vertex["ny"], vertex["nz"] = mesh.normals.T
-    face = np.empty(mesh.face_count, dtype=[("vertex_indices", "i4", (3,))])
-    face["vertex_indices"] = mesh.faces
-    PlyData([PlyElement.describe(vertex, "vertex"), PlyElement.describe(face, "face")], text=False).write(str(path))
+    if mesh.uvs is not None:
+        vertex["u"], vertex["v"] = mesh.uvs.T
+    face = np.empty(mesh.face_count, dtype=[("n", "u1"), ("i", "<i4", (3,))])
+    face["n"], face["i"] = 3, mesh.faces
+    props = "".join(f"property float {n}\n" for n, _ in fields)
+    header = (f"ply\nformat binary_little_endian 1.0\nelement vertex {mesh.vertex_count}\n{props}"
+              f"element face {mesh.face_count}\nproperty list uchar int vertex_indices\nend_header\n")
+    return header.encode("ascii") + vertex.tobytes() + face.tobytes()
+
+
+def write_ply(path: Path, mesh: TriangleMesh) -> None:
+    """Write a binary little-endian PLY (:func:`ply_bytes`) to ``path``."""
+    Path(path).write_bytes(ply_bytes(mesh))

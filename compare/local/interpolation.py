@@ -46,6 +46,8 @@ class GeometryArrays:
     face_normals, centroids : vectors
         Per face, camera space (the flat shading's normal and point).
     face_material, vertex_material, face_object : unsigned integers
+    u, v : scalars, or None
+        Texture coordinates per vertex, when the vertex stage carries them.
     """
 
     def __init__(self, xp: Any, vertices: VertexBuffer, object_material: np.ndarray) -> None:
@@ -60,6 +62,9 @@ class GeometryArrays:
         self.face_material = xp.uints(om[vb.face_object])
         self.vertex_material = xp.uints(om[vb.vertex_object])
         self.face_object = xp.uints(vb.face_object)
+        self.u = self.v = None
+        if vb.uvs is not None:
+            self.u, self.v = xp.floats(vb.uvs[:, 0]), xp.floats(vb.uvs[:, 1])
 
     def fragments(self, face: Any, d_cam: Any = None, lam: list | None = None) -> dict[str, Any]:
         """Interpolation stage: perspective-correct barycentrics and the varyings of fragments.
@@ -91,9 +96,13 @@ class GeometryArrays:
             ok = xp.isfinite(inv)
             lam = [xp.select(ok, x * inv, 1.0 / 3.0) for x in e]
         n = xp.normalize(interpolate([xp.gather(self.normals, c, valid) for c in corners], lam))
-        return {
+        out = {
             "valid": valid, "face": fi, "corners": corners, "lam": lam,
             "p": interpolate(p, lam),  # camera space [m]
             "n": n,  # interpolated shading normal, camera space
             "material": xp.gather(self.face_material, fi, valid),
         }
+        if self.u is not None:  # texture coordinates, perspective-correct as every varying
+            out["u"] = interpolate([xp.gather(self.u, c, valid) for c in corners], lam)
+            out["v"] = interpolate([xp.gather(self.v, c, valid) for c in corners], lam)
+        return out

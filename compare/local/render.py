@@ -214,9 +214,8 @@ class LocalRenderer:
             def at(x):
                 return xp.gather(x, frag["face"], valid)
 
-        return {"ambient": at(shaded.ambient), "emission": at(shaded.emission), "rho_a": at(shaded.ambient_reflectance),
-                "sky": at(shaded.sky), "diffuse": [at(x) for x in shaded.diffuse],
-                "specular": [at(x) for x in shaded.specular]}
+        # each term taken at the fragment, textures modulating it there (docs/design.md §8)
+        return self._shader(units).fragment_terms(shaded, at, frag, valid)
 
     def _colours_at(self, kind: str, units: str, per_light: bool) -> Shaded:
         """Flat (per face) or Gouraud (per vertex) colours, evaluated once per option set."""

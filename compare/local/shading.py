@@ -23,18 +23,31 @@ emitter leaves such points black too. A two-sided material flips n toward the
 viewer. Emission (an ``area`` emitter) is seen from the front only, for both
 kinds of material. A light contributes only where l·n > 0 with the (flipped)
 normal, for the specular term too.
+
+Textures (docs/design.md §8) modulate per fragment, in every frequency, as a
+real-time pipeline's texture stage does (OpenGL's ``GL_MODULATE`` with the
+specular term textured separately): the reflection model runs with a
+textured ρ set to 1 (per triangle, vertex or sample), and
+:meth:`Shader.fragment_terms` multiplies each interpolated term by the
+texture's value at the fragment's texture coordinates, looked up with
+:func:`compare.filtering.lookup` in the same float32 texels as the reference.
+In Phong shading that is the physical BRDF at the point, as Mitsuba
+evaluates it.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from types import ModuleType
+from typing import Any
 
 import numpy as np
 
+from .. import filtering
 from ..lobes import ALBEDO_TABLE_SIZE, albedo_table
 from ..scene import Scene
+from ..textures import Texture
 from . import arrays
 from .arrays import Array, Namespace
 from .lights import LocalLight, incident
@@ -63,6 +76,14 @@ class MaterialTable:
         The specular lobe's directional albedo A at T cosines evenly spaced in
         [0, 1] (:func:`compare.lobes.albedo_table`; zeros for a material
         without a specular term): what the exact sky term interpolates.
+    diffuse_texture, specular_texture, ambient_texture : ndarray, (M,) int32
+        Index into ``textures`` of the material's ρ_d, ρ_s and ρ_a texels,
+        −1 for a constant one (whose row above holds it; a textured row holds
+        1). A textured material without its own ρ_a has ρ_a(uv) = ρ_d(uv) +
+        ρ_s(uv) (``ambient_sum``), or k_a·color_diffuse(uv) (``ambient_texture``).
+    ambient_sum : ndarray, (M,) bool
+    textures : tuple of (texels, wrap_u, wrap_v, filter)
+        The albedo texels (float32 (H, W, 3)) and how they are sampled.
     """
 
     names: tuple[str, ...]
@@ -75,6 +96,11 @@ class MaterialTable:
     emission: np.ndarray
     object_material: np.ndarray
     albedo: np.ndarray
+    diffuse_texture: np.ndarray | None = None
+    specular_texture: np.ndarray | None = None
+    ambient_texture: np.ndarray | None = None
+    ambient_sum: np.ndarray | None = None
+    textures: tuple[tuple[np.ndarray, str, str, str], ...] = ()
 
     @property
     def models(self) -> frozenset:
@@ -82,15 +108,38 @@ class MaterialTable:
         has_spec: np.ndarray = (self.rho_s > 0).any(axis=1)  # type: ignore[assignment]  # stubs: any(axis) may be bool
         return frozenset("blinn-phong" if b else "phong" for b, s in zip(self.blinn, has_spec, strict=True) if s)
 
+    @property
+    def textured(self) -> bool:
+        return bool(self.textures)
+
     @classmethod
     def from_scene(cls, scene: Scene) -> MaterialTable:
         names = tuple(dict.fromkeys(o.material for o in scene.objects))
         mats = [scene.materials[n] for n in names]
+        textures: list[tuple[np.ndarray, str, str, str]] = []
+
+        def entry(texture: Texture | None, k: float | None) -> int:
+            if texture is None or k is None:
+                return -1
+            textures.append((texture.texels(k), texture.wrap[0], texture.wrap[1], texture.filter))
+            return len(textures) - 1
+
+        tex_d = [entry(m.diffuse_texture, m.k_diffuse) for m in mats]
+        tex_s = [entry(m.specular_texture, m.k_specular) for m in mats]
+        own_ambient = [m.k_ambient is not None or m.color_ambient is not None for m in mats]
+        # ρ_a = k_a·color_diffuse(uv) with k_ambient alone; ρ_d(uv) + ρ_s(uv) without either
+        tex_a = [entry(m.diffuse_texture, m.k_ambient) if m.color_ambient is None else -1 for m in mats]
+        a_sum = [m.is_textured and not own for m, own in zip(mats, own_ambient, strict=True)]
+
+        def rows(values: list[np.ndarray], textured: list[bool]) -> np.ndarray:
+            return np.array([np.ones(3) if t else v for v, t in zip(values, textured, strict=True)],
+                            dtype=np.float64).reshape(-1, 3)
+
         return cls(
             names=names,
-            rho_a=np.array([m.rho_a for m in mats], dtype=np.float64).reshape(-1, 3),
-            rho_d=np.array([m.rho_d for m in mats], dtype=np.float64).reshape(-1, 3),
-            rho_s=np.array([m.rho_s for m in mats], dtype=np.float64).reshape(-1, 3),
+            rho_a=rows([m.rho_a for m in mats], [t >= 0 or s for t, s in zip(tex_a, a_sum, strict=True)]),
+            rho_d=rows([m.rho_d for m in mats], [t >= 0 for t in tex_d]),
+            rho_s=rows([m.rho_s for m in mats], [t >= 0 for t in tex_s]),
             exponent=np.array([m.exponent for m in mats], dtype=np.float64),
             blinn=np.array([m.model == "blinn-phong" for m in mats], dtype=bool),
             two_sided=np.array([m.two_sided for m in mats], dtype=bool),
@@ -99,6 +148,11 @@ class MaterialTable:
             object_material=np.array([names.index(o.material) for o in scene.objects], dtype=np.int32),
             albedo=np.array([albedo_table(m.model, m.exponent) if m.has_specular else np.zeros(ALBEDO_TABLE_SIZE)
                              for m in mats], dtype=np.float64).reshape(-1, ALBEDO_TABLE_SIZE),
+            diffuse_texture=np.array(tex_d, dtype=np.int32),
+            specular_texture=np.array(tex_s, dtype=np.int32),
+            ambient_texture=np.array(tex_a, dtype=np.int32),
+            ambient_sum=np.array(a_sum, dtype=bool),
+            textures=tuple(textures),
         )
 
 
@@ -113,6 +167,8 @@ class Shaded:
     and unoccluded, reflects exactly: L_a·(ρ_d + ρ_s·A(θ_v)) in physical units
     (A the lobe's albedo toward the viewer at θ_v, :func:`compare.lobes.albedo_table`),
     against the local model's ρ_a·L_a (``ambient``); in classic units it is ``ambient``.
+    In a textured scene ``sky_diffuse`` and ``sky_specular`` hold its two
+    parts L_a·ρ_d and L_a·ρ_s·A(θ_v) (each textured part modulated on its own).
     """
 
     ambient_reflectance: object
@@ -121,6 +177,8 @@ class Shaded:
     sky: object = None
     diffuse: list = field(default_factory=list)
     specular: list = field(default_factory=list)
+    sky_diffuse: object = None
+    sky_specular: object = None
 
 
 class Shader:
@@ -164,6 +222,7 @@ class Shader:
         self._albedo = xp.floats(m.albedo)
         self._albedo_size = int(m.albedo.shape[1])
         self._sky_lit = bool((self.ambient_radiance > 0).any()) and units == "physical"
+        self._textures = _TextureArrays(xp, materials) if materials.textured else None
 
     def shade(self, p: Array, n: Array, material: Array, active: Array, *, per_light: bool) -> Shaded:
         """Evaluate the reflection model at camera-space points.
@@ -199,6 +258,8 @@ class Shader:
                      emission=xp.gather(self._emission, material, active & front) if self._any_emission else zero,
                      sky=self._sky(material, seen, xp.abs(cos_v)) if self._sky_lit else
                      (ambient if self.units != "physical" else zero))
+        if self._textures is not None and self._sky_lit:
+            out.sky_diffuse, out.sky_specular = self._sky_parts(material, seen, xp.abs(cos_v))
         if not self.lights:
             return out
         rho_d = xp.gather(self._rho_d, material, seen)
@@ -245,6 +306,88 @@ class Shader:
             a = xp.lookup(self._albedo, self._albedo_size, material, cos_v, seen)
             albedo = albedo + xp.gather(self._rho_s, material, seen) * a
         return xp.select(seen, albedo * xp.colour(self.ambient_radiance), 0.0)
+
+
+    def _sky_parts(self, material: Array, seen: Array, cos_v: Array) -> tuple[Array, Array]:
+        """(L_a·ρ_d, L_a·ρ_s·A(θ_v)): the sky term's diffuse and specular parts (textured scenes)."""
+        xp = self.xp
+        la = xp.colour(self.ambient_radiance)
+        diffuse = xp.select(seen, xp.gather(self._rho_d, material, seen) * la, 0.0)
+        if not self.models:
+            return diffuse, xp.zero_colour()
+        a = xp.lookup(self._albedo, self._albedo_size, material, cos_v, seen)
+        return diffuse, xp.select(seen, xp.gather(self._rho_s, material, seen) * a * la, 0.0)
+
+    def fragment_terms(self, shaded: Shaded, at: Callable[[Array], Array], frag: dict[str, Any],
+                       valid: Array) -> dict[str, Any]:
+        """The radiance terms at fragments: each term of ``shaded`` taken there by ``at`` (the frequency's
+        interpolation), then modulated by the textures at the fragments' texture coordinates (module notes).
+
+        Returns a dict: ``ambient``, ``emission``, ``rho_a``, ``sky`` (colours) and ``diffuse``,
+        ``specular`` (lists of colours, as in ``shaded``).
+        """
+        out = {"ambient": at(shaded.ambient), "emission": at(shaded.emission),
+               "rho_a": at(shaded.ambient_reflectance), "sky": at(shaded.sky),
+               "diffuse": [at(x) for x in shaded.diffuse], "specular": [at(x) for x in shaded.specular]}
+        if self._textures is None:
+            return out
+        xp, tex = self.xp, self._textures
+        material = frag["material"]
+        d = tex.value(tex.diffuse, material, frag["u"], frag["v"], valid)
+        s = tex.value(tex.specular, material, frag["u"], frag["v"], valid)
+        a = tex.value(tex.ambient, material, frag["u"], frag["v"], valid)
+        rho_d = xp.select(d[0], d[1], xp.gather(self._rho_d, material, valid))
+        rho_s = xp.select(s[0], s[1], xp.gather(self._rho_s, material, valid))
+        summed = xp.gather(tex.ambient_sum, material, valid)
+        rho_a = xp.select(summed, rho_d + rho_s, a[1])
+        modulated = summed | a[0]
+        out["diffuse"] = [xp.select(d[0], d[1] * x, x) for x in out["diffuse"]]
+        out["specular"] = [xp.select(s[0], s[1] * x, x) for x in out["specular"]]
+        out["ambient"] = xp.select(modulated, rho_a * out["ambient"], out["ambient"])
+        out["rho_a"] = xp.select(modulated, rho_a * out["rho_a"], out["rho_a"])
+        if shaded.sky_diffuse is not None:  # physical units, the sky lit
+            sky = xp.select(d[0], d[1], 1.0) * at(shaded.sky_diffuse) + \
+                xp.select(s[0], s[1], 1.0) * at(shaded.sky_specular)
+            out["sky"] = xp.select(d[0] | s[0], sky, out["sky"])
+        elif self.units != "physical":  # classic units: the sky term is the ambient term
+            out["sky"] = out["ambient"]
+        return out
+
+
+class _TextureArrays:
+    """The materials' texel atlas and texture indices as arrays of the variant (:mod:`compare.filtering`)."""
+
+    def __init__(self, xp: Namespace, materials: MaterialTable) -> None:
+        import mitsuba as mi
+
+        self.xp = xp
+        self.ops = filtering.DrJitOps(mi) if xp.jit else filtering.NumPyOps()
+        atlas = filtering.pack(list(materials.textures))
+        ops = self.ops
+        self.table = ops.table(atlas["table"])
+        self.width, self.height, self.base = (ops.ints(atlas[k]) for k in ("width", "height", "base"))
+        self.wrap_u, self.wrap_v = ops.ints(atlas["wrap_u"]), ops.ints(atlas["wrap_v"])
+        self.nearest = ops.ints(atlas["nearest"])
+        assert materials.diffuse_texture is not None and materials.specular_texture is not None
+        assert materials.ambient_texture is not None and materials.ambient_sum is not None
+        self.diffuse, self.specular = ops.ints(materials.diffuse_texture), ops.ints(materials.specular_texture)
+        self.ambient = ops.ints(materials.ambient_texture)
+        self.ambient_sum = xp.bools(materials.ambient_sum)
+
+    def value(self, index_table: Any, material: Array, u: Array, v: Array, active: Array) -> tuple[Array, Array]:
+        """(whether the fragment's material has this texture, its value there) per fragment."""
+        ops = self.ops
+        k = ops.gather_int(index_table, material, active)
+        has = active & (k >= 0)
+        k = ops.select(has, k, 0)
+        # sizes of 1 where no texture is looked up: an integer remainder by 0 traps
+        width = ops.select(has, ops.gather_int(self.width, k, has), 1)
+        height = ops.select(has, ops.gather_int(self.height, k, has), 1)
+        value = filtering.lookup(ops, self.table, u, v, width=width, height=height,
+                                 base=ops.gather_int(self.base, k, has),
+                                 wrap_u=ops.gather_int(self.wrap_u, k, has), wrap_v=ops.gather_int(self.wrap_v, k, has),
+                                 nearest=ops.gather_int(self.nearest, k, has) != 0, active=has)
+        return has, value
 
 
 def interpolate(values: Sequence[Array], lam: Sequence[Array]) -> Array:

@@ -11,6 +11,9 @@ object i − 1), so that a face index from the ray caster indexes it directly.
 A mesh without vertex normals (faceted) gets its corners split: each corner
 becomes a vertex of its own carrying the face normal, as a faceted mesh is
 drawn with a real-time API. Its Gouraud and Phong shading are then flat.
+
+Texture coordinates ride along unchanged (a vertex attribute no transform
+touches) when some material of the scene is textured (docs/design.md §8).
 """
 
 from __future__ import annotations
@@ -54,6 +57,9 @@ class VertexBuffer:
         Index into ``scene.objects`` of each vertex.
     face_offsets : ndarray, (O + 1,) int64
         Faces of object i are ``face_offsets[i]:face_offsets[i + 1]``.
+    uvs : ndarray, (V, 2) float64, or None
+        Texture coordinates per vertex (0 for a mesh without them), when
+        some material of the scene is textured; else None.
     """
 
     positions: np.ndarray
@@ -64,6 +70,7 @@ class VertexBuffer:
     face_object: np.ndarray
     vertex_object: np.ndarray
     face_offsets: np.ndarray
+    uvs: np.ndarray | None = None
 
     @property
     def vertex_count(self) -> int:
@@ -90,6 +97,8 @@ class VertexBuffer:
         # (the empty arrays first: a scene without objects, only the sky, has no vertices at all)
         positions, normals = [np.zeros((0, 3))], [np.zeros((0, 3))]
         faces, f_obj, v_obj = [np.zeros((0, 3), np.int64)], [np.zeros(0, np.int32)], [np.zeros(0, np.int32)]
+        textured = any(scene.material_of(o).is_textured for o in scene.objects)
+        uvs = [np.zeros((0, 2))]
         offsets = [0]
         v_base = 0
         for i, obj in enumerate(scene.objects):
@@ -97,6 +106,7 @@ class VertexBuffer:
             mesh = obj.mesh
             p = mesh.positions @ m[:3, :3].T + m[:3, 3]  # camera space
             f = mesh.faces
+            uv = mesh.uvs if mesh.uvs is not None else np.zeros((mesh.vertex_count, 2))
             if mesh.normals is not None:
                 n = _unit(mesh.normals @ np.asarray(normal_matrix(m), dtype=np.float64).T)
             else:  # faceted: one vertex per corner, carrying the face normal
@@ -104,7 +114,10 @@ class VertexBuffer:
                 fn = _unit(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]))
                 p = tri.reshape(-1, 3)
                 n = np.repeat(fn, 3, axis=0)
+                uv = uv[f].reshape(-1, 2)
                 f = np.arange(3 * mesh.face_count, dtype=np.int64).reshape(-1, 3)
+            if textured:
+                uvs.append(uv)
             positions.append(p)
             normals.append(n)
             faces.append(f + v_base)
@@ -125,4 +138,5 @@ class VertexBuffer:
             face_object=np.concatenate(f_obj),
             vertex_object=np.concatenate(v_obj),
             face_offsets=np.asarray(offsets, dtype=np.int64),
+            uvs=np.concatenate(uvs) if textured else None,
         )

@@ -51,17 +51,26 @@ def sensor_dict(scene: Scene, mi: ModuleType, *, spp: int = 1, sampler: str | di
     }
 
 
-def mesh_object(obj: Object, mi: ModuleType, props: dict[str, Any]) -> Any:
-    """A ``mi.Mesh`` holding the object's world-space triangles (float32, as Mitsuba stores them)."""
+def mesh_object(obj: Object, mi: ModuleType, props: dict[str, Any], *, texcoords: bool = False) -> Any:
+    """A ``mi.Mesh`` holding the object's world-space triangles (float32, as Mitsuba stores them).
+
+    ``texcoords`` uploads the mesh's texture coordinates too (a textured
+    material's; only then, since Mitsuba builds the shading frame's tangent
+    from them, and untextured renders stay as they were).
+    """
     world = obj.world_mesh()
-    return upload_mesh(mi, obj.name, world.positions, world.faces, normals=world.normals, props=props)
+    return upload_mesh(mi, obj.name, world.positions, world.faces, normals=world.normals,
+                       texcoords=world.uvs if texcoords else None, props=props)
 
 
-def _analytic_shape(obj: Object, mi: ModuleType) -> dict[str, Any]:
+def _analytic_shape(obj: Object, mi: ModuleType, textured: bool = False) -> dict[str, Any]:
     m = obj.world_from_object
     kinds = {"sphere": "sphere", "rectangle": "rectangle", "disk": "disk", "cube": "cube"}
     if obj.shape not in kinds:
         raise ValueError(f"object {obj.name!r}: shape {obj.shape!r} has no analytic Mitsuba counterpart")
+    if textured:
+        raise ValueError(f"object {obj.name!r}: a textured material needs the shared tessellation's texture "
+                         "coordinates (Mitsuba's analytic shapes parametrise theirs differently)")
     if obj.shape == "sphere":
         s = np.linalg.svd(m[:3, :3], compute_uv=False)
         if not np.allclose(s, s[0], rtol=1e-9):
@@ -96,7 +105,7 @@ def to_mitsuba_dict(scene: Scene, mi: ModuleType, *, integrator: dict | None = N
     -----
     Shapes are keyed by object name, so ``shape.id()`` is the object's name.
     """
-    uses_plugin = force_plugin or any(m.has_specular for m in scene.materials.values())
+    uses_plugin = force_plugin or any(m.has_specular or m.is_textured for m in scene.materials.values())
     if uses_plugin:
         bsdf.register()  # the plugin, registered with Mitsuba for the current variant
     d: dict[str, Any] = {
@@ -111,11 +120,11 @@ def to_mitsuba_dict(scene: Scene, mi: ModuleType, *, integrator: dict | None = N
         if obj.name in emissive:
             props["emitter"] = mi.load_dict(mapping.area_emitter_dict(emissive[obj.name]))
         if analytic:
-            sd = _analytic_shape(obj, mi)
+            sd = _analytic_shape(obj, mi, mat.is_textured)
             sd.update(props)
             d[obj.name] = sd
         else:
-            d[obj.name] = mesh_object(obj, mi, props)
+            d[obj.name] = mesh_object(obj, mi, props, texcoords=mat.is_textured)
     for i, light in enumerate(scene.lights):
         e = mapping.emitter_dict(light, mi)
         if e is not None:

@@ -17,10 +17,14 @@ ambient light                   uniform sky radiance L_a        ``constant``, ``
 area light / emission           radiance L_e of the front side  ``area`` on the same shape
 ==============================  ==============================  =============================
 
+A textured colour (docs/design.md §8) maps to a :mod:`compare.mitsuba.textures`
+texture of the albedo texels k·texture, always through the ``lightgap_phong``
+plugin (a diffuse-only instance when ρ_s is 0).
+
 The functions here return plain dicts for ``mi.load_dict``. Only
-:func:`emitter_dict` needs Mitsuba: a spot light's ``to_world`` is an
-``mi.ScalarTransform4f``, so it takes the ``mitsuba`` module with a variant set;
-the others need no variant.
+:func:`emitter_dict` and the textures of a textured material need Mitsuba: a
+spot light's ``to_world`` is an ``mi.ScalarTransform4f``, a texture an
+``mi.Texture`` of the current variant; the others need no variant.
 """
 
 from __future__ import annotations
@@ -33,6 +37,7 @@ import numpy.typing as npt
 
 from .. import geometry
 from ..scene import AmbientLight, AreaLight, DirectionalLight, Light, Material, PointLight, SpotLight
+from ..textures import Texture
 
 __all__ = ["PLUGIN_NAME", "area_emitter_dict", "bsdf_dict", "emitter_dict", "rgb"]
 
@@ -52,19 +57,31 @@ def bsdf_dict(material: Material, *, force_plugin: bool = False) -> dict[str, An
     ρ_d/π), wrapped in ``twosided`` when ``two_sided``; otherwise (or with
     ``force_plugin``) to the project's ``lightgap_phong`` plugin with parameters
     ``diffuse_reflectance`` (ρ_d), ``specular_reflectance`` (ρ_s), ``exponent``
-    (n), ``lobe`` (``"phong"`` | ``"blinn-phong"``) and ``two_sided``.
+    (n), ``lobe`` (``"phong"`` | ``"blinn-phong"``) and ``two_sided``. A
+    textured ρ_d or ρ_s is a :func:`compare.mitsuba.textures.mitsuba_texture`
+    of ``k_diffuse·texture`` (``k_specular·texture``) for Mitsuba's current
+    variant, always through the plugin.
     """
-    if material.has_specular or force_plugin:
+    if material.has_specular or force_plugin or material.is_textured:
         return {
             "type": PLUGIN_NAME,
-            "diffuse_reflectance": rgb(material.rho_d),
-            "specular_reflectance": rgb(material.rho_s),
+            "diffuse_reflectance": _reflectance(material.diffuse_texture, material.k_diffuse, material.rho_d),
+            "specular_reflectance": _reflectance(material.specular_texture, material.k_specular, material.rho_s),
             "exponent": float(material.exponent),
             "lobe": material.model,
             "two_sided": bool(material.two_sided),
         }
     d = {"type": "diffuse", "reflectance": rgb(material.rho_d)}
     return {"type": "twosided", "bsdf": d} if material.two_sided else d
+
+
+def _reflectance(texture: Texture | None, k: float, constant: np.ndarray) -> Any:
+    """The plugin's value of a reflectance: the constant RGB, or the texture's albedo texels k·texture."""
+    if texture is None:
+        return rgb(constant)
+    from .textures import mitsuba_texture
+
+    return mitsuba_texture(texture, k)
 
 
 def area_emitter_dict(radiance: npt.ArrayLike) -> dict[str, Any]:

@@ -20,7 +20,8 @@ __all__ = ["upload_mesh"]
 
 
 def upload_mesh(mi: ModuleType, name: str, positions: npt.ArrayLike, faces: npt.ArrayLike, *,
-                normals: npt.ArrayLike | None = None, props: Mapping[str, Any] | None = None) -> Any:
+                normals: npt.ArrayLike | None = None, texcoords: npt.ArrayLike | None = None,
+                props: Mapping[str, Any] | None = None) -> Any:
     """An ``mi.Mesh`` holding the given triangles (float32 and uint32, as Mitsuba stores them).
 
     Parameters
@@ -36,6 +37,10 @@ def upload_mesh(mi: ModuleType, name: str, positions: npt.ArrayLike, faces: npt.
         Vertex indices of each triangle.
     normals : array_like, (V, 3), optional
         Vertex normals; without them Mitsuba shades with the face normals.
+    texcoords : array_like, (V, 2), optional
+        Texture coordinates (glTF's convention: (0, 0) the image's top-left
+        corner, as Mitsuba's ``bitmap`` and :mod:`compare.filtering` read
+        them); Mitsuba interpolates them into ``si.uv``.
     props : mapping, optional
         Properties of the shape, e.g. ``{"bsdf": ..., "emitter": ...}``
         (loaded Mitsuba objects).
@@ -50,7 +55,7 @@ def upload_mesh(mi: ModuleType, name: str, positions: npt.ArrayLike, faces: npt.
     for k, v in (props or {}).items():
         p[k] = v
     mesh = mi.Mesh(name, positions.reshape(-1, 3).shape[0], faces.reshape(-1, 3).shape[0], props=p,
-                   has_vertex_normals=normals is not None)
+                   has_vertex_normals=normals is not None, has_vertex_texcoords=texcoords is not None)
     params = mi.traverse(mesh)
 
     def buffer(key: str, values: npt.ArrayLike, dtype: npt.DTypeLike) -> Any:
@@ -62,5 +67,7 @@ def upload_mesh(mi: ModuleType, name: str, positions: npt.ArrayLike, faces: npt.
     params["faces"] = buffer("faces", faces, np.uint32)
     if normals is not None:
         params["vertex_normals"] = buffer("vertex_normals", np.asarray(normals), np.float32)
+    if texcoords is not None:
+        params["vertex_texcoords"] = buffer("vertex_texcoords", np.asarray(texcoords), np.float32)
     params.update()
     return mesh

@@ -7,14 +7,18 @@ import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import geometry
 from ..errors import SceneIssue
+from ..textures import Texture
 from .bounds import RENDER_LIMITS
+
+if TYPE_CHECKING:
+    from .textures import Resources
 
 Vec3 = tuple[float, float, float]
 RGB = tuple[float, float, float]
@@ -69,6 +73,14 @@ class Material:
     diffuse albedo (BRDF ρ_d/π), ρ_s = k_specular·color_specular the specular
     albedo of the energy-normalised lobe, ρ_a = k_ambient·color_ambient the
     ambient reflectance (default ρ_d + ρ_s).
+
+    A colour may be a texture (``diffuse_texture``, ``specular_texture``;
+    docs/design.md §8): then ρ_d(uv) = k_diffuse·texture(uv) (ρ_s likewise),
+    ``color_diffuse`` (``color_specular``) holds the texture's mean value, so
+    :attr:`rho_d` is the mean albedo over texels, and :attr:`rho_d_max` the
+    largest (what the energy check uses). A textured ρ_a follows the textures
+    (ρ_d(uv) + ρ_s(uv), or k_ambient·color_diffuse(uv) with ``k_ambient``
+    alone).
     """
 
     name: str
@@ -82,10 +94,28 @@ class Material:
     exponent: float
     emission: RGB | None = None
     two_sided: bool = False
+    diffuse_texture: Texture | None = None
+    specular_texture: Texture | None = None
 
     @property
     def rho_d(self) -> np.ndarray:
         return self.k_diffuse * np.asarray(self.color_diffuse)
+
+    @property
+    def rho_d_max(self) -> np.ndarray:
+        """The largest diffuse albedo per channel (of the texture where it is one)."""
+        t = self.diffuse_texture
+        return self.rho_d if t is None else self.k_diffuse * t.maximum
+
+    @property
+    def rho_s_max(self) -> np.ndarray:
+        """The largest specular albedo per channel (of the texture where it is one)."""
+        t = self.specular_texture
+        return self.rho_s if t is None else self.k_specular * t.maximum
+
+    @property
+    def is_textured(self) -> bool:
+        return self.diffuse_texture is not None or self.specular_texture is not None
 
     @property
     def rho_s(self) -> np.ndarray:
@@ -101,7 +131,7 @@ class Material:
 
     @property
     def has_specular(self) -> bool:
-        return bool(np.any(self.rho_s > 0))
+        return bool(np.any(self.rho_s_max > 0))
 
     @property
     def is_emissive(self) -> bool:
@@ -260,6 +290,8 @@ class Scene:
     base_dir: Path = field(default_factory=Path.cwd, repr=False)
     #: What is valid but probably not meant (no lights, no objects): shown by ``validate`` and the batch.
     warnings: tuple[SceneIssue, ...] = ()
+    #: Files the scene names that are held in memory (a glTF file's meshes and images), or None.
+    resources: Resources | None = field(default=None, repr=False)
 
     def object_index(self, name: str) -> int:
         """The index in :attr:`objects` of the object named ``name``; KeyError if none is."""

@@ -24,11 +24,13 @@ MISSING: Any = object()
 class Checker:
     """Collects the problems of one scene file."""
 
-    def __init__(self, file: str) -> None:
+    def __init__(self, file: str, resources: Any = None) -> None:
         self.file = file
         self.issues: list[SceneIssue] = []
         #: the objects would need more memory than the limit: nothing is tessellated or read
         self.geometry_refused = False
+        #: files held in memory under the names the scene uses (:class:`compare.scene.textures.Resources`)
+        self.resources = resources
 
     def error(self, path: str, message: str) -> None:
         """Record that the value at key path ``path`` is wrong, and why."""

@@ -61,6 +61,14 @@ def _read_mesh_file(c: Checker, t: Table, path: str, smooth: bool, base_dir: Pat
         return None, None, ""
     if c.geometry_refused:
         return _PLACEHOLDER, file, ""
+    held = None if c.resources is None else c.resources.meshes.get(fname)
+    if held is not None:  # a glTF file's mesh, held in memory under this name
+        try:
+            mesh = geometry.mesh_from_arrays(held.positions, held.faces, held.normals, held.uvs, smooth)
+        except MeshError as e:
+            c.error(key, f"{quote(fname)}: {e}")
+            return None, None, ""
+        return mesh, file, c.resources.digest
     try:
         data = limits.read_regular_file(file, limits.mesh_file_max_bytes(), what="a mesh file")
     except InputFileError as e:
@@ -135,7 +143,7 @@ def _shape_tables(data: dict) -> list[tuple[str, dict]]:
     return out
 
 
-def _estimate_shape(table: dict, base_dir: Path) -> tuple[str, int, str] | None:
+def _estimate_shape(table: dict, base_dir: Path, resources: Any = None) -> tuple[str, int, str] | None:
     """(key to blame, bytes, what it is) for one shape table, from its raw values; None if unknown.
 
     Invalid values count as their defaults: validation reports them anyway.
@@ -157,6 +165,10 @@ def _estimate_shape(table: dict, base_dir: Path) -> tuple[str, int, str] | None:
     fname = table.get("file")
     if not isinstance(fname, str) or "\0" in fname:
         return None  # reading it reports why
+    held = None if resources is None else resources.meshes.get(fname)
+    if held is not None:
+        return "file", limits.mesh_memory(held.vertex_count, held.face_count, smooth), \
+            f"mesh {quote(fname)} ({held.face_count:,} faces)"
     file = _mesh_path(base_dir, fname)
     size = None if file is None else limits.regular_file_size(file)
     if file is None or size is None:
@@ -177,7 +189,8 @@ def check_geometry_memory(c: Checker, data: dict, base_dir: Path) -> None:
     Runs before anything is tessellated or read: a sphere of 4096 × 4096
     segments is 33 million triangles, 2.4 GB to validate and ~16 GB to render.
     """
-    estimates = [(path, e) for path, table in _shape_tables(data) if (e := _estimate_shape(table, base_dir))]
+    estimates = [(path, e) for path, table in _shape_tables(data)
+                 if (e := _estimate_shape(table, base_dir, c.resources))]
     total = sum(e[1] for _, e in estimates)
     over = limits.over_limit_text(total, "to tessellate and render") if estimates else None
     if over is None:

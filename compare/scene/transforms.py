@@ -16,9 +16,13 @@ from .reading import Checker, Table, check_number
 def read_transform(c: Checker, data: Any, path: str) -> np.ndarray | None:
     """The 4×4 world-from-object matrix of a ``transform`` table: scale, then rotations in order, then translate.
 
-    None if the table is invalid (recorded in ``c``).
+    Or the matrix itself, ``matrix = [[…], […], […], [0, 0, 0, 1]]`` (4 rows,
+    row-major; any affine map with a non-zero determinant: a glTF node
+    hierarchy's shears too). None if the table is invalid (recorded in ``c``).
     """
     t = Table(c, data, path)
+    if t.has("matrix"):
+        return _read_matrix(c, t, path)
     translate = t.vec3("translate", default=[0.0, 0.0, 0.0])
     rot_raw = t.raw("rotate", [])
     rotations: list[tuple[Vec3, float]] | None = []
@@ -63,3 +67,37 @@ def read_transform(c: Checker, data: Any, path: str) -> np.ndarray | None:
     if translate is None or rotations is None or scale is None:
         return None
     return geometry.world_from_object(translate, rotations, scale)
+
+
+def _read_matrix(c: Checker, t: Table, path: str) -> np.ndarray | None:
+    """``transform = { matrix = [4 rows of 4 numbers] }``: an affine world-from-object matrix, alone in its table."""
+    raw = t.raw("matrix")
+    mpath = join_path(path, "matrix")
+    others = [k for k in ("translate", "rotate", "scale") if t.has(k)]
+    for k in others:
+        t.raw(k)
+        c.error(join_path(path, k), "a transform with a matrix takes no translate, rotate or scale")
+    t.finish()
+    if others:
+        return None
+    if not (isinstance(raw, list) and len(raw) == 4 and all(isinstance(r, list) and len(r) == 4 for r in raw)):
+        c.error(mpath, f"expected 4 rows of 4 numbers (row-major), found {describe(raw)}")
+        return None
+    values = [[check_number(c, join_path(join_path(mpath, i), j), x) for j, x in enumerate(r)]
+              for i, r in enumerate(raw)]
+    if any(x is None for r in values for x in r):
+        return None
+    m = np.array(values, dtype=np.float64)
+    if not np.array_equal(m[3], [0.0, 0.0, 0.0, 1.0]):
+        c.error(join_path(mpath, 3), f"the last row is {list(m[3])}; an affine transform's is [0, 0, 0, 1]")
+        return None
+    if np.abs(m).max() > COORDINATE_LIMIT:
+        c.error(mpath, f"an entry of {np.abs(m).max():g} is too large: the renderers work in 32-bit floats; "
+                       f"keep entries within ±{COORDINATE_LIMIT:g}")
+        return None
+    det = float(np.linalg.det(m[:3, :3]))
+    scale = float(np.abs(m[:3, :3]).max())
+    if not abs(det) > (1e-12 * scale) ** 3:
+        c.error(mpath, f"the matrix is singular (determinant {det:g}): it flattens the object")
+        return None
+    return m

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -19,15 +19,19 @@ from .reading import MISSING, Checker, Table, array_of_tables
 from .settings import read_render
 from .shapes import check_geometry_memory, read_object
 from .sweeps import read_sweep, set_key_path
+from .textures import Resources
 
 
 def scene_from_dict(data: Any, *, source: str | Path = "<scene>", base_dir: Path | None = None,
-                    extra_digest: bytes = b"") -> Scene:
+                    extra_digest: bytes = b"", resources: Resources | None = None) -> Scene:
     """Validate a parsed scene (the dict a TOML file gives) into a :class:`Scene`.
 
-    ``base_dir`` is where mesh files are looked for (default: the directory of
-    ``source``, or the working directory); ``extra_digest`` is added to what
-    :attr:`Scene.digest` covers (the scene as parsed and the bytes of its mesh files).
+    ``base_dir`` is where mesh and texture files are looked for (default: the
+    directory of ``source``, or the working directory); ``resources`` holds
+    files in memory under the names the scene uses (a glTF file's meshes and
+    images), looked up first; ``extra_digest`` is added to what
+    :attr:`Scene.digest` covers (the scene as parsed and the bytes of its mesh
+    and texture files).
 
     Raises
     ------
@@ -35,7 +39,7 @@ def scene_from_dict(data: Any, *, source: str | Path = "<scene>", base_dir: Path
         With every problem found, each naming ``source`` and its key path.
     """
     source = str(source)
-    c = Checker(source)
+    c = Checker(source, resources)
     base_dir = Path(base_dir) if base_dir is not None else (Path(source).parent if source != "<scene>" else Path.cwd())
     top = Table(c, data, "")
     if not top.ok:
@@ -45,7 +49,7 @@ def scene_from_dict(data: Any, *, source: str | Path = "<scene>", base_dir: Path
     camera_raw = top.raw("camera", required=True)
     camera = None if camera_raw is MISSING else read_camera(c, camera_raw)
 
-    materials, known_materials = read_materials(c, top)
+    materials, known_materials = read_materials(c, top, base_dir, resources)
     check_geometry_memory(c, data, base_dir)
     objects, object_paths = _read_objects(c, top, base_dir, materials, known_materials)
     lights = _read_lights(c, top, base_dir, materials, objects, object_paths)
@@ -71,10 +75,11 @@ def scene_from_dict(data: Any, *, source: str | Path = "<scene>", base_dir: Path
         render=render,
         source=source,
         raw=MappingProxyType(json.loads(raw_json)),
-        digest=_digest(raw_json, objects, extra_digest),
+        digest=_digest(raw_json, objects, materials, extra_digest),
         sweep=sweep,
         base_dir=base_dir,
         warnings=_warnings(source, lights, objects),
+        resources=resources,
     )
     if sweep is not None:
         _check_sweep_points(scene, sweep)
@@ -95,6 +100,10 @@ def _read_objects(c: Checker, top: Table, base_dir: Path, materials: dict[str, M
             seen[o.name] = opath
             if o.material not in materials:
                 o = None  # its material is invalid, reported already
+            elif materials[o.material].is_textured and o.mesh.uvs is None:
+                c.error(join_path(opath, "material"), f"material {o.material!r} is textured, but the object's mesh "
+                                                      "has no texture coordinates")
+                o = None
         objects.append(o)
     return objects, seen
 
@@ -145,15 +154,21 @@ def _warnings(source: str, lights: Sequence[Light], objects: Sequence[Object | N
     return tuple(warnings)
 
 
-def _digest(raw_json: str, objects: Sequence[Object | None], extra_digest: bytes) -> str:
-    """SHA-256 of the scene as parsed (sorted JSON), the bytes read of each mesh file, and ``extra_digest``.
+def _digest(raw_json: str, objects: Sequence[Object | None], materials: Mapping[str, Material],
+            extra_digest: bytes) -> str:
+    """SHA-256 of the scene as parsed (sorted JSON), the bytes read of each mesh and texture file, and ``extra_digest``.
 
-    It feeds the batch's cache keys: what it covers, and how, must not change.
+    It feeds the batch's cache keys: what it covers, and how, must not change
+    (a scene without textures digests as it always did).
     """
     h = hashlib.sha256(raw_json.encode())
     for o in objects:
         if o is not None and o.file is not None:
             h.update(o.file_sha256.encode())  # the bytes read, not the file as it may be now
+    for name in sorted(materials):
+        for tex in (materials[name].diffuse_texture, materials[name].specular_texture):
+            if tex is not None:
+                h.update(tex.sha256.encode())  # the image's bytes as read
     h.update(extra_digest)
     return h.hexdigest()
 
@@ -173,7 +188,7 @@ def with_value(scene: Scene, key: str, value: Any) -> Scene:
         raise SceneError.single(scene.source, "sweep.key", e.args[0]) from None
     except ValueError as e:
         raise SceneError.single(scene.source, "sweep.key", str(e)) from None
-    return scene_from_dict(data, source=scene.source, base_dir=scene.base_dir)
+    return scene_from_dict(data, source=scene.source, base_dir=scene.base_dir, resources=scene.resources)
 
 
 def _check_sweep_points(scene: Scene, sweep: Sweep) -> None:

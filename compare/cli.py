@@ -1,6 +1,6 @@
 """The ``lightgap`` command line: parses arguments, prints, and chooses the exit codes of its commands.
 
-``validate``, ``render`` and ``variant`` are here; ``lightgap run`` is the batch
+``validate``, ``render``, ``import`` and ``variant`` are here; ``lightgap run`` is the batch
 runner's (:func:`compare.batch.run_command` prints its own progress and
 chooses its own exit codes). Exit codes of this module:
 
@@ -200,6 +200,36 @@ def _cmd_render(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+# --------------------------------------------------------------------------- import
+
+
+def _cmd_import(args: argparse.Namespace) -> int:
+    from .scene.gltf import GltfOptions, import_gltf, is_gltf
+
+    if not is_gltf(args.file):
+        _err(f"lightgap import: {args.file}: expected a glTF 2.0 file (.gltf or .glb)")
+        return EXIT_INVALID
+    for flag, value in (("--width", args.width), ("--height", args.height)):
+        if value is not None and not 1 <= value <= 16384:
+            _err(f"lightgap import: {flag}: {value} is out of range; expected [1, 16384]")
+            return EXIT_INVALID
+    for flag, value in (("--light-scale", args.light_scale), ("--emission-scale", args.emission_scale)):
+        if not (value >= 0 and value < 1e15):
+            _err(f"lightgap import: {flag}: {value} is out of range; expected a number >= 0")
+            return EXIT_INVALID
+    out = Path(args.out) if args.out else Path(args.file).with_suffix(".toml")
+    options = GltfOptions(scene=args.gltf_scene, camera=args.camera, width=args.width or 320, height=args.height,
+                          light_scale=args.light_scale, emission_scale=args.emission_scale,
+                          default_light=args.default_light)
+    scene, written = import_gltf(args.file, out, options)
+    for warning in scene.warnings:
+        _say(f"{warning.file}: {warning.path}: warning: {warning.message}" if warning.path
+             else f"{warning.file}: warning: {warning.message}")
+    _say(f"{out}: {scene.name}, {len(scene.objects)} objects, {len(scene.lights)} lights, "
+         f"{sum(o.mesh.face_count for o in scene.objects):,} triangles ({len(written) - 1} files beside it)")
+    return EXIT_OK
+
+
 # --------------------------------------------------------------------------- variant
 
 
@@ -238,6 +268,23 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", default=None, help="output .exr (default reports/SCENE.exr)")
     r.add_argument("--variant", default="auto", help="Mitsuba variant (default: auto)")
     r.set_defaults(func=_cmd_render)
+
+    from .scene.gltf import PHOTOMETRIC_SCALE
+
+    im = sub.add_parser("import", help="write a glTF 2.0 file (.gltf, .glb) as an editable TOML scene")
+    im.add_argument("file")
+    im.add_argument("--out", default=None, help="the TOML file to write (default: FILE with .toml); its meshes "
+                                                "and embedded images are written beside it")
+    im.add_argument("--gltf-scene", type=int, default=None, help="the glTF scene (default: the file's own)")
+    im.add_argument("--camera", default=None, help="the camera, by its node's or its own name")
+    im.add_argument("--width", type=int, default=None, help="image width (default 320)")
+    im.add_argument("--height", type=int, default=None, help="image height (default: from the aspect ratio)")
+    im.add_argument("--light-scale", type=float, default=PHOTOMETRIC_SCALE,
+                    help="watts per lumen for the lights (candela, lux; default 1/683)")
+    im.add_argument("--emission-scale", type=float, default=PHOTOMETRIC_SCALE,
+                    help="watts per lumen for emissive materials (nits; default 1/683)")
+    im.add_argument("--default-light", action="store_true", help="add a point light when the file has none")
+    im.set_defaults(func=_cmd_import)
 
     va = sub.add_parser("variant", help="show which Mitsuba variant is used and every version")
     va.add_argument("--variant", default="auto")

@@ -48,21 +48,33 @@ def _path_text(path: str | os.PathLike[str]) -> str:
 
 
 def load_scene(path: str | Path) -> Scene:
-    """Read and validate a scene file (see :func:`read_scene_file` for what a file must be)."""
+    """Read and validate a scene file (see :func:`read_scene_file` for what a file must be).
+
+    A ``.gltf`` or ``.glb`` file is read as glTF 2.0 (:func:`compare.scene.gltf.load_gltf`,
+    with its default options).
+    """
+    from .gltf import is_gltf, load_gltf
+
+    if is_gltf(path):
+        return load_gltf(path)
     data = read_scene_file(path)
     path = Path(_path_text(path))
     return scene_from_dict(data, source=path, base_dir=path.parent)
 
 
+#: What a directory's scene files are named (TOML scenes, glTF 2.0 files).
+SCENE_SUFFIXES = (".toml", ".gltf", ".glb")
+
+
 def scene_files(directory: str | Path) -> list[Path]:
-    """The scene files of a directory, sorted by name (see :func:`expand_scene_paths` for arguments)."""
+    """The TOML scene files of a directory, sorted by name (:func:`expand_scene_paths` takes glTF files too)."""
     return sorted(Path(directory).glob("*.toml"))
 
 
 def expand_scene_paths(args: Iterable[str | os.PathLike[str]]) -> tuple[list[Path], list[SceneIssue]]:
     """Scene files from command-line arguments, and a :class:`SceneIssue` for each that is not one.
 
-    A directory gives its ``*.toml`` files sorted by name (not its hidden
+    A directory gives its ``*.toml``, ``*.gltf`` and ``*.glb`` files sorted by name (not its hidden
     ones: editors' lock files such as ``.#x.toml`` are dangling links), a
     regular file itself. A missing path, a NUL in the path, a symlink loop,
     a name too long, a FIFO, a device, an unreadable or empty directory becomes
@@ -124,10 +136,10 @@ def _directory_scene_files(directory: str, issues: list[SceneIssue]) -> list[str
     """The paths of the directory's non-hidden ``*.toml`` entries, sorted; an issue if none or unreadable."""
     try:
         with os.scandir(directory) as it:
-            names = sorted(e.name for e in it if e.name.endswith(".toml") and not e.name.startswith("."))
+            names = sorted(e.name for e in it if e.name.lower().endswith(SCENE_SUFFIXES) and not e.name.startswith("."))
     except OSError as e:
         issues.append(SceneIssue(directory, "", f"cannot list the directory: {limits.describe_os_error(e)}"))
         return []
     if not names:
-        issues.append(SceneIssue(directory, "", "no scene files (*.toml) in this directory"))
+        issues.append(SceneIssue(directory, "", "no scene files (*.toml, *.gltf, *.glb) in this directory"))
     return [os.path.join(directory, n) for n in names]

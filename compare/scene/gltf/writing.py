@@ -1,0 +1,106 @@
+"""``lightgap import``: a glTF file written as an editable TOML scene, with its meshes and images beside it.
+
+The TOML is the table :func:`~compare.scene.gltf.convert.convert` makes, with
+file names relative to the TOML's directory: the meshes as binary PLY files
+(float32 positions, normals and ``u``/``v``, as the glTF file holds them, so the
+same mesh is read back), the embedded images as the PNG or JPEG bytes the glTF
+file holds, external images referenced where they are. Read back it renders
+bit for bit as the glTF file read directly does. Every file is written
+atomically, the TOML last (the scene is validated before anything is written).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import re
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from ...atomic import write_bytes_atomic, write_text_atomic
+from ...geometry import ply_bytes
+from ..model import Scene
+from ..validate import scene_from_dict
+from .convert import GltfOptions, convert
+
+__all__ = ["toml_text", "write_scene"]
+
+
+_BARE = re.compile(r"^[A-Za-z0-9_-]+$")
+
+
+def _key(k: str) -> str:
+    return k if _BARE.match(k) else json.dumps(k)
+
+
+def _value(v: Any) -> str:
+    """A TOML value on one line: floats exactly (repr), strings as JSON writes them (valid TOML basic strings)."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            raise ValueError(f"{v} has no TOML form in a scene (values are finite)")
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v, ensure_ascii=False)
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{_key(k)} = {_value(x)}" for k, x in v.items()) + " }"
+    return "[" + ", ".join(_value(x) for x in v) + "]"
+
+
+def toml_text(data: dict[str, Any]) -> str:
+    """The scene table as TOML in the README's layout: top keys, ``[camera]``, ``[materials.NAME]``,
+    ``[[objects]]``, ``[[lights]]`` (nested tables inline); it reads back as ``data``, exactly."""
+    lines = [f"{_key(k)} = {_value(v)}" for k, v in data.items() if not isinstance(v, (dict, list))]
+    for k, v in data.items():
+        if isinstance(v, dict) and k != "materials":
+            lines += ["", f"[{_key(k)}]", *(f"{_key(a)} = {_value(b)}" for a, b in v.items())]
+    for name, table in data.get("materials", {}).items():
+        lines += ["", f"[materials.{_key(name)}]", *(f"{_key(a)} = {_value(b)}" for a, b in table.items())]
+    for k, v in data.items():
+        if isinstance(v, list):
+            for item in v:
+                lines += ["", f"[[{_key(k)}]]", *(f"{_key(a)} = {_value(b)}" for a, b in item.items())]
+    text = "\n".join(lines) + "\n"
+    if tomllib.loads(text) != data:
+        raise AssertionError("the TOML written does not read back as the scene (a bug in toml_text)")
+    return text
+
+
+def _header(source: Path) -> str:
+    return (f"# Imported from {source.name} by `lightgap import` (glTF 2.0 → lightgap; docs/design.md §8).\n"
+            "# Edit freely: the materials are the lecture's uniforms, the lights are in W/sr, W/m², W·m⁻²·sr⁻¹.\n\n")
+
+
+def write_scene(source: Path, out: Path, options: GltfOptions | None = None) -> tuple[Scene, list[Path]]:
+    """Convert ``source`` and write ``out`` (TOML), its meshes and embedded images beside it.
+
+    Returns the scene as validated (the one the TOML reads) and the paths
+    written.
+
+    Raises
+    ------
+    SceneError
+        The glTF file is invalid (nothing is written).
+    OSError
+        A file could not be written (naming it).
+    """
+    out = Path(out)
+    conv = convert(source, options, prefix=out.stem, base_dir=out.parent.resolve())
+    scene = scene_from_dict(conv.data, source=out, base_dir=out.parent, resources=conv.resources)
+    written = []
+    for name, mesh in conv.resources.meshes.items():
+        target = out.parent / name
+        write_bytes_atomic(target, ply_bytes(mesh))
+        written.append(target)
+    for name, data in conv.resources.images.items():
+        target = out.parent / name
+        write_bytes_atomic(target, data)
+        written.append(target)
+    write_text_atomic(out, _header(source) + toml_text(conv.data))
+    written.append(out)
+    return dataclasses.replace(scene, warnings=tuple(conv.warnings) + scene.warnings), written

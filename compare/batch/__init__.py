@@ -47,6 +47,13 @@ Sweeps
     ``--sweep KEY=V1,V2,...`` (repeatable: the points are the Cartesian
     product) replaces the files' own sweeps; values are TOML valu
 
+Clusters
+    ``--scheduler tcp://HOST:8786`` (or ``local:N``) renders the points that
+    are not cached on a Dask cluster (:mod:`compare.batch.cluster`, the
+    protocol in :mod:`compare.batch.remote`); the workers hand each point's
+    files back (or, with ``--shared-fs``, leave them in ``DIR/.lightgap-staging``)
+    and only this process puts them in place, atomically, as above.
+
 Rooms
     ==============  ========================================================
     module          job
@@ -57,6 +64,9 @@ Rooms
                     manifest, the marker and the temporaries
     ``outcomes``    what happened to each entry, and the batch's summary
     ``workers``     supervised worker processes (one crash fails one task)
+    ``points``      one way to render a point (its scene, the pipeline, its key)
+    ``cluster``     ``--scheduler``: the points on a Dask cluster, the client's side
+    ``remote``      what runs on a Dask worker: its checks, one point's task
     ``run``         the run itself: plan, render in the workers, report
     ``tables``      the rows of the index and ``metrics.json`` / ``.csv``
     ``command``     ``lightgap run``'s arguments, log lines and exit codes
@@ -65,7 +75,7 @@ Rooms
 
 from ..rows import FINISHED, Row, Status
 from .command import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, add_arguments, main, run_command
-from .outcomes import BatchError, BatchSummary, Outcome, OutputError
+from .outcomes import BatchError, BatchSummary, ClusterError, Outcome, OutputError
 from .planning import (
                    CACHE_FORMAT,
                    DEFAULT_SCENES,
@@ -95,7 +105,7 @@ from .sweeps import SweepSpec, check_sweep_product, parse_sweep
 from .tables import build_rows, write_tables
 
 __all__ = [
-    "BatchError", "BatchSummary", "CACHE_FORMAT", "DEFAULT_OUT", "DEFAULT_SCENES", "EXIT_FAILED",
+    "BatchError", "BatchSummary", "CACHE_FORMAT", "ClusterError", "DEFAULT_OUT", "DEFAULT_SCENES", "EXIT_FAILED",
     "EXIT_INTERRUPTED", "EXIT_OK", "EXIT_USAGE", "Entry", "FINISHED", "MANIFEST", "MARKER", "Outcome",
     "OutputError", "Row", "Status", "SweepSpec", "add_arguments", "build_rows", "cache_key",
     "check_sweep_product", "code_fingerprint", "entry_paths", "expand_files", "file_digest",

@@ -11,7 +11,8 @@ from typing import TextIO
 
 from ..presets import RenderOptions
 from ..text import terminal_safe
-from .outcomes import BatchError, OutputError
+from .cluster import parse_scheduler
+from .outcomes import BatchError, ClusterError, OutputError
 from .planning import DEFAULT_SCENES, expand_files
 from .run import duration_text, run_batch
 from .store import DEFAULT_OUT
@@ -42,10 +43,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"output folder (default: {DEFAULT_OUT})")
     parser.add_argument("--jobs", type=int, default=1, metavar="N",
                         help="scenes rendered in parallel processes (default 1: each render uses every core)")
-    parser.add_argument("--variant", default="auto", help="Mitsuba variant (default: auto)")
+    parser.add_argument("--variant", default="auto",
+                        help="Mitsuba variant (default: auto; with --scheduler, every worker's)")
+    parser.add_argument("--scheduler", default=None, metavar="ADDRESS|local:N",
+                        help="render on a Dask cluster: a scheduler's address (tcp://HOST:8786), or local:N to start "
+                             "N worker processes here (see README, Running on a cluster)")
+    parser.add_argument("--shared-fs", action="store_true",
+                        help="with --scheduler: the workers see the output folder at the same path; they write each "
+                             "point there and only its name travels")
     parser.add_argument("--no-report", action="store_true", help="write the EXR and metrics files only")
     parser.add_argument("-q", "--quiet", action="store_true", help="only warnings and errors")
     parser.add_argument("--backend", default=None, help=argparse.SUPPRESS)  # module:factory, for tests
+
+
+def _check_cluster_options(scheduler: str | None, shared_fs: bool, jobs: int) -> None:
+    """``--scheduler`` parses and goes with neither ``--jobs`` (``local:N`` is its cluster form) nor nothing."""
+    if scheduler is None:
+        if shared_fs:
+            raise ValueError("--shared-fs: needs --scheduler (it says the Dask workers see the output folder)")
+        return
+    parse_scheduler(scheduler)
+    if jobs != 1:
+        raise ValueError("--jobs: not with --scheduler (the cluster's workers render in parallel; "
+                         "local:N is --jobs N on a Dask cluster)")
 
 
 class _TerminalFormatter(logging.Formatter):
@@ -59,8 +79,10 @@ def run_command(args: argparse.Namespace, *, stream: TextIO | None = None) -> in
     """Run ``lightgap run`` with parsed ``args``; returns the exit code.
 
     0: every scene point rendered or cached; 1: some failed (each reported
-    with its reason) or a file given does not exist; 2: bad arguments or no
-    scene files at all; 130: interrupted (the finished points are kept).
+    with its reason), a file given does not exist, or the Dask cluster of
+    ``--scheduler`` cannot be used (unreachable, lost, no worker able to
+    render); 2: bad arguments or no scene files at all; 130: interrupted
+    (the finished points are kept).
     """
     stream = stream if stream is not None else sys.stderr
     handler = logging.StreamHandler(stream)
@@ -75,6 +97,8 @@ def run_command(args: argparse.Namespace, *, stream: TextIO | None = None) -> in
                                     variant=args.variant)
             sweeps = [parse_sweep(s) for s in args.sweep]
             check_sweep_product(sweeps)
+            scheduler = getattr(args, "scheduler", None)
+            _check_cluster_options(scheduler, getattr(args, "shared_fs", False), args.jobs)
         except ValueError as e:
             log.error("%s", e)
             return EXIT_USAGE
@@ -88,8 +112,9 @@ def run_command(args: argparse.Namespace, *, stream: TextIO | None = None) -> in
         try:
             summary = run_batch(files, out=args.out,
                                 options=options, sweeps=sweeps, jobs=args.jobs, backend=args.backend,
-                                stream=stream, report=not args.no_report)
-        except OutputError as e:
+                                stream=stream, report=not args.no_report, scheduler=scheduler,
+                                shared_fs=getattr(args, "shared_fs", False))
+        except (OutputError, ClusterError) as e:
             log.error("%s", e)
             return EXIT_FAILED
         except BatchError as e:

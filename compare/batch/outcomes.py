@@ -23,6 +23,30 @@ class OutputError(BatchError):
     """
 
 
+class ClusterError(BatchError):
+    """The Dask cluster cannot be used: the scheduler unreachable, no worker, every worker refused.
+
+    The message names the scheduler's address and says why.
+    """
+
+
+@dataclass(frozen=True)
+class Done:
+    """How one entry's render ended, as a worker (a pool process or a Dask worker) reports it.
+
+    ``key`` is the cache key of what was written (the planned one unless the
+    scene file changed since planning, or a Dask worker rendered it with
+    another variant); ``detail`` what the distributed path measured (bytes,
+    seconds of each step), kept in ``batch.json``.
+    """
+
+    status: Status
+    seconds: float = 0.0
+    reason: str = ""
+    key: str = ""
+    detail: dict = field(default_factory=dict)
+
+
 @dataclass
 class Outcome:
     """What happened to one entry in this run."""
@@ -32,6 +56,7 @@ class Outcome:
     seconds: float = 0.0           # render (+ measure) time, as the pipeline reports it
     wall: float = 0.0              # wall time of the whole entry, writing included
     reason: str = ""
+    detail: dict = field(default_factory=dict)  # the distributed path's measurements (see Done)
 
 
 @dataclass

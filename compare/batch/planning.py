@@ -49,6 +49,10 @@ class Entry:
         the file changed computes the key of what it rendered).
     error : str or None
         Why this entry cannot be rendered (invalid file or sweep point).
+    alt_keys : tuple of str
+        The keys of the same point under the other variants this run renders
+        with (a Dask cluster's workers may differ): a result on disk under any
+        of them is current.
     """
 
     name: str
@@ -60,6 +64,7 @@ class Entry:
     error: str | None = None
     description: str = ""
     digest: str = ""
+    alt_keys: tuple[str, ...] = ()
 
     @property
     def id(self) -> str:
@@ -173,12 +178,14 @@ def expand_files(files: Sequence[str | Path]) -> tuple[list[Path], list[SceneIss
 
 
 def plan(files: Sequence[str | Path], options: RenderOptions, *, sweeps: Sequence[SweepSpec] = (),
-         variant: str = "", backend: str = "mitsuba") -> list[Entry]:
+         variant: str = "", backend: str = "mitsuba", variants: Sequence[str] = ()) -> list[Entry]:
     """Every entry (scene × sweep point) of a batch, with its cache key or its error.
 
-    Invalid files and invalid sweep points become entries with ``error`` set;
-    they do not stop the others.
+    ``variant`` names the key; ``variants``, other variants this run renders
+    with, its ``alt_keys``. Invalid files and invalid sweep points become
+    entries with ``error`` set; they do not stop the others.
     """
+    others = [v for v in dict.fromkeys(variants) if v != variant]
     entries: list[Entry] = []
     names: dict[str, str] = {}
     paths, issues = expand_files(files)
@@ -224,5 +231,6 @@ def plan(files: Sequence[str | Path], options: RenderOptions, *, sweeps: Sequenc
             # it is a function of the point's scene and the options, which the key covers
             entries.append(Entry(base.name, source, label, stem, assignments,
                                  key=cache_key(scene, options, label, variant, backend),
-                                 description=base.description, digest=scene.digest))
+                                 description=base.description, digest=scene.digest,
+                                 alt_keys=tuple(cache_key(scene, options, label, v, backend) for v in others)))
     return entries

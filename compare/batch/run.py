@@ -13,26 +13,25 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from types import FrameType
-from typing import NoReturn, TextIO
+from typing import TYPE_CHECKING, NoReturn, TextIO
 
-from ..backends import load_backend
-from ..errors import PipelineError, SceneError
-from ..pipeline import render_scene
 from ..presets import RenderOptions
 from ..rows import Status
 from ..text import terminal_safe
-from .outcomes import BatchError, BatchSummary, Outcome, OutputError
-from .planning import DEFAULT_SCENES, Entry, cache_key, load_base, plan, point_scene
+from .outcomes import BatchError, BatchSummary, Done, Outcome, OutputError
+from .planning import DEFAULT_SCENES, Entry, plan
+from .points import PointRenderer
 from .store import (
     DEFAULT_OUT,
     LOCK,
+    cached_key,
     clean_temporaries,
-    is_cached,
     kept_entries,
     os_reason,
     prepare_output,
     read_manifest,
     read_result,
+    remove_staging,
     warn_replaced,
     write_manifest,
     write_result,
@@ -41,64 +40,33 @@ from .sweeps import SweepSpec
 from .tables import build_rows, write_tables
 from .workers import WorkerInitError, WorkerPool
 
+if TYPE_CHECKING:
+    from .cluster import ClusterPool
+
 log = logging.getLogger("compare.batch")
 
 
-class _Worker:
-    """Renders entries in this process (one per batch, or one per pool process)."""
-
-    def __init__(self, backend_spec: str | None, options: RenderOptions, out: Path) -> None:
-        self.backend = load_backend(backend_spec)
-        self.options = options
-        self.out = out
-        self.versions: dict[str, str] | None = None
-
-    def activate(self) -> dict[str, str]:
-        if self.versions is None:
-            self.versions = self.backend.activate(self.options.variant)
-        return self.versions
-
-    def render(self, entry: Entry) -> tuple[Status, float, str]:
-        """Render and write one entry; returns (status, seconds, reason)."""
-        versions = self.activate()
-        try:
-            scene = (point_scene(entry.source, entry.assignments, entry.label) if entry.assignments
-                     else load_base(entry.source))
-            fixed = tuple(k for k, _ in entry.assignments)
-            result = render_scene(scene, self.options, backend=self.backend, label=entry.label,
-                                  sweep=entry.sweep, versions=versions, fixed_keys=fixed)
-        except SceneError as e:
-            return Status.FAILED, 0.0, str(e)
-        except PipelineError as e:
-            log.debug("%s failed", entry.id, exc_info=True)
-            return Status.FAILED, 0.0, str(e)
-        except (KeyboardInterrupt, SystemExit):
-            raise
-        except Exception as e:  # one failing scene must not stop the others
-            log.debug("%s failed", entry.id, exc_info=True)
-            return Status.FAILED, 0.0, f"{type(e).__name__}: {e}"
-        # the key of what was rendered: the planned one, unless the file changed since the batch was planned
-        key = entry.key if scene.digest == entry.digest else cache_key(
-            scene, self.options, entry.label, versions.get("variant", self.options.variant), self.backend.name)
-        try:
-            write_result(self.out, dataclasses.replace(entry, key=key), result)
-        except OSError as e:
-            return Status.FAILED, result.render_seconds, f"cannot write its results: {e}"
-        return Status.RENDERED, result.render_seconds, ""
-
-
-def _worker_init(backend_spec: str | None, options: RenderOptions, out: str, threads: int) -> _Worker:
+def _worker_init(backend_spec: str | None, options: RenderOptions, out: str,
+                 threads: int) -> tuple[PointRenderer, Path]:
     """Set up a worker process of the batch (see :mod:`compare.workers`): its backend, activated once."""
     # --jobs processes share the CPUs: each measures with its share of them (compare.metrics._parallel).
     os.environ.setdefault("LIGHTGAP_THREADS", str(threads))
-    worker = _Worker(backend_spec, options, Path(out))
-    worker.activate()
-    return worker
+    renderer = PointRenderer(backend_spec, options)
+    renderer.activate()
+    return renderer, Path(out)
 
 
-def _worker_render(worker: _Worker, entry: Entry) -> tuple[Status, float, str]:
-    """Render and write one entry in a worker process: (status, seconds, reason)."""
-    return worker.render(entry)
+def _worker_render(state: tuple[PointRenderer, Path], entry: Entry) -> Done:
+    """Render and write one entry in a worker process."""
+    renderer, out = state
+    rendered = renderer.render(entry)
+    if rendered.result is None:
+        return Done(rendered.status, rendered.seconds, rendered.reason)
+    try:
+        write_result(out, dataclasses.replace(entry, key=rendered.key), rendered.result)
+    except OSError as e:
+        return Done(Status.FAILED, rendered.seconds, f"cannot write its results: {e}")
+    return Done(Status.RENDERED, rendered.seconds, key=rendered.key)
 
 
 class _Progress:
@@ -181,7 +149,8 @@ def _sigterm_as_interrupt() -> Iterator[None]:
 
 def run_batch(files: Sequence[str | Path], *, out: str | Path = DEFAULT_OUT, options: RenderOptions | None = None,
               sweeps: Sequence[SweepSpec] = (), jobs: int = 1, backend: str | None = None,
-              stream: TextIO | None = None, progress: bool | None = None, report: bool = True) -> BatchSummary:
+              stream: TextIO | None = None, progress: bool | None = None, report: bool = True,
+              scheduler: str | None = None, shared_fs: bool = False) -> BatchSummary:
     """Render, measure, cache and report a batch of scenes.
 
     Parameters
@@ -205,6 +174,13 @@ def run_batch(files: Sequence[str | Path], *, out: str | Path = DEFAULT_OUT, opt
         Force the bar on or off.
     report : bool
         Write the HTML report.
+    scheduler : str, optional
+        Render on a Dask cluster instead of local processes: ``"local:N"`` (a
+        ``LocalCluster`` of N worker processes) or a scheduler's address
+        (``"tcp://HOST:8786"``); see :mod:`compare.batch.cluster`.
+    shared_fs : bool
+        With ``scheduler``: the workers see ``out`` at the same path, write each
+        point into a staging folder there, and this process moves it into place.
 
     Returns
     -------
@@ -214,33 +190,32 @@ def run_batch(files: Sequence[str | Path], *, out: str | Path = DEFAULT_OUT, opt
     ------
     BatchError
         The output folder is locked by another run.
+    ClusterError
+        The Dask scheduler cannot be reached, or no worker of it can render.
     """
     t0 = time.perf_counter()
     options = options or RenderOptions()
     out = Path(out)
     if jobs < 1:
         raise BatchError(f"--jobs must be at least 1, got {jobs}")
+    if shared_fs and not scheduler:
+        raise BatchError("--shared-fs needs --scheduler (it says the Dask workers see the output folder)")
     summary = BatchSummary(out=out)
     prepare_output(out)
     with _locked(out), _sigterm_as_interrupt():
         manifest = read_manifest(out)
         earlier_names = [str(k).partition("/")[0] for k in manifest.get("entries", {}) or {}]
-        stale = clean_temporaries(out, earlier_names)
+        stale = clean_temporaries(out, earlier_names) + remove_staging(out)
         if stale:
             log.info("removed %d temporary file(s) left by an interrupted run", len(stale))
         t = time.perf_counter()
-        parent = _Worker(backend, options, out)  # the variant and versions that the cache keys name
-        versions = parent.activate()
+        pool, variants, backend_name = _open_pool(backend, options, out, jobs, scheduler, shared_fs)
         summary.phases["activate"] = time.perf_counter() - t
-        from ..threads import thread_count
-
-        pool = WorkerPool(jobs, _worker_init, (backend, options, str(out), max(1, thread_count() // jobs)),
-                          _worker_render)
         try:
             pool.start(1)  # its set-up (imports, the Mitsuba variant) overlaps the planning
             t = time.perf_counter()
-            entries = plan(files, options, sweeps=sweeps, variant=versions.get("variant", options.variant),
-                           backend=parent.backend.name)
+            entries = plan(files, options, sweeps=sweeps, variant=variants[0], variants=variants[1:],
+                           backend=backend_name)
             summary.phases["plan"] = time.perf_counter() - t
             warn_replaced(entries, manifest)
             todo, outcomes = _triage(out, entries, files)
@@ -284,7 +259,33 @@ def run_batch(files: Sequence[str | Path], *, out: str | Path = DEFAULT_OUT, opt
             summary.report_error = summary.report_error or f"{e.filename or out}: {os_reason(e)}"
             log.error("the manifest could not be written: %s", summary.report_error)
         clean_temporaries(out, [e.name for e in entries] + earlier_names)
+        remove_staging(out)
     return summary
+
+
+def _open_pool(backend: str | None, options: RenderOptions, out: Path, jobs: int, scheduler: str | None,
+               shared_fs: bool) -> tuple[WorkerPool | ClusterPool, list[str], str]:
+    """The workers of this run, the variants they render with (the cache keys name them), the backend's name.
+
+    On one machine the variant is this process's (the pool's workers choose
+    the same); on a Dask cluster, every variant the accepted workers report.
+    """
+    if scheduler:
+        from .cluster import ClusterPool, parse_scheduler
+
+        pool = ClusterPool(parse_scheduler(scheduler), backend=backend, options=options, out=out,
+                           shared_fs=shared_fs)
+        try:
+            return pool, pool.connect(), pool.backend_name
+        except BaseException:
+            pool.close(now=True)
+            raise
+    from ..threads import thread_count
+
+    parent = PointRenderer(backend, options)  # the variant and versions that the cache keys name
+    variant = parent.variant
+    return (WorkerPool(jobs, _worker_init, (backend, options, str(out), max(1, thread_count() // jobs)),
+                       _worker_render), [variant], parent.backend.name)
 
 
 def _triage(out: Path, entries: Sequence[Entry], files: Sequence[str | Path]) -> tuple[list[Entry], dict]:
@@ -296,8 +297,8 @@ def _triage(out: Path, entries: Sequence[Entry], files: Sequence[str | Path]) ->
     for e in entries:
         if e.error is not None:
             outcomes[e.id] = Outcome(e, Status.FAILED, reason=e.error)
-        elif is_cached(out, e):
-            outcomes[e.id] = Outcome(e, Status.CACHED)
+        elif (found := cached_key(out, e)) is not None:  # the key on disk: one of the variants this run renders with
+            outcomes[e.id] = Outcome(dataclasses.replace(e, key=found), Status.CACHED)
         else:
             todo.append(e)
     log.info("%d scene point(s): %d to render, %d cached, %d invalid", len(entries), len(todo),
@@ -309,8 +310,8 @@ def _triage(out: Path, entries: Sequence[Entry], files: Sequence[str | Path]) ->
     return todo, outcomes
 
 
-def _render_all(pool: WorkerPool, todo: Sequence[Entry], outcomes: dict, stream: TextIO | None, progress: bool | None,
-                checkpoint: Callable[[], None], summary: BatchSummary) -> None:
+def _render_all(pool: WorkerPool | ClusterPool, todo: Sequence[Entry], outcomes: dict, stream: TextIO | None,
+                progress: bool | None, checkpoint: Callable[[], None], summary: BatchSummary) -> None:
     """Render ``todo`` in the pool's workers; a point whose worker dies fails alone, with the reason."""
     bar = _Progress(len(todo), stream, progress)
     started: dict[str, float] = {}
@@ -319,10 +320,11 @@ def _render_all(pool: WorkerPool, todo: Sequence[Entry], outcomes: dict, stream:
         started[e.id] = time.perf_counter()
         bar.starting(e)
 
-    def finish(e: Entry, status: Status, seconds: float, reason: str) -> None:
-        outcomes[e.id] = Outcome(e, status, seconds, time.perf_counter() - started.get(e.id, time.perf_counter()),
-                                 reason)
-        bar.finished(e, status, seconds, reason)
+    def finish(e: Entry, done: Done) -> None:
+        wall = time.perf_counter() - started.get(e.id, time.perf_counter())
+        written = dataclasses.replace(e, key=done.key) if done.key and done.key != e.key else e
+        outcomes[e.id] = Outcome(written, done.status, done.seconds, wall, done.reason, dict(done.detail))
+        bar.finished(e, done.status, done.seconds, done.reason)
         _after_entry(outcomes[e.id])
         checkpoint()
 
@@ -332,8 +334,8 @@ def _render_all(pool: WorkerPool, todo: Sequence[Entry], outcomes: dict, stream:
                 log.info("%s: %s", e.stem, line)
 
     try:
-        pool.run(todo, on_start=on_start, on_done=lambda e, r: finish(e, *r),
-                 on_crash=lambda e, reason: finish(e, Status.FAILED, 0.0, reason), on_output=on_output)
+        pool.run(todo, on_start=on_start, on_done=finish,
+                 on_crash=lambda e, reason: finish(e, Done(Status.FAILED, 0.0, reason)), on_output=on_output)
     except WorkerInitError as e:
         log.error("%s", e)
     except KeyboardInterrupt:

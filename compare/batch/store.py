@@ -8,17 +8,19 @@ makes a folder lightgap's, ``DIR/.lightgap.lock`` held by the run writing it.
 from __future__ import annotations
 
 import contextlib
+import errno
 import hashlib
 import json
 import logging
 import os
+import shutil
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from .. import __version__
-from ..atomic import remove_stale_temporaries, write_text_atomic
+from ..atomic import atomic_file, remove_stale_temporaries, write_text_atomic
 from ..comparison import SceneResult
 from ..exr import read_exr, write_exr
 from ..jsonable import plain
@@ -34,6 +36,8 @@ MANIFEST = "batch.json"
 #: in a folder it marked, and refuses to write into a non-empty folder it did not mark).
 MARKER = ".lightgap"
 LOCK = ".lightgap.lock"
+#: The folder of ``--shared-fs`` distributed runs: workers write each point there, the run moves it into place.
+STAGING = ".lightgap-staging"
 #: Suffixes of the files lightgap writes into an output folder (its temporaries end in one of these + .tmp).
 OUTPUT_SUFFIXES = (".exr", ".json", ".csv", ".html", ".js", ".png")
 
@@ -58,20 +62,28 @@ def file_digest(path: Path) -> str:
 def is_cached(out: Path, entry: Entry) -> bool:
     """Whether the finished result of ``entry`` with its current key is on disk, intact.
 
-    The ``.json`` must name the entry's key and the ``.exr`` must have the size
-    and SHA-256 recorded when it was written: a truncated, corrupt or replaced
-    EXR is rendered again.
+    The ``.json`` must name the entry's key (or one of its ``alt_keys``) and
+    the ``.exr`` must have the size and SHA-256 recorded when it was written: a
+    truncated, corrupt or replaced EXR is rendered again.
     """
+    return cached_key(out, entry) is not None
+
+
+def cached_key(out: Path, entry: Entry) -> str | None:
+    """The key under which ``entry``'s finished result is on disk, intact (see :func:`is_cached`), or None."""
     exr, js = entry_paths(out, entry)
     if not (exr.is_file() and js.is_file()):
-        return False
+        return None
     try:
         data = json.loads(js.read_text(encoding="utf-8"))
         recorded = data["files"]["exr"]
-        return (data.get("cache_key") == entry.key and exr.stat().st_size == recorded["bytes"]
-                and file_digest(exr) == recorded["sha256"])
+        key = data.get("cache_key")
+        if (key in (entry.key, *entry.alt_keys) and exr.stat().st_size == recorded["bytes"]
+                and file_digest(exr) == recorded["sha256"]):
+            return str(key)
     except (OSError, ValueError, KeyError, TypeError):
-        return False
+        pass
+    return None
 
 
 def write_result(out: Path, entry: Entry, result: SceneResult) -> None:
@@ -86,6 +98,92 @@ def write_result(out: Path, entry: Entry, result: SceneResult) -> None:
     summary["stem"] = entry.stem
     summary["files"] = {"exr": {"name": exr.name, "bytes": exr.stat().st_size, "sha256": file_digest(exr)}}
     write_text_atomic(js, json.dumps(summary, indent=1, sort_keys=True) + "\n")
+
+
+class ResultMismatch(ValueError):
+    """A point's files handed over by a worker do not agree with each other or with the key expected."""
+
+
+def _checked_record(entry: Entry, json_data: bytes, exr_bytes: int, exr_sha256: str | None) -> dict:
+    """The JSON a worker wrote for ``entry``, checked: it names ``entry.key`` and the EXR's size (and hash)."""
+    try:
+        record = json.loads(json_data.decode("utf-8"))
+        recorded = record["files"]["exr"]
+        key, size, sha = record.get("cache_key"), recorded["bytes"], recorded["sha256"]
+    except (UnicodeDecodeError, ValueError, KeyError, TypeError) as e:
+        raise ResultMismatch(f"its JSON is unreadable: {e}") from None
+    if key != entry.key:
+        raise ResultMismatch(f"its JSON names the cache key {str(key)[:12]}…, not {entry.key[:12]}…")
+    if size != exr_bytes or (exr_sha256 is not None and sha != exr_sha256):
+        raise ResultMismatch(f"its EXR ({exr_bytes} bytes) is not the one its JSON records ({size} bytes)")
+    return record
+
+
+def commit_files(out: Path, entry: Entry, exr_data: bytes, json_data: bytes) -> None:
+    """Write a point's files as a worker made them with :func:`write_result`: the EXR, then the JSON, atomically.
+
+    The bytes are those :func:`write_result` wrote elsewhere (a Dask worker's
+    staging folder), so the files are exactly what it would have written here.
+
+    Raises
+    ------
+    ResultMismatch
+        The JSON does not name ``entry.key``, or the EXR is not the one it records.
+    OSError
+        The folder cannot be written.
+    """
+    _checked_record(entry, json_data, len(exr_data), hashlib.sha256(exr_data).hexdigest())
+    exr, js = entry_paths(out, entry)
+    with atomic_file(exr, "wb") as f:
+        f.write(exr_data)
+    with atomic_file(js, "wb") as f:
+        f.write(json_data)
+
+
+def commit_staged(out: Path, entry: Entry, staged: Path) -> None:
+    """Move a point's files written by :func:`write_result` under ``staged`` (in ``out``'s staging folder) into place.
+
+    The EXR is renamed first, then the JSON (both were written atomically and
+    fsynced by the worker), so the point is finished when its JSON appears.
+
+    Raises
+    ------
+    ResultMismatch, OSError
+        As :func:`commit_files`.
+    """
+    s_exr, s_js = entry_paths(staged, entry)
+    json_data = s_js.read_bytes()
+    _checked_record(entry, json_data, s_exr.stat().st_size, None)
+    exr, js = entry_paths(out, entry)
+    exr.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        os.replace(s_exr, exr)
+    except OSError as e:
+        if e.errno != errno.EXDEV:
+            raise
+        commit_files(out, entry, s_exr.read_bytes(), json_data)  # another file system: copied
+        return
+    os.replace(s_js, js)
+    fd = os.open(exr.parent, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def staging_folder(out: Path) -> Path:
+    """Where Dask workers that share ``out``'s file system write points before this run moves them into place."""
+    return out / STAGING
+
+
+def remove_staging(out: Path) -> list[Path]:
+    """Remove the staging folder of ``out`` (what workers of an interrupted distributed run left there)."""
+    folder = staging_folder(out)
+    if folder.is_symlink() or not folder.is_dir():
+        return []
+    left = [p for p in folder.rglob("*") if p.is_file()]
+    shutil.rmtree(folder, ignore_errors=True)
+    return left
 
 
 def read_result(out: Path, entry: Entry, *, with_layers: bool = True) -> SceneResult:
@@ -245,7 +343,7 @@ def write_manifest(out: Path, entries: Sequence[Entry], outcomes: Mapping[str, O
         "kept": ids(Status.KEPT),
         "failed": {o.entry.id: o.reason for o in outcomes.values() if o.status == Status.FAILED},
         "render_seconds": sum(o.seconds for o in outcomes.values() if o.status == Status.RENDERED),
-        "entry_seconds": {o.entry.id: {"render": o.seconds, "wall": o.wall} for o in outcomes.values()
+        "entry_seconds": {o.entry.id: {"render": o.seconds, "wall": o.wall, **o.detail} for o in outcomes.values()
                           if o.status == Status.RENDERED},
         "phases": dict(summary.phases),
         "wall_seconds": time.perf_counter() - t0,
@@ -257,7 +355,8 @@ def write_manifest(out: Path, entries: Sequence[Entry], outcomes: Mapping[str, O
         for eid in rendered:
             counts[eid] = int(counts.get(eid, 0)) + 1
     doc = {
-        "entries": {e.id: {"source": e.source, "label": e.label, "stem": e.stem, "key": e.key,
+        "entries": {e.id: {"source": e.source, "label": e.label, "stem": e.stem,
+                           "key": outcomes[e.id].entry.key if e.id in outcomes else e.key,
                            "assignments": [list(a) for a in e.assignments], "description": e.description,
                            "status": outcomes[e.id].status if e.id in outcomes else "pending"} for e in entries},
         "render_counts": counts,

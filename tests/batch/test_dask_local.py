@@ -1,0 +1,166 @@
+"""``lightgap run --scheduler local:N``: a LocalCluster of worker processes (real Dask, bound to 127.0.0.1).
+
+The same promises as ``--jobs``: bit-identical results, the cache (shared with the single-machine path), one
+crashing point failing alone, Ctrl-C keeping every finished point; and nothing of Dask imported without
+``--scheduler``.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from batch_helpers import (ROOT, assert_same_results, fake_env, last_run, results, run, run_argv,  # noqa: E402
+                           scene_dir, temporaries, tiny_scene, write_scene)
+
+pytest.importorskip("distributed")
+
+NAMES = ("a", "b", "c", "d")
+CRASH = "crash_backend:CrashBackend"
+
+
+def _scenes(tmp: Path) -> Path:
+    """Four tiny scenes, one of them a sweep (two points), one with a mesh file beside it."""
+    folder = scene_dir(tmp, NAMES[:3])
+    swept = tiny_scene("d")
+    swept["sweep"] = {"key": "materials.red.k_diffuse", "values": [0.3, 0.6], "labels": ["k=0.3", "k=0.6"]}
+    write_scene(folder / "d.toml", swept)
+    mesh = tiny_scene("m")
+    mesh["objects"][0] = {"name": "ball", "shape": "mesh", "file": "meshes/tri.obj", "material": "red"}
+    (folder / "meshes").mkdir()
+    (folder / "meshes" / "tri.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\n")
+    write_scene(folder / "m.toml", mesh)
+    return folder
+
+
+@pytest.fixture(scope="module")
+def clean(tmp_path_factory):
+    """The batch with --jobs 1: what every distributed run must reproduce bit for bit."""
+    tmp = tmp_path_factory.mktemp("clean")
+    scenes = _scenes(tmp)
+    r = run(scenes, tmp / "out", "--no-report")
+    assert r.returncode == 0, r.stderr
+    return scenes, results(tmp / "out")
+
+
+def test_local_cluster_results_are_bit_identical_to_one_job_and_share_its_cache(tmp_path, clean):
+    scenes, expected = clean
+    out = tmp_path / "out"
+    r = run(scenes, out, "--scheduler", "local:2", "--no-report")
+    assert r.returncode == 0, r.stderr
+    assert "Traceback" not in r.stderr
+    assert "2 worker(s) ready (fake ×2)" in r.stderr
+    assert_same_results(results(out), expected)
+    run1 = last_run(out)
+    assert sorted(run1["rendered"]) == ["a/a", "b/b", "c/c", "d/d@k=0.3", "d/d@k=0.6", "m/m"]
+    details = run1["entry_seconds"].values()
+    assert all(d["bytes"] > 0 and d["variant"] == "fake" and d["worker"].startswith("tcp://127.0.0.1:")
+               for d in details)
+    assert len({d["worker"] for d in details}) == 2, "both workers rendered"
+    assert temporaries(out) == [] and not (out / ".lightgap-staging").exists()
+    # the cache is the single machine's: a rerun on one machine renders nothing, nor does one on the cluster
+    r = run(scenes, out, "--no-report")
+    assert r.returncode == 0 and last_run(out)["rendered"] == [], r.stderr
+    r = run(scenes, out, "--scheduler", "local:1", "--no-report")
+    assert r.returncode == 0 and last_run(out)["rendered"] == [], r.stderr
+    assert "0 rendered, 6 cached, 0 failed" in r.stderr
+
+
+def test_shared_file_system_staging_gives_the_same_files(tmp_path, clean):
+    scenes, expected = clean
+    out = tmp_path / "out"
+    r = run(scenes, out, "--scheduler", "local:2", "--shared-fs", "--no-report")
+    assert r.returncode == 0, r.stderr
+    assert_same_results(results(out), expected)
+    assert all(d["bytes"] == 0 for d in last_run(out)["entry_seconds"].values()), "only names travelled"
+    assert not (out / ".lightgap-staging").exists() and temporaries(out) == []
+
+
+def test_a_point_that_kills_its_workers_fails_alone_after_the_allowed_tries(tmp_path):
+    scenes = scene_dir(tmp_path, ("a", "b", "c"))
+    out = tmp_path / "out"
+    argv = [sys.executable, "-m", "compare", "run", str(scenes), "--out", str(out), "--backend", CRASH,
+            "--scheduler", "local:2", "--no-report"]
+    # the LocalCluster's scheduler runs in the client's process and reads Dask's configuration from it
+    env = fake_env(LIGHTGAP_CRASH="b:kill", DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES=1)
+    r = subprocess.run(argv, cwd=ROOT, env=env, capture_output=True, text=True, timeout=180)
+    assert r.returncode == 1, r.stderr
+    assert "Traceback" not in r.stderr
+    run1 = last_run(out)
+    assert sorted(run1["rendered"]) == ["a/a", "c/c"]
+    assert list(run1["failed"]) == ["b/b"]
+    assert "the Dask workers died while rendering it (2 tries" in run1["failed"]["b/b"]
+
+
+def test_ctrl_c_stops_the_local_cluster_and_keeps_the_finished_points(tmp_path):
+    scenes = scene_dir(tmp_path, NAMES)
+    out = tmp_path / "out"
+    log = tmp_path / "renders.log"
+    proc = subprocess.Popen(run_argv(scenes, out, "--scheduler", "local:2", "--no-report"), cwd=ROOT,
+                            env=fake_env(LIGHTGAP_FAKE_DELAY=1.5, LIGHTGAP_FAKE_LOG=log),
+                            stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
+    lines: list[str] = []
+    try:
+        deadline = time.monotonic() + 90
+        assert proc.stderr is not None
+        for line in proc.stderr:
+            lines.append(line)
+            if "[2/4]" in line or time.monotonic() > deadline:
+                break
+        workers = {int(x.split()[0]) for x in log.read_text().splitlines()}
+        time.sleep(0.3)  # inside the next two points' renders
+        t = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        code = proc.wait(60)
+        assert time.monotonic() - t < 30
+        lines += proc.stderr.readlines()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    text = "".join(lines)
+    assert code == 130, text
+    assert "Traceback" not in text
+    assert last_run(out)["interrupted"] is True
+    finished = results(out)
+    assert len(finished) >= 2 and temporaries(out) == []
+    for p in out.rglob("*.json"):
+        json.loads(p.read_text())
+    time.sleep(1.0)
+    assert not [pid for pid in workers if Path(f"/proc/{pid}").exists()], "a worker process outlived the batch"
+    # the rerun renders only the rest
+    r = run(scenes, out, "--no-report")
+    assert r.returncode == 0, r.stderr
+    assert len(last_run(out)["rendered"]) == 4 - len(finished)
+
+
+def test_without_scheduler_dask_is_not_imported(tmp_path):
+    scenes = scene_dir(tmp_path, ("a",))
+    code = ("import sys; from compare.batch import run_batch; "
+            f"s = run_batch([{str(scenes)!r}], out={str(tmp_path / 'out')!r}, backend='fake_backend:FakeBackend', "
+            "report=False); assert s.ok, s; "
+            "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('dask', 'distributed')); "
+            "assert not bad, bad; print('no dask')")
+    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=fake_env(), capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0 and "no dask" in r.stdout, r.stderr
+
+
+@pytest.mark.parametrize("more, says", [
+    (("--scheduler", "local:0"), "--scheduler: 'local:0'"),
+    (("--scheduler", "nowhere"), "neither local:N nor a scheduler address"),
+    (("--scheduler", "local:2", "--jobs", "2"), "--jobs: not with --scheduler"),
+    (("--shared-fs",), "--shared-fs: needs --scheduler"),
+])
+def test_bad_cluster_options_are_usage_errors(tmp_path, more, says):
+    r = run(scene_dir(tmp_path, ("a",)), tmp_path / "out", *more)
+    assert r.returncode == 2, r.stderr
+    assert says in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "out").exists()

@@ -31,6 +31,8 @@ class Checker:
         self.geometry_refused = False
         #: files held in memory under the names the scene uses (:class:`compare.scene.textures.Resources`)
         self.resources = resources
+        #: glTF files read while reading this scene, by path (each is read once)
+        self.gltf_files: dict[Any, Any] = {}
 
     def error(self, path: str, message: str) -> None:
         """Record that the value at key path ``path`` is wrong, and why."""

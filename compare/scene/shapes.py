@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from .. import geometry, limits
-from ..errors import InputFileError, MeshError
+from ..errors import InputFileError, MeshError, SceneError
 from .bounds import COORDINATE_LIMIT
 from .messages import describe, join_path, quote
 from .model import IDENT_RE, SHAPES, Object
@@ -45,6 +45,47 @@ def _mesh_path(base_dir: Path, fname: str) -> Path | None:
         return None
 
 
+#: Mesh file formats, by suffix.
+MESH_SUFFIXES = (".obj", ".ply", ".gltf", ".glb")
+
+
+def _gltf_keys(c: Checker, t: Table, path: str, gltf: bool) -> tuple[str | None, int | None, bool]:
+    """A glTF mesh file's ``primitive`` (required) and ``texcoord`` keys: (primitive, texcoord, ok)."""
+    if not gltf:
+        for k in ("primitive", "texcoord"):
+            if t.has(k):
+                t.raw(k)
+                c.error(join_path(path, k), f"only a glTF mesh file (.gltf, .glb) takes {k!r}")
+        return None, None, not (t.has("primitive") or t.has("texcoord"))
+    primitive = t.string("primitive", required=True)
+    texcoord = t.integer("texcoord", default=None, lo=0, hi=63) if t.has("texcoord") else None
+    ok = primitive is not None and (texcoord is not None or not t.has("texcoord"))
+    return primitive, texcoord, ok
+
+
+def _read_gltf_mesh(c: Checker, key: str, fname: str, file: Path, primitive: str, texcoord: int | None,
+                    smooth: bool) -> _Shape:
+    """One primitive of a glTF file (held in the scene's resources, or read from the file)."""
+    from .gltf.sources import mesh_key, read_gltf_primitive
+
+    held = None if c.resources is None else c.resources.meshes.get(mesh_key(fname, primitive, texcoord))
+    if held is not None:
+        arrays, digest = held, c.resources.digest
+    else:
+        try:
+            arrays, digest = read_gltf_primitive(file, primitive, texcoord, c.gltf_files)
+        except SceneError as e:
+            first = e.issues[0]
+            c.error(key, f"{quote(fname)}: {first.path + ': ' if first.path else ''}{first.message}")
+            return None, None, ""
+    try:
+        mesh = geometry.mesh_from_arrays(arrays.positions, arrays.faces, arrays.normals, arrays.uvs, smooth)
+    except MeshError as e:
+        c.error(key, f"{quote(fname)} {primitive}: {e}")
+        return None, None, ""
+    return mesh, file, digest
+
+
 def _read_mesh_file(c: Checker, t: Table, path: str, smooth: bool, base_dir: Path) -> _Shape:
     """The mesh of a ``shape = "mesh"`` object: (mesh, file, sha256) or (None, None, "")."""
     fname = t.string("file", required=True)
@@ -56,19 +97,17 @@ def _read_mesh_file(c: Checker, t: Table, path: str, smooth: bool, base_dir: Pat
         c.error(key, f"{describe(fname)}: the path contains a NUL character or cannot be encoded")
         return None, None, ""
     named = Path(base_dir) / fname  # the format is the name's, even through a symbolic link
-    if named.suffix.lower() not in (".obj", ".ply"):
-        c.error(key, f"{quote(fname)}: unsupported mesh format; expected a .obj or .ply file")
+    suffix = named.suffix.lower()
+    primitive, texcoord, keys_ok = _gltf_keys(c, t, path, suffix in (".gltf", ".glb"))
+    if suffix not in MESH_SUFFIXES:
+        c.error(key, f"{quote(fname)}: unsupported mesh format; expected a .obj, .ply, .gltf or .glb file")
+        return None, None, ""
+    if not keys_ok:
         return None, None, ""
     if c.geometry_refused:
         return _PLACEHOLDER, file, ""
-    held = None if c.resources is None else c.resources.meshes.get(fname)
-    if held is not None:  # a glTF file's mesh, held in memory under this name
-        try:
-            mesh = geometry.mesh_from_arrays(held.positions, held.faces, held.normals, held.uvs, smooth)
-        except MeshError as e:
-            c.error(key, f"{quote(fname)}: {e}")
-            return None, None, ""
-        return mesh, file, c.resources.digest
+    if primitive is not None:
+        return _read_gltf_mesh(c, key, fname, file, primitive, texcoord, smooth)
     try:
         data = limits.read_regular_file(file, limits.mesh_file_max_bytes(), what="a mesh file")
     except InputFileError as e:
@@ -165,10 +204,14 @@ def _estimate_shape(table: dict, base_dir: Path, resources: Any = None) -> tuple
     fname = table.get("file")
     if not isinstance(fname, str) or "\0" in fname:
         return None  # reading it reports why
-    held = None if resources is None else resources.meshes.get(fname)
-    if held is not None:
-        return "file", limits.mesh_memory(held.vertex_count, held.face_count, smooth), \
-            f"mesh {quote(fname)} ({held.face_count:,} faces)"
+    primitive, texcoord = table.get("primitive"), table.get("texcoord")
+    if resources is not None and isinstance(primitive, str):
+        from .gltf.sources import mesh_key
+
+        held = resources.meshes.get(mesh_key(fname, primitive, texcoord if isinstance(texcoord, int) else None))
+        if held is not None:
+            return "file", limits.mesh_memory(held.vertex_count, held.face_count, smooth), \
+                f"mesh {quote(fname)} {primitive} ({held.face_count:,} faces)"
     file = _mesh_path(base_dir, fname)
     size = None if file is None else limits.regular_file_size(file)
     if file is None or size is None:

@@ -13,12 +13,13 @@ key             meaning                                             default
 ``factor``      the value is ``offset + factor·texel`` (RGB or a    1
                 number)
 ``offset``                                                          0
+``image``       the image's index when ``texture`` is a glTF file   —
 =============== ==================================================  ==============================
 
 Image files are read as regular files with a size cap
-(:data:`TEXTURE_FILE_MAX_BYTES`), or taken from the scene's in-memory
-:class:`Resources` (a glTF file's embedded images) under the name the scene
-uses. Their bytes' SHA-256 enters the scene's digest, so a changed image
+(:data:`TEXTURE_FILE_MAX_BYTES`); a glTF file's image (``texture = "x.glb",
+image = 2``) from the file, or from the scene's in-memory :class:`Resources`
+where the glTF file read directly left it. Their bytes' SHA-256 enters the scene's digest, so a changed image
 renders again only the scenes that use it.
 """
 
@@ -32,7 +33,7 @@ from types import MappingProxyType
 from typing import Any
 
 from .. import limits, textures
-from ..errors import InputFileError
+from ..errors import InputFileError, SceneError
 from ..geometry import TriangleMesh
 from .messages import describe, join_path, quote
 from .reading import Checker, Table
@@ -45,23 +46,24 @@ TEXTURE_FILE_MAX_BYTES = 512 << 20
 class Resources:
     """Files a scene names that are held in memory instead of on disk, under the names the scene uses.
 
-    A glTF file read directly becomes a scene whose meshes and embedded
-    images are here (``lightgap import`` writes the same bytes and arrays to
-    those names beside the TOML it writes).
+    A glTF file read directly becomes a scene that names its own primitives
+    and images (:mod:`compare.scene.gltf.sources`); what the first reading
+    decoded is kept here, under :func:`~compare.scene.gltf.sources.mesh_key`
+    and :func:`~compare.scene.gltf.sources.image_key`, for every re-validation.
 
     Attributes
     ----------
     meshes : mapping of str to TriangleMesh
-        Unchecked arrays as a mesh file would hold them (float32 values; the
-        reader checks them, normalises normals, as for a file).
-    images : mapping of str to bytes
-        Image files' bytes.
+        Unchecked arrays as the file holds them (float32 values; the reader
+        checks them and normalises the normals, as for any mesh file).
+    images : mapping of str to (bytes, suffix)
+        Images' bytes and suffix (``.png``, ``.jpg``).
     digest : str
         SHA-256 of the files they came from (it enters the scene's digest).
     """
 
     meshes: Mapping[str, TriangleMesh] = field(default_factory=dict)
-    images: Mapping[str, bytes] = field(default_factory=dict)
+    images: Mapping[str, tuple[bytes, str]] = field(default_factory=dict)
     digest: str = ""
 
     def __post_init__(self) -> None:
@@ -83,10 +85,28 @@ def _wrap_modes(c: Checker, t: Table, path: str) -> tuple[str, str] | None:
     return items[0], items[1]
 
 
-def _image_bytes(c: Checker, key: str, fname: str, base_dir: Path, resources: Resources | None) -> bytes | None:
-    """The image file's bytes (from the resources, else the disk), or None and an issue."""
-    if resources is not None and fname in resources.images:
-        return resources.images[fname]
+def _gltf_image(c: Checker, key: str, fname: str, base_dir: Path, image: int,
+                resources: Resources | None) -> tuple[bytes, str] | None:
+    """(bytes, kind) of image ``image`` of a glTF file (held in the resources, or read), or None and an issue."""
+    from .gltf.sources import image_key, read_gltf_image
+
+    held = None if resources is None else resources.images.get(image_key(fname, image))
+    if held is not None:
+        data, suffix = held
+    else:
+        try:
+            data, suffix = read_gltf_image(Path(os.path.realpath(os.path.join(base_dir, fname))), image, c.gltf_files)
+        except SceneError as e:
+            first = e.issues[0]
+            c.error(key, f"texture {quote(fname)}: {first.path + ': ' if first.path else ''}{first.message}")
+            return None
+    kind = textures.image_kind("x" + suffix)
+    assert kind is not None  # a glTF image is a PNG or a JPEG (checked where it is read)
+    return data, kind
+
+
+def _image_bytes(c: Checker, key: str, fname: str, base_dir: Path) -> bytes | None:
+    """The image file's bytes, or None and an issue."""
     try:
         file = os.path.realpath(os.path.join(base_dir, fname))
         return limits.read_regular_file(file, TEXTURE_FILE_MAX_BYTES, what="a texture")
@@ -104,10 +124,15 @@ def read_texture(c: Checker, path: str, data: Any, base_dir: Path,
     t = Table(c, data, path)
     fname = t.string("texture", required=True)
     key = join_path(path, "texture")
-    kind = None if fname is None else textures.image_kind(fname)
+    gltf = fname is not None and Path(fname).suffix.lower() in (".gltf", ".glb")
+    kind = None if fname is None else "gltf" if gltf else textures.image_kind(fname)
     if fname is not None and kind is None:
         c.error(key, f"{quote(fname)}: unsupported image format; expected "
-                     f"{', '.join(sorted(textures.IMAGE_SUFFIXES))}")
+                     f"{', '.join(sorted(textures.IMAGE_SUFFIXES))}, or a glTF file's image")
+    image = t.integer("image", required=gltf, lo=0) if gltf or t.has("image") else None
+    if t.has("image") and not gltf:
+        c.error(join_path(path, "image"), "only a glTF file (.gltf, .glb) as the texture takes an image index")
+        kind = None
     space = t.string("color_space", default="linear" if kind == "exr" else "srgb", choices=textures.COLOUR_SPACES)
     wrap = _wrap_modes(c, t, path)
     filt = t.string("filter", default="bilinear", choices=textures.FILTERS)
@@ -120,15 +145,24 @@ def read_texture(c: Checker, path: str, data: Any, base_dir: Path,
     if "\0" in fname:
         c.error(key, f"{describe(fname)}: the path contains a NUL character")
         return None
-    data_bytes = _image_bytes(c, key, fname, base_dir, resources)
-    if data_bytes is None:
-        return None
+    if kind == "gltf":
+        if image is None:
+            return None
+        found = _gltf_image(c, key, fname, base_dir, image, resources)
+        if found is None:
+            return None
+        data_bytes, kind = found
+    else:
+        read = _image_bytes(c, key, fname, base_dir)
+        if read is None:
+            return None
+        data_bytes = read
     try:
-        image = textures.decode_image(data_bytes, kind, space, name=fname)
+        texels = textures.decode_image(data_bytes, kind, space, name=fname)
     except InputFileError as e:
         c.error(key, f"texture {quote(fname)}: {e.reason}")
         return None
-    return textures.Texture(image, wrap, filt, factor, offset, fname, textures.sha256_of(data_bytes), space)
+    return textures.Texture(texels, wrap, filt, factor, offset, fname, textures.sha256_of(data_bytes), space)
 
 
 def read_colour_or_texture(c: Checker, t: Table, key: str, default: Any, base_dir: Path,

@@ -51,16 +51,24 @@ class GltfFile:
         The same document as pygltflib's objects.
     binary : bytes or None
         A GLB's BIN chunk.
-    digest : hashlib object
-        SHA-256 of every byte read so far (the file, its buffers, its images).
+    file_sha256 : str
+        SHA-256 of the file's own bytes.
     """
 
     path: Path
     doc: dict
     gltf: Any
     binary: bytes | None
-    digest: Any = field(default_factory=hashlib.sha256)
+    file_sha256: str = ""
     _buffers: dict[int, bytes] = field(default_factory=dict)
+
+    def geometry_sha256(self) -> str:
+        """SHA-256 of the file and of every external buffer in order: what its meshes are made of."""
+        h = hashlib.sha256(self.file_sha256.encode())
+        for i, spec in enumerate(self.doc.get("buffers", [])):
+            if spec.get("uri") is not None and not spec["uri"].startswith("data:"):
+                h.update(hashlib.sha256(self.buffer(i)).hexdigest().encode())
+        return h.hexdigest()
 
     @property
     def file(self) -> str:
@@ -81,7 +89,6 @@ class GltfFile:
         except InputFileError as e:
             raise self.error(ptr, f"{what} {name!r}: {e.reason}"
                                   f"{f' (looked for {where})' if e.reason == 'file not found' else ''}") from None
-        self.digest.update(data)
         return data
 
     def _data_uri(self, ptr: str, uri: str) -> bytes:
@@ -148,7 +155,6 @@ class GltfFile:
         if mime not in _MIME:
             raise self.error(ptr + ("/mimeType" if uri is None else "/uri"),
                              f"image type {mime!r} is not supported; expected image/png or image/jpeg")
-        self.digest.update(data)
         return data, _MIME[mime], None
 
 
@@ -200,7 +206,6 @@ def read_gltf_file(path: str | os.PathLike[str]) -> GltfFile:
         data = limits.read_regular_file(path, _max_bytes(), what="a glTF file")
     except InputFileError as e:
         raise SceneError.single(file, "", e.reason) from None
-    digest = hashlib.sha256(data)
     binary = None
     if path.suffix.lower() == ".glb" or data[:4] == _GLB_MAGIC:
         text_bytes, binary = _glb_chunks(file, data)
@@ -216,7 +221,7 @@ def read_gltf_file(path: str | os.PathLike[str]) -> GltfFile:
     if issues:
         raise SceneError(issues)
     gltf = GLTF2.from_json(json.dumps(doc), infer_missing=True)  # checked: pygltflib converts nothing silently
-    return GltfFile(path, doc, gltf, binary, digest)
+    return GltfFile(path, doc, gltf, binary, hashlib.sha256(data).hexdigest())
 
 
 def issue(file: str, ptr: str, message: str) -> SceneIssue:

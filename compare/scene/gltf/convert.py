@@ -6,9 +6,11 @@ each mesh primitive into an object (``shape = "mesh"``, a ``transform``
 matrix: its node's world matrix, shears of non-uniform scales included), each
 material used into a lecture material (:mod:`~compare.scene.gltf.materials`),
 each light and the camera into lightgap's (:mod:`~compare.scene.gltf.views`).
-The table names meshes and embedded images by file names relative to
-``base_dir``; their contents are in the :class:`~compare.scene.textures.Resources`
-returned with it (what ``lightgap import`` writes under those names).
+The table names the glTF file itself for each mesh primitive and embedded
+image (:mod:`~compare.scene.gltf.sources`: ``file = "x.glb"``, ``primitive =
+"/meshes/0/primitives/1"``; ``texture = "x.glb"``, ``image = 2``), relative to
+``base_dir``, so it validates again on its own; the arrays and bytes decoded
+are in the :class:`~compare.scene.textures.Resources` returned with it.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from .graph import Placed, placed_nodes
 from .materials import lecture_material
 from .meshes import primitive_counts, read_primitive
 from .schema import pointer
+from .sources import image_key, mesh_key
 from .views import PHOTOMETRIC_SCALE, camera_table, default_camera, light_table
 
 __all__ = ["SUPPORTED_EXTENSIONS", "Converted", "GltfOptions", "convert"]
@@ -135,30 +138,27 @@ def _check_memory(g: GltfFile, placed: list[Placed]) -> None:
 class _Builder:
     """The state of one conversion: names taken, meshes and images held, warnings."""
 
-    def __init__(self, g: GltfFile, options: GltfOptions, prefix: str, base_dir: Path) -> None:
-        self.g, self.options, self.prefix, self.base_dir = g, options, prefix, base_dir
+    def __init__(self, g: GltfFile, options: GltfOptions, base_dir: Path) -> None:
+        self.g, self.options, self.base_dir = g, options, base_dir
+        self.name = Path(os.path.relpath(g.path, base_dir)).as_posix()  # the glTF file, as the table names it
         self.warnings: list[SceneIssue] = []
         self.meshes: dict[str, TriangleMesh] = {}
-        self.images: dict[str, bytes] = {}
-        self.image_names: dict[int, str] = {}
+        self.images: dict[str, tuple[bytes, str]] = {}
+        self.image_names: dict[int, dict[str, Any]] = {}
         self.materials: dict[Any, tuple[str, dict, int | None]] = {}
         self.material_names: set[str] = set()
         self.object_names: set[str] = set()
 
-    def image_name(self, index: int) -> str:
-        """The file name the scene gives image ``index``: its own (relative to base_dir), or one it is held under."""
+    def image_name(self, index: int) -> dict[str, Any]:
+        """How the scene names image ``index``: its own file (relative to base_dir), or the glTF file's image."""
         if index not in self.image_names:
-            uri = self.g.doc["images"][index].get("uri")
-            if uri is not None and not uri.startswith("data:"):
-                _, _, name = self.g.image(index)  # checks it is there, and reads it into the digest
-                assert name is not None
+            data, suffix, name = self.g.image(index)  # an external one is read to check that it is there
+            if name is not None:
                 rel = os.path.relpath(self.g.path.parent / name, self.base_dir)
-                self.image_names[index] = Path(rel).as_posix()
+                self.image_names[index] = {"texture": Path(rel).as_posix()}
             else:
-                data, suffix, _ = self.g.image(index)
-                held = f"{self.prefix}.textures/image{index}{suffix}"
-                self.images[held] = data
-                self.image_names[index] = held
+                self.images[image_key(self.name, index)] = (data, suffix)
+                self.image_names[index] = {"texture": self.name, "image": index}
         return self.image_names[index]
 
     def material(self, index: int | None) -> tuple[str, int | None]:
@@ -183,16 +183,20 @@ class _Builder:
         out = []
         for k, p in enumerate(prims):
             mname, texcoord = self.material(p.get("material"))
-            file = f"{self.prefix}.meshes/mesh{mesh}-{k}" + ("" if texcoord is None else f"-uv{texcoord}") + ".ply"
-            if file not in self.meshes:
+            primitive = pointer("meshes", mesh, "primitives", k)
+            key = mesh_key(self.name, primitive, texcoord)
+            if key not in self.meshes:
                 arrays = read_primitive(self.g, mesh, k, texcoord, self.warnings)
                 if arrays is None:
                     continue
-                self.meshes[file] = arrays
+                self.meshes[key] = arrays
             label = placed.name if len(prims) == 1 else f"{placed.name}-{k}"
-            out.append({"name": _ident(label, self.object_names, f"node{placed.index}"), "shape": "mesh",
-                        "file": file, "material": mname, "smooth": self.meshes[file].normals is not None,
-                        "transform": {"matrix": placed.world.tolist()}})
+            obj = {"name": _ident(label, self.object_names, f"node{placed.index}"), "shape": "mesh",
+                   "file": self.name, "primitive": primitive, "material": mname,
+                   "smooth": self.meshes[key].normals is not None, "transform": {"matrix": placed.world.tolist()}}
+            if texcoord is not None:
+                obj["texcoord"] = texcoord
+            out.append(obj)
         return out
 
     def bounds(self, objects: list[dict[str, Any]]) -> tuple[np.ndarray, np.ndarray]:
@@ -200,7 +204,7 @@ class _Builder:
         lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
         for o in objects:
             m = np.asarray(o["transform"]["matrix"])
-            p = self.meshes[o["file"]].positions @ m[:3, :3].T + m[:3, 3]
+            p = self.meshes[mesh_key(o["file"], o["primitive"], o.get("texcoord"))].positions @ m[:3, :3].T + m[:3, 3]
             lo, hi = np.minimum(lo, p.min(axis=0)), np.maximum(hi, p.max(axis=0))
         if not np.isfinite(lo).all():
             lo, hi = np.full(3, -1.0), np.full(3, 1.0)
@@ -228,7 +232,7 @@ def _camera(b: _Builder, placed: list[Placed], bounds: tuple[np.ndarray, np.ndar
     return default_camera(*bounds, options.width, options.height)
 
 
-def convert(path: str | os.PathLike[str], options: GltfOptions | None = None, *, prefix: str | None = None,
+def convert(path: str | os.PathLike[str], options: GltfOptions | None = None, *,
             base_dir: Path | None = None) -> Converted:
     """Convert a ``.gltf`` / ``.glb`` file (module notes).
 
@@ -236,8 +240,6 @@ def convert(path: str | os.PathLike[str], options: GltfOptions | None = None, *,
     ----------
     path : path-like
     options : GltfOptions, optional
-    prefix : str, optional
-        How the names of held meshes and images begin (default: the file's stem).
     base_dir : Path, optional
         The directory the table's file names are relative to (default: the file's).
 
@@ -250,7 +252,7 @@ def convert(path: str | os.PathLike[str], options: GltfOptions | None = None, *,
     options = options or GltfOptions()
     g = read_gltf_file(path)
     base_dir = Path(base_dir) if base_dir is not None else g.path.parent
-    b = _Builder(g, options, prefix or g.path.stem, base_dir)
+    b = _Builder(g, options, base_dir)
     _extensions(g, b.warnings)
     placed = placed_nodes(g, _scene_index(g, options))
     _check_memory(g, placed)
@@ -271,7 +273,7 @@ def convert(path: str | os.PathLike[str], options: GltfOptions | None = None, *,
                                                        f"{_scene_index(g, options)}), imported by lightgap",
             "camera": camera, "materials": {name: table for name, table, _ in b.materials.values()},
             "objects": objects, "lights": lights}
-    return Converted(data, Resources(b.meshes, b.images, g.digest.hexdigest()), b.warnings)
+    return Converted(data, Resources(b.meshes, b.images, g.geometry_sha256()), b.warnings)
 
 
 def _no_lights(b: _Builder, camera: dict[str, Any], bounds: tuple[np.ndarray, np.ndarray]) -> list[dict[str, Any]]:

@@ -67,14 +67,14 @@ def _energy_scales(diffuse_max: np.ndarray, f0_max: np.ndarray, n: float) -> tup
     return min(1.0, max(s_d, 0.0)), s_s
 
 
-def _texture(g: GltfFile, info: dict, ptr: str, image_name: Callable[[int], str]) -> dict[str, Any]:
+def _texture(g: GltfFile, info: dict, ptr: str, image_name: Callable[[int], dict[str, Any]]) -> dict[str, Any]:
     """A lightgap texture table for a glTF textureInfo (the image, its sampler's wraps and filter)."""
     tex = g.doc["textures"][info["index"]]
     tptr = pointer("textures", info["index"])
     if "source" not in tex:
         raise g.error(tptr, "the texture has no source image (an extension's image format is not read)")
     sampler = g.doc["samplers"][tex["sampler"]] if "sampler" in tex else {}
-    return {"texture": image_name(tex["source"]), "color_space": "srgb",
+    return {**image_name(tex["source"]), "color_space": "srgb",
             "wrap": [_WRAP[sampler.get("wrapS", 10497)], _WRAP[sampler.get("wrapT", 10497)]],
             "filter": _FILTER[sampler.get("magFilter", 9729)]}
 
@@ -99,12 +99,13 @@ def _warn_unmodelled(g: GltfFile, mat: dict, ptr: str, name: str, warnings: list
                                        f"material {name!r}: KHR_texture_transform is not applied"))
 
 
-def lecture_material(g: GltfFile, index: int | None, name: str, image_name: Callable[[int], str],
+def lecture_material(g: GltfFile, index: int | None, name: str, image_name: Callable[[int], dict[str, Any]],
                      emission_scale: float, warnings: list[SceneIssue]) -> tuple[dict[str, Any], int | None]:
     """The ``[materials.NAME]`` table of glTF material ``index`` (None: glTF's default material), and the
     texture coordinate set its base-colour texture reads (None without one).
 
-    ``image_name(i)`` is the file name the scene gives image ``i``.
+    ``image_name(i)`` is how the scene names image ``i`` (``{"texture": FILE}``, with ``"image"`` for a
+    glTF file's image).
     """
     mat = {} if index is None else g.doc["materials"][index]
     ptr = "" if index is None else pointer("materials", index)

@@ -1,16 +1,18 @@
 """``lightgap import``: a glTF file written as an editable TOML scene, with its meshes and images beside it.
 
-The TOML is the table :func:`~compare.scene.gltf.convert.convert` makes, with
-file names relative to the TOML's directory: the meshes as binary PLY files
-(float32 positions, normals and ``u``/``v``, as the glTF file holds them, so the
-same mesh is read back), the embedded images as the PNG or JPEG bytes the glTF
-file holds, external images referenced where they are. Read back it renders
-bit for bit as the glTF file read directly does. Every file is written
-atomically, the TOML last (the scene is validated before anything is written).
+The TOML is the table :func:`~compare.scene.gltf.convert.convert` makes, its
+references into the glTF file replaced by files of their own beside the TOML:
+each primitive a binary PLY file (float32 positions, normals and ``u``/``v``, as
+the glTF file holds them, so the same mesh is read back), each embedded image
+the PNG or JPEG bytes the glTF file holds; external images stay where they
+are. Read back it renders bit for bit as the glTF file read directly does.
+The scene is validated before anything is written; every file is written
+atomically, the TOML last.
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import json
 import math
@@ -23,9 +25,10 @@ from ...atomic import write_bytes_atomic, write_text_atomic
 from ...geometry import ply_bytes
 from ..model import Scene
 from ..validate import scene_from_dict
-from .convert import GltfOptions, convert
+from .convert import Converted, GltfOptions, convert
+from .sources import PRIMITIVE_RE, image_key, mesh_key
 
-__all__ = ["toml_text", "write_scene"]
+__all__ = ["file_layout", "toml_text", "write_scene"]
 
 
 _BARE = re.compile(r"^[A-Za-z0-9_-]+$")
@@ -76,6 +79,34 @@ def _header(source: Path) -> str:
             "# Edit freely: the materials are the lecture's uniforms, the lights are in W/sr, W/m², W·m⁻²·sr⁻¹.\n\n")
 
 
+def file_layout(conv: Converted, stem: str) -> tuple[dict[str, Any], dict[str, bytes]]:
+    """The table with files of its own instead of references into the glTF file, and those files' bytes.
+
+    Meshes become ``STEM.meshes/meshM-P[-uvT].ply``, embedded images
+    ``STEM.textures/imageI.png`` (or ``.jpg``), relative to the TOML.
+    """
+    data = copy.deepcopy(conv.data)
+    files: dict[str, bytes] = {}
+    for obj in data["objects"]:
+        m = PRIMITIVE_RE.match(obj.pop("primitive"))
+        assert m is not None  # convert names primitives by their pointers
+        texcoord = obj.pop("texcoord", None)
+        key = mesh_key(obj["file"], m.group(0), texcoord)
+        name = f"{stem}.meshes/mesh{m.group(1)}-{m.group(2)}" + ("" if texcoord is None else f"-uv{texcoord}") + ".ply"
+        if name not in files:
+            files[name] = ply_bytes(conv.resources.meshes[key])
+        obj["file"] = name
+    for table in data["materials"].values():
+        for colour in ("color_diffuse", "color_specular"):
+            tex = table.get(colour)
+            if isinstance(tex, dict) and "image" in tex:
+                data_bytes, suffix = conv.resources.images[image_key(tex["texture"], tex["image"])]
+                name = f"{stem}.textures/image{tex.pop('image')}{suffix}"
+                files[name] = data_bytes
+                tex["texture"] = name
+    return data, files
+
+
 def write_scene(source: Path, out: Path, options: GltfOptions | None = None) -> tuple[Scene, list[Path]]:
     """Convert ``source`` and write ``out`` (TOML), its meshes and embedded images beside it.
 
@@ -90,17 +121,14 @@ def write_scene(source: Path, out: Path, options: GltfOptions | None = None) -> 
         A file could not be written (naming it).
     """
     out = Path(out)
-    conv = convert(source, options, prefix=out.stem, base_dir=out.parent.resolve())
+    conv = convert(source, options, base_dir=out.parent)
     scene = scene_from_dict(conv.data, source=out, base_dir=out.parent, resources=conv.resources)
+    data, files = file_layout(conv, out.stem)
     written = []
-    for name, mesh in conv.resources.meshes.items():
+    for name, content in files.items():
         target = out.parent / name
-        write_bytes_atomic(target, ply_bytes(mesh))
+        write_bytes_atomic(target, content)
         written.append(target)
-    for name, data in conv.resources.images.items():
-        target = out.parent / name
-        write_bytes_atomic(target, data)
-        written.append(target)
-    write_text_atomic(out, _header(source) + toml_text(conv.data))
+    write_text_atomic(out, _header(source) + toml_text(data))
     written.append(out)
     return dataclasses.replace(scene, warnings=tuple(conv.warnings) + scene.warnings), written

@@ -212,12 +212,21 @@ def _epsilon() -> float:
 # --------------------------------------------------------------------------- the index
 
 
-def _index_cells(metrics: Mapping[str, Any], keys: Sequence[str], summary: Mapping[str, Any]) -> list[dict]:
-    """The key metrics of one row: text, interval, sort key, whether significant and dominant."""
+def _index_columns(keys: Sequence[str]) -> list[tuple[str, str, str]]:
+    """The index's value columns: (key, title, help) of each key metric, the total without emitters after the total."""
     from ..metrics.components import TOTAL
 
+    voc = _vocabulary()
+    cols = [(k, voc["metric_titles"].get(k, k), voc["metric_help"].get(k, k)) for k in keys]
+    part = (f"{TOTAL}[{PART}]", *metric_label(f"{TOTAL}[{PART}]"))
+    at = next((i + 1 for i, c in enumerate(cols) if c[0] == TOTAL), len(cols))
+    return cols[:at] + [part] + cols[at:]
+
+
+def _index_cells(metrics: Mapping[str, Any], keys: Sequence[str], summary: Mapping[str, Any]) -> list[dict]:
+    """The key metrics of one row: text, interval, sort key, whether significant and dominant."""
     cells = []
-    for k in [*keys, f"{TOTAL}[{PART}]"]:
+    for k in keys:
         e = metrics.get(k)
         if not isinstance(e, Mapping):
             cells.append({"key": k, "missing": True})
@@ -233,10 +242,9 @@ def write_index(out: Path, rows: Sequence[Mapping[str, Any]], *, settings: Mappi
     """Write ``out/index.html``: the sortable table of every scene point (failures with their reason)."""
     from markupsafe import Markup
 
-    from ..metrics.components import TOTAL
-
     voc = _vocabulary()
-    keys = voc["key_metrics"]
+    columns = _index_columns(voc["key_metrics"])
+    keys = [c[0] for c in columns]
     table: list[dict[str, Any]] = [dict(r) for r in rows]
     done = [r for r in table if r.get("status") == "ok"]
     summaries = [index_summary(r.get("metrics") or {}) for r in done]
@@ -246,9 +254,8 @@ def write_index(out: Path, rows: Sequence[Mapping[str, Any]], *, settings: Mappi
         r["summary"] = s
         r["cells"] = _index_cells(r.get("metrics") or {}, keys, s)
         r["bar"] = Markup(stack_bar(r.get("metrics") or {}, limit, s["dominant"]))
-    part_title, part_help = metric_label(f"{TOTAL}[{PART}]")
     page = _templates().get_template("index.html.j2").render(
-        rows=table, settings=settings or {}, **voc, part_title=part_title, part_help=part_help,
+        rows=table, settings=settings or {}, **voc, columns=columns,
         bar_limit=pct(limit, sign=False), ns_pattern=Markup(ns_pattern()),
         css=_inline_static("report.css"), js=_inline_static("table.js"))
     path = out / "index.html"

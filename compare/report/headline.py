@@ -6,9 +6,10 @@ relMSE) and says, in numbers the card and the index print as they are:
 
 - the total gap over the whole image and over the pixels that see no emitter
   (``gap.total[no_emitters]``), side by side;
-- the dominant component: the additive component with the largest share of the
-  relMSE of local against global (the shares of the additive components sum
-  to 1; without shares, the largest energy fraction in magnitude);
+- the dominant component: the significant additive component with the largest
+  share of the relMSE of local against global (the shares of the additive
+  components sum to 1; without shares, the largest energy fraction in
+  magnitude); none when no component's interval excludes 0;
 - for every component whether its interval excludes 0 (significant) or not.
 """
 
@@ -77,10 +78,12 @@ def headline(metrics: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _dominant(components: Sequence[dict]) -> dict | None:
-    with_share = [c for c in components if c["share"] is not None]
+    """The significant component with the largest share of the relMSE (or energy fraction); None if none is."""
+    candidates = [c for c in components if c["significant"] is not False]
+    with_share = [c for c in candidates if c["share"] is not None]
     if with_share:
         return max(with_share, key=lambda c: c["share"])
-    return max(components, key=lambda c: abs(c["value"]), default=None)
+    return max(candidates, key=lambda c: abs(c["value"]), default=None)
 
 
 def sentence(h: Mapping[str, Any]) -> str:
@@ -98,6 +101,8 @@ def sentence(h: Mapping[str, Any]) -> str:
     dom = h.get("dominant")
     if dom is not None:
         text += f"; most of the error is {dom['title']} ({dom['formula']})"
+    elif h.get("components"):
+        text += "; no component differs from 0 beyond the reference's noise"
     return text + "."
 
 

@@ -29,7 +29,7 @@ GROUPS = {"local": "local", "reference": "reference", "standard errors": "refere
 GROUP_ORDER = ("local", "reference", "gaps", "metric maps", "AOVs", "other")
 
 #: The part of the image a ``[GROUP]`` suffix names (the pipeline's object groups).
-PARTS = {"no_emitters": ("without emitters",
+PARTS = {"no_emitters": ("without emitters in view",
                          "over the pixels of the objects that emit no light (the background and every emitter in "
                          "view left out)")}
 
@@ -83,7 +83,10 @@ def pct_decimals(value: float, low: Any = None, high: Any = None) -> int:
     if _finite(low) and _finite(high) and high > low:
         half = 50 * (high - low)
         by_ci = -math.floor(math.log10(half))
-    return int(min(4, max(1, min(by_value, by_ci))))
+    d = int(min(4, max(1, min(by_value, by_ci))))
+    if round(v, d) == 0 and (not (_finite(low) and _finite(high)) or round(50 * (high - low), d) == 0):
+        return 1  # zero to every digit shown, its interval too: "0.0 %", not "0.0000 %"
+    return d
 
 
 def pct(v: Any, decimals: int | None = None, *, sign: bool = True) -> str:

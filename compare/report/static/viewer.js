@@ -11,7 +11,7 @@
   var state = {
     point: null, meta: null, a: null, b: null, mode: "wipe", wipe: 0.5, exposure: 0, tonemap: "aces", scale: 0,
     view: {fit: true, s: 1, cx: 0, cy: 0}, pinned: null, hover: null, loupe: false, showB: false, timer: null,
-    requested: null, drag: null, panels: [], cache: {}, order: [], lastDraw: 0, ready: false
+    requested: null, drag: null, panels: [], cache: {}, slots: {}, order: [], lastDraw: 0, ready: false
   };
   var points = {};
 
@@ -58,36 +58,43 @@
     }
     return A.logRange;
   }
-  // the picture (an image-sized canvas) of a layer, an error view or the false colour of a layer, cached
+  // the picture (an image-sized canvas) of a layer, an error view or the false colour of a layer: one slot per
+  // thing shown, whose canvas and pixel buffer are reused when only the display settings change
   function picture(kind, a, b) {
-    var pt = state.point, key, make;
+    var pt = state.point, slotKey, key, make;
     if (kind === "layer") {
-      key = layerKey(a);
-      make = function () { return P.layer(pt.loaded[a], settings()); };
+      slotKey = "L|" + a; key = layerKey(a);
+      make = function (out) { return P.layer(pt.loaded[a], settings(), out); };
     } else if (kind === "false") {
       var r = falseRange(pt.loaded[a]);
-      key = "F|" + a;
-      make = function () { var A = pt.loaded[a]; return P.scalar(halvesOf(pt.meta.stem + "|Y|" + a, D.scalar(A)), P.logLut(r[0], r[1])); };
+      slotKey = key = "F|" + a;
+      make = function (out) { return P.scalar(halvesOf(pt.meta.stem + "|Y|" + a, D.scalar(pt.loaded[a])), P.logLut(r[0], r[1]), out); };
     } else {
       var A = pt.loaded[a], B = pt.loaded[b], rg = viewRange(kind, A, B);
-      key = "V|" + kind + "|" + a + "|" + b + "|" + state.scale;
-      make = function () {
+      slotKey = "V|" + kind + "|" + a + "|" + b; key = slotKey + "|" + state.scale;
+      make = function (out) {
         var ek = pt.meta.stem + "|E|" + kind + "|" + a + "|" + b, values = kind === "diff" ? (state.cache[ek] = state.cache[ek] ||
           {values: LG.draw.errorMap(kind, A, B, META.epsilon)}).values : state.cache[ek].values;
         var lut = kind === "diff" ? P.signedLut(rg[1]) : P.rangeLut(rg[0], rg[1], false);
-        return P.scalar(halvesOf(ek, values), lut);
+        return P.scalar(halvesOf(ek, values), lut, out);
       };
     }
-    key = pt.meta.stem + "|" + key;
-    if (!state.cache[key]) {
-      var rgba = make(), c = document.createElement("canvas");
+    slotKey = pt.meta.stem + "|" + slotKey;
+    var slot = state.slots[slotKey];
+    if (!slot) {
+      var c = document.createElement("canvas"), n = pt.meta.width * pt.meta.height, buf = new Int32Array(n);
       c.width = pt.meta.width; c.height = pt.meta.height;
-      c.getContext("2d").putImageData(new ImageData(new Uint8ClampedArray(rgba.buffer), c.width, c.height), 0, 0);
-      state.cache[key] = {canvas: c, rgba: rgba};
-      state.order.push(key);
-      while (state.order.length > 12) delete state.cache[state.order.shift()];
+      slot = state.slots[slotKey] = {canvas: c, ctx: c.getContext("2d"), rgba: buf,
+                                     image: new ImageData(new Uint8ClampedArray(buf.buffer), c.width, c.height), key: null};
+      state.order.push(slotKey);
+      while (state.order.length > 8) delete state.slots[state.order.shift()];
     }
-    return state.cache[key];
+    if (slot.key !== key) {
+      make(slot.rgba);
+      slot.ctx.putImageData(slot.image, 0, 0);
+      slot.key = key;
+    }
+    return slot;
   }
   function halvesOf(key, values) {
     var c = state.cache[key] = state.cache[key] || {values: values};
@@ -166,7 +173,7 @@
     ctx.setTransform(p.dpr, 0, 0, p.dpr, 0, 0);
     ctx.fillStyle = "#1b1b1b";
     ctx.fillRect(0, 0, p.w, p.h);
-    ctx.imageSmoothingEnabled = t.s < 1;
+    ctx.imageSmoothingEnabled = false;  // every screen pixel one image pixel's colour, also when the image is reduced
     if (c.type === "wipe") {
       var split = t.ox + Math.round(state.wipe * w) * t.s;
       ctx.drawImage(pictureOf(c, "left").canvas, t.ox, t.oy, w * t.s, h * t.s);
@@ -613,6 +620,7 @@
       buildPicker(); fillSelect($("layer-a"), a); fillSelect($("layer-b"), b); buildPanels();
       changed();
       drawNow();
+      if (!window.lightgapReadyMs) window.lightgapReadyMs = performance.now();
       document.body.setAttribute("data-ready", meta.stem);
     }, fail);
   }

@@ -7,8 +7,9 @@
 // over their range; significance: three classes; depth: magma; ids: a palette; normals: (n + 1)/2.
 (function (LG) {
   "use strict";
-  var D = LG.data, HALF = new Float32Array(65536);
+  var D = LG.data, HALF = new Float32Array(65536), SRGB = new Uint8Array(65536);
   for (var h = 0; h < 65536; h++) HALF[h] = D.halfToFloat(h);
+  for (var q = 0; q < 65536; q++) SRGB[q] = Math.round(255 * srgb(q / 65535));  // 8-bit sRGB of display-linear q/65535
 
   function srgb(v) {  // IEC 61966-2-1 transfer function, display-linear [0, 1] → encoded [0, 1]
     v = v <= 0 ? 0 : (v >= 1 ? 1 : v);
@@ -23,8 +24,8 @@
     var y = (x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14);
     return y > 1 ? 1 : (y < 0 ? 0 : y);
   }
-  function pack(c) { return (0xff000000 | (c[2] << 16) | (c[1] << 8) | c[0]) >>> 0; }
-  function packTable(table) { return table.map(pack); }
+  function pack(c) { return 0xff000000 | (c[2] << 16) | (c[1] << 8) | c[0]; }  // RGBA bytes as one int32
+  function packTable(table) { return Int32Array.from(table.map(pack)); }
 
   var tables = {};  // memo: key → lookup table
   function memo(key, make) {
@@ -35,17 +36,19 @@
     }
     return tables[key];
   }
-  function radianceLut(gain, op) {  // half bits → 8-bit sRGB level of the tone-mapped exposed radiance
+  // half bits → 8-bit sRGB level of the tone-mapped exposed radiance (the transfer function from a table in steps
+  // of 1/65535 of display-linear light: at most 0.05 of an 8-bit level from the formula)
+  function radianceLut(gain, op) {
     return memo("rad|" + gain + "|" + op, function () {
       var lut = new Uint8Array(65536);
-      for (var h = 1; h < 0x7c00; h++) lut[h] = Math.round(255 * srgb(tone(gain * HALF[h], op)));
+      for (var h = 1; h < 0x7c00; h++) lut[h] = SRGB[Math.round(tone(gain * HALF[h], op) * 65535)];
       lut[0x7c00] = 255;  // +inf; NaN and negative values stay black
       return lut;
     });
   }
   function colourLut(key, colours, t) {  // half bits → packed RGBA of colours[t(value) ∈ [0, 1]], NaN grey
     return memo(key, function () {
-      var lut = new Uint32Array(65536), grey = pack([128, 128, 128]), n = colours.length - 1;
+      var lut = new Int32Array(65536), grey = pack([128, 128, 128]), n = colours.length - 1;
       for (var h = 0; h < 65536; h++) {
         var x = t(HALF[h]);
         lut[h] = x !== x ? grey : colours[Math.round((x < 0 ? 0 : (x > 1 ? 1 : x)) * n)];
@@ -74,16 +77,18 @@
     return colourLut("log|" + lo + "|" + hi, this.magma, function (v) { return v > 0 ? (Math.log(v) - a) / b : 0; });
   };
 
-  // the picture of one layer as the viewer shows it: a Uint32Array of packed RGBA, one per pixel
-  Painter.prototype.layer = function (layer, s) {
-    var n = layer.values.length / layer.channels, out = new Uint32Array(n), k = layer.kind, i;
+  function radiance(hb, lut, out) {  // one lookup per channel, the RGBA bytes of a pixel written as one int32
+    for (var i = 0, j = 0, n = out.length; i < n; i++, j += 3) {
+      out[i] = -16777216 | (lut[hb[j + 2]] << 16) | (lut[hb[j + 1]] << 8) | lut[hb[j]];
+    }
+    return out;
+  }
+  // the picture of one layer as the viewer shows it: packed RGBA, one int32 per pixel (into ``out`` if given)
+  Painter.prototype.layer = function (layer, s, out) {
+    var n = layer.values.length / layer.channels, k = layer.kind, i;
+    out = out || new Int32Array(n);
     if (k === "radiance") {
-      var lut = radianceLut(Math.pow(2, s.exposure), s.tonemap), hb = layer.halves || (layer.halves = D.halves(layer.values));
-      for (i = 0; i < n; i++) {
-        var j = 3 * i;
-        out[i] = (0xff000000 | (lut[hb[j + 2]] << 16) | (lut[hb[j + 1]] << 8) | lut[hb[j]]) >>> 0;
-      }
-      return out;
+      return radiance(layer.halves || (layer.halves = D.halves(layer.values)), radianceLut(Math.pow(2, s.exposure), s.tonemap), out);
     }
     if (k === "id") {
       var p = this.palette, m = p.length - 1, v = layer.values;
@@ -106,8 +111,8 @@
     return this.scalar(layer.scalarHalves || (layer.scalarHalves = D.halves(D.scalar(layer))), this.lutFor(layer, s), out);
   };
   Painter.prototype.scalar = function (hb, lut, out) {
-    out = out || new Uint32Array(hb.length);
-    for (var i = 0; i < hb.length; i++) out[i] = lut[hb[i]];
+    out = out || new Int32Array(hb.length);
+    for (var i = 0, n = hb.length; i < n; i++) out[i] = lut[hb[i]];
     return out;
   };
   Painter.prototype.lutFor = function (layer, s) {  // the colour table of a scalar layer kind

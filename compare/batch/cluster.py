@@ -152,7 +152,7 @@ class ClusterPool:
         self._by_id: dict[str, str] = {}
         self._pool: Any = None
         self._slots = (0, -1.0)
-        self._quiet: list[tuple[logging.Logger, int]] = []
+        self._quiet: list[tuple[logging.Logger, list[logging.Handler], bool]] = []
 
     # ---- connecting
 
@@ -458,19 +458,27 @@ class ClusterPool:
         if cluster is not None:
             with contextlib.suppress(Exception):
                 cluster.close(timeout=5)
-        for logger, level in self._quiet:
-            logger.setLevel(level)
+        for logger, handlers, propagate in self._quiet:
+            logger.handlers, logger.propagate = handlers, propagate
         self._quiet.clear()
 
     def _quiet_dask(self) -> None:
-        """Dask's own log lines (reconnect attempts, worker restarts) stay off the terminal unless LIGHTGAP_DEBUG."""
+        """Dask's own log lines (reconnect attempts, worker restarts, their tracebacks) stay off the terminal.
+
+        Dask gives several of its loggers a handler of its own (and no
+        propagation): every logger of Dask, Tornado and asyncio is left without
+        handlers and without propagation for the run (``LIGHTGAP_DEBUG=1``
+        leaves them be).
+        """
         if os.environ.get("LIGHTGAP_DEBUG", "").strip() not in ("", "0"):
             return
-        for name in ("distributed", "tornado", "asyncio"):
+        names = [n for n in list(logging.Logger.manager.loggerDict)
+                 if n.split(".")[0] in ("distributed", "dask", "tornado", "asyncio", "bokeh")]
+        for name in sorted(set(names) | {"distributed", "tornado", "asyncio"}):
             logger = logging.getLogger(name)
-            self._quiet.append((logger, logger.level))
-            logger.setLevel(logging.CRITICAL + 1)
-
+            self._quiet.append((logger, list(logger.handlers), logger.propagate))
+            logger.handlers = [logging.NullHandler()]
+            logger.propagate = False
 
 # --------------------------------------------------------------------------- helpers
 

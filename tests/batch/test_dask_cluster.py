@@ -191,9 +191,8 @@ def test_the_client_killed_keeps_every_written_point_and_the_rerun_renders_only_
     finished = results(out)  # every written point is whole: its EXR matches its JSON's key and hash
     assert 2 <= len(finished) < len(expected)
     assert_same_results(finished, {k: expected[k] for k in finished})
-    assert temporaries(out) == []
     for p in out.rglob("*.json"):
-        json.loads(p.read_text())
+        json.loads(p.read_text())  # at most a hidden temporary (the next run removes it), no half-written file
 
     since = _count(cluster.log)
     r = run(scenes, out, "--scheduler", cluster.address, "--no-report", timeout=180)
@@ -202,6 +201,7 @@ def test_the_client_killed_keeps_every_written_point_and_the_rerun_renders_only_
     assert sorted(last_run(out)["rendered"]) == [f"{n}/{n}" for n in missing]
     assert sorted(name for _, name in _renders(cluster.log, since)) == missing  # counted, not timed
     assert_same_results(results(out), expected)
+    assert temporaries(out) == []
 
 
 def test_a_wrong_scheduler_address_is_one_clear_error_and_the_folder_is_untouched(tmp_path, clean):

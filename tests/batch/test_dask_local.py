@@ -32,11 +32,9 @@ def _scenes(tmp: Path) -> Path:
     swept = tiny_scene("d")
     swept["sweep"] = {"key": "materials.red.k_diffuse", "values": [0.3, 0.6], "labels": ["k=0.3", "k=0.6"]}
     write_scene(folder / "d.toml", swept)
-    mesh = tiny_scene("m")
-    mesh["objects"][0] = {"name": "ball", "shape": "mesh", "file": "meshes/tri.obj", "material": "red"}
     (folder / "meshes").mkdir()
     (folder / "meshes" / "tri.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\n")
-    write_scene(folder / "m.toml", mesh)
+    write_scene(folder / "m.toml", _mesh_scene())
     return folder
 
 
@@ -164,3 +162,56 @@ def test_bad_cluster_options_are_usage_errors(tmp_path, more, says):
     assert r.returncode == 2, r.stderr
     assert says in r.stderr and "Traceback" not in r.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_real_renderers_on_a_local_cluster_are_bit_identical_to_one_job(tmp_path, mi):
+    """The one test with the real renderers: each worker probes its variant once and renders what --jobs 1 does."""
+    scenes = scene_dir(tmp_path, ("a", "b"))
+
+    def batch(out: Path, *more: str) -> subprocess.CompletedProcess:
+        argv = [sys.executable, "-m", "compare", "run", str(scenes), "--out", str(out), "--no-report", *more]
+        return subprocess.run(argv, cwd=ROOT, capture_output=True, text=True, timeout=300)
+
+    one, cluster = tmp_path / "one", tmp_path / "cluster"
+    r = batch(one)
+    assert r.returncode == 0, r.stderr
+    r = batch(cluster, "--scheduler", "local:2")
+    assert r.returncode == 0, r.stderr
+    assert f"2 worker(s) ready ({mi.variant()} ×2)" in r.stderr
+    assert_same_results(results(cluster), results(one))
+    for js in cluster.glob("*/*.json"):
+        assert json.loads(js.read_text())["metadata"]["variant"] == mi.variant()
+
+
+def test_a_worker_without_the_scene_files_rebuilds_the_scene_from_the_task(tmp_path):
+    """The task carries the scene as parsed and its mesh files: a worker lacking them writes them into its scratch
+    folder, laid out as the scene names them (``../`` included), and gets the client's digest."""
+    from compare.batch.cluster import _mesh_files, _thaw
+    from compare.batch.planning import Entry
+    from compare.batch.remote import PointTask, task_scene
+    from compare.scene import load_scene
+
+    folder = _scenes(tmp_path)
+    sub = folder / "sub"
+    mesh = json.loads(json.dumps(tiny_scene("n")))
+    mesh["objects"][0] = {"name": "ball", "shape": "mesh", "file": "../meshes/tri.obj", "material": "red"}
+    for path in (write_scene(folder / "m.toml", _mesh_scene()), write_scene(sub / "n.toml", mesh)):
+        scene = load_scene(path)
+        files = _mesh_files(scene)
+        assert [f.name for f in files] == [scene.raw["objects"][0]["file"]]
+        task = PointTask(Entry(scene.name, str(path), stem=scene.name, digest=scene.digest), _thaw(scene.raw),
+                         str(scene.source), str(tmp_path / "not-on-this-worker"), scene.digest, files)
+        scratch = tmp_path / f"scratch-{scene.name}"
+        rebuilt = task_scene(task, str(scratch))
+        assert rebuilt.digest == scene.digest and rebuilt.source == scene.source
+        assert list(scratch.rglob("tri.obj")), "the mesh file was written into the scratch folder"
+        # a worker that has the files (a shared or copied tree) reads them where they are
+        here = PointTask(task.entry, task.raw, task.source, str(scene.base_dir), scene.digest, files)
+        assert task_scene(here, str(tmp_path / "unused")).digest == scene.digest
+        assert not (tmp_path / "unused").exists()
+
+
+def _mesh_scene() -> dict:
+    mesh = tiny_scene("m")
+    mesh["objects"][0] = {"name": "ball", "shape": "mesh", "file": "meshes/tri.obj", "material": "red"}
+    return mesh

@@ -18,10 +18,12 @@ layer of the EXR file, is the smallest exact form:
     holds every value exactly (``i8`` for the significance maps' −1/0/+1,
     ``u8``/``u16``/``u32`` for object ids); little-endian, the bytes regrouped
     by position within a value (the sign/exponent bytes of neighbouring pixels
-    are alike), zlib level 9, then written as text at 15 bits per character:
-    UTF-16LE (with its byte-order mark, which every browser honours for a
-    script) of U+1000 + each 15-bit group, so that no character needs an
-    escape — 16/15 of the compressed size, where base64 takes 4/3.
+    are alike), zlib, then written as printable ASCII at 13 bits per two
+    characters (:data:`ALPHABET`: the 93 printable characters but the quote and
+    the backslash, so no character needs an escape in a JavaScript string):
+    16/13 of the compressed size, where base64 takes 4/3.  (UTF-16 text at 15
+    bits per character would take 16/15, but the files would no longer be UTF-8
+    like every other text file of the report.)
 
 The inspector therefore shows the EXR's float32 values exactly; the display
 uses the same values (rounded to half floats only for the colour lookup).
@@ -39,9 +41,9 @@ import numpy as np
 from ..comparison.layers import layer_kind, layer_order, stderr_layer_of
 
 #: How a chunk's values are packed (see the module notes).
-CODEC = "shuffle+deflate+utf16x15"
-#: The first character of the 15-bit alphabet (U+1000 … U+8FFF: no quote, backslash, line break or surrogate).
-BASE = 0x1000
+CODEC = "shuffle+deflate+base93"
+#: The 93 characters of the text: printable ASCII but ``"`` and ``\``; two of them hold 13 bits (93² ≥ 2¹³).
+ALPHABET = "".join(chr(c) for c in range(0x20, 0x7F) if chr(c) not in '"\\')
 _DTYPES = {"f32": "<f4", "f16": "<f2", "u32": "<u4", "u16": "<u2", "u8": "u1", "i8": "i1"}
 
 
@@ -54,36 +56,40 @@ def chunk_name(stem: str, layer: str) -> str:
 
 
 def pack(values: np.ndarray) -> tuple[bytes, int]:
-    """(UTF-16LE text of the packed values, the number of compressed bytes it holds)."""
+    """(ASCII text of the packed values, the number of compressed bytes it holds)."""
     le = np.ascontiguousarray(values).astype(values.dtype.newbyteorder("<"), copy=False)
     planes = le.view(np.uint8).reshape(-1, le.dtype.itemsize).T
     raw = zlib.compress(np.ascontiguousarray(planes).tobytes(), 6)  # 9 saves 0.1 % on rendered noise, 3× slower
-    return _units(raw).astype("<u2").tobytes(), len(raw)
+    groups = _groups13(raw)
+    chars = np.frombuffer(ALPHABET.encode("ascii"), np.uint8)
+    return np.stack([chars[groups % 93], chars[groups // 93]], axis=1).tobytes(), len(raw)
 
 
-def _units(raw: bytes) -> np.ndarray:
-    """The bit stream of ``raw`` (little-endian) in 15-bit groups, each + :data:`BASE`: 15 bytes give 8 groups."""
-    b = np.frombuffer(raw + bytes(-len(raw) % 15), np.uint8).reshape(-1, 15).astype(np.uint64)
+def _groups13(raw: bytes) -> np.ndarray:
+    """The bit stream of ``raw`` (little-endian) in 13-bit groups: 13 bytes give 8 groups."""
+    b = np.frombuffer(raw + bytes(-len(raw) % 13), np.uint8).reshape(-1, 13).astype(np.uint64)
     lo = np.zeros(len(b), np.uint64)
     hi = np.zeros(len(b), np.uint64)
     for i in range(8):
         lo |= b[:, i] << np.uint64(8 * i)
-    for i in range(7):
+    for i in range(5):
         hi |= b[:, 8 + i] << np.uint64(8 * i)
-    mask = np.uint64(0x7FFF)
-    groups = [(lo >> np.uint64(15 * k)) & mask for k in range(4)]
-    groups.append(((lo >> np.uint64(60)) | (hi << np.uint64(4))) & mask)
-    groups += [(hi >> np.uint64(11 + 15 * k)) & mask for k in range(3)]
-    units = np.stack(groups, axis=1).reshape(-1).astype(np.uint16) + np.uint16(BASE)
-    return units[: (8 * len(raw) + 14) // 15]
+    mask = np.uint64(0x1FFF)
+    groups = [(lo >> np.uint64(13 * k)) & mask for k in range(4)]
+    groups.append(((lo >> np.uint64(52)) | (hi << np.uint64(12))) & mask)
+    groups += [(hi >> np.uint64(13 * k - 64)) & mask for k in range(5, 8)]
+    return np.stack(groups, axis=1).reshape(-1).astype(np.int64)[: (8 * len(raw) + 12) // 13]
 
 
 def unpack(text: bytes | str, nbytes: int, dtype: str, shape: Sequence[int]) -> np.ndarray:
-    """Inverse of :func:`pack` (``text`` as UTF-16LE bytes, or the decoded string), as the viewer does it."""
+    """Inverse of :func:`pack` (``text`` as bytes or a string), as the viewer does it."""
     if isinstance(text, str):
-        text = text.encode("utf-16-le")
-    units = np.frombuffer(text, "<u2").astype(np.uint16) - np.uint16(BASE)
-    bits = ((units[:, None] >> np.arange(15, dtype=np.uint16)) & 1).astype(np.uint8).reshape(-1)
+        text = text.encode("ascii")
+    index = np.full(128, -1, np.int64)
+    index[np.frombuffer(ALPHABET.encode("ascii"), np.uint8)] = np.arange(93)
+    codes = index[np.frombuffer(text, np.uint8)].reshape(-1, 2)
+    groups = (codes[:, 0] + 93 * codes[:, 1]).astype(np.uint16)
+    bits = ((groups[:, None] >> np.arange(13, dtype=np.uint16)) & 1).astype(np.uint8).reshape(-1)
     raw = np.packbits(bits[: 8 * nbytes], bitorder="little").tobytes()
     kind = np.dtype(_DTYPES[dtype])
     planes = np.frombuffer(zlib.decompress(raw), np.uint8).reshape(kind.itemsize, -1)
@@ -91,11 +97,11 @@ def unpack(text: bytes | str, nbytes: int, dtype: str, shape: Sequence[int]) -> 
 
 
 def chunk_script(stem: str, layer: str, text: bytes) -> bytes:
-    """The whole data file: a byte-order mark, then ``LIGHTGAP_CHUNKS["STEM/LAYER"] = "…";`` in UTF-16LE."""
+    """The whole data file, UTF-8: ``LIGHTGAP_CHUNKS["STEM/LAYER"] = "…";`` (the name escaped as in a page)."""
     from .pictures import script_json
 
     head = f'(window.LIGHTGAP_CHUNKS = window.LIGHTGAP_CHUNKS || {{}})[{script_json(stem + "/" + layer)}] = "'
-    return b"\xff\xfe" + head.encode("utf-16-le") + text + '";\n'.encode("utf-16-le")
+    return head.encode("utf-8") + text + b'";\n'
 
 
 # --------------------------------------------------------------------------- the smallest exact form

@@ -37,9 +37,7 @@ def _decode_png(data: bytes) -> np.ndarray:
 
 
 def _script_text(path) -> str:
-    """A report script file as the browser reads it: UTF-16 when it starts with a byte-order mark, else UTF-8."""
-    raw = path.read_bytes()
-    return raw[2:].decode("utf-16-le") if raw[:2] == b"\xff\xfe" else raw.decode("utf-8")
+    return path.read_text(encoding="utf-8")
 
 
 def _payload(text: str) -> str:
@@ -73,16 +71,15 @@ def test_packed_values_come_back_bit_for_bit():
     a[0, 0] = [np.nan, np.inf, -np.inf]
     a[0, 1] = [-0.0, np.finfo(np.float32).tiny / 8, np.finfo(np.float32).max]
     text, nbytes = pack(a)
-    units = np.frombuffer(text, "<u2")
-    assert units.min() >= 0x1000 and units.max() <= 0x8FFF  # no quote, backslash, line break or surrogate
-    assert len(text) <= 2 * (8 * nbytes // 15 + 1)  # 16 bits of text per 15 bits of data
+    assert set(text) <= set(range(0x20, 0x7F)) - {0x22, 0x5C}  # printable ASCII: no quote, backslash or control
+    assert len(text) <= 2 * ((8 * nbytes + 12) // 13)  # 16 bits of text per 13 bits of data
     back = unpack(text, nbytes, "f32", a.shape)
     assert np.array_equal(back.view(np.uint32), a.view(np.uint32))
     ids = rng.integers(0, 2**32 - 1, size=(5, 4), dtype=np.uint64).astype(np.uint32)
     assert np.array_equal(unpack(*pack(ids), "u32", ids.shape), ids)
 
 
-def test_chunks_are_utf16_scripts_and_each_layer_takes_its_smallest_exact_form():
+def test_chunks_are_ascii_scripts_and_each_layer_takes_its_smallest_exact_form():
     rng = np.random.default_rng(2)
     local = rng.uniform(0, 1, (6, 5, 3)).astype(np.float32)
     glob = rng.uniform(0, 2, (6, 5, 3)).astype(np.float32)
@@ -100,13 +97,11 @@ def test_chunks_are_utf16_scripts_and_each_layer_takes_its_smallest_exact_form()
     for e in entries:
         if e["form"] != "chunk":
             continue
-        raw = files[e["file"]]
-        assert raw[:2] == b"\xff\xfe"
-        text = raw[2:].decode("utf-16-le")
+        text = files[e["file"]].decode("ascii")
         assert text.startswith('(window.LIGHTGAP_CHUNKS = window.LIGHTGAP_CHUNKS || {})["s@1/' + e["name"] + '"] = "')
         back = unpack(_payload(text), e["bytes"], e["dtype"], layers[e["name"]].shape)
         assert np.array_equal(back.astype(layers[e["name"]].dtype), layers[e["name"]]), e["name"]
-    assert chunk_script("a", "b", b"")[:2] == b"\xff\xfe"
+    assert chunk_script("a", "b", b"x").endswith(b'] = "x";\n')
 
 
 # --------------------------------------------------------------------------- words and numbers

@@ -1,19 +1,20 @@
 // lightgap viewer, data: a sweep point's layers, loaded when needed and decoded exactly (compare.report.payload).
-// Under file:// a fetch of local files fails, so each layer arrives as data/STEM.LAYER.js through a <script> tag: UTF-16 text of
-// 15-bit groups (U+1000 + v) of a zlib stream of the little-endian values, their bytes grouped by position.
+// Under file:// a fetch of local files fails, so each layer arrives as data/STEM.LAYER.js through a <script> tag: ASCII
+// text, two characters of 93 per 13 bits, of a zlib stream of the little-endian values, their bytes grouped by position.
 // "alias" layers share another layer's values; "derived" ones are recomputed from their terms exactly as the
 // pipeline computed them (float64, left to right, rounded once to float32), which the writer checked bit for bit.
 (function (LG) {
   "use strict";
-  var BASE = 0x1000;
+  var INDEX = new Int16Array(128);  // character code → its place in the 93 characters (printable ASCII but " and \)
+  (function () { for (var c = 0x20, i = 0; c < 0x7f; c++) if (c !== 0x22 && c !== 0x5c) INDEX[c] = i++; })();
   var SIZES = {f32: 4, f16: 2, u32: 4, u16: 2, u8: 1, i8: 1};
   var W709 = [0.2126, 0.7152, 0.0722];
 
-  function unpack15(text, nbytes) {
+  function unpack(text, nbytes) {  // 13 bits per pair of characters, least significant first
     var out = new Uint8Array(nbytes), acc = 0, nb = 0, o = 0, n = text.length;
-    for (var i = 0; i < n && o < nbytes; i++) {
-      acc |= (text.charCodeAt(i) - BASE) << nb;
-      nb += 15;
+    for (var i = 0; i + 1 < n && o < nbytes; i += 2) {
+      acc |= (INDEX[text.charCodeAt(i)] + 93 * INDEX[text.charCodeAt(i + 1)]) << nb;
+      nb += 13;
       while (nb >= 8 && o < nbytes) { out[o++] = acc & 255; acc >>>= 8; nb -= 8; }
     }
     return out;
@@ -134,7 +135,7 @@
       });
     } else {
       values = loadChunk(e.file, this.meta.stem + "/" + name).then(function (text) {
-        return inflate(unpack15(text, e.bytes));
+        return inflate(unpack(text, e.bytes));
       }).then(function (planes) {
         return typed(e.dtype, unshuffle(planes, SIZES[e.dtype]), self.n * e.channels);
       });
@@ -175,5 +176,5 @@
   }
 
   LG.data = {Point: Point, halves: halves, halfToFloat: halfToFloat, scalar: scalar, percentile: percentile,
-             combine: combine, unpack15: unpack15, W709: W709};
+             combine: combine, unpack: unpack, W709: W709};
 })(window.LIGHTGAP = window.LIGHTGAP || {});

@@ -84,7 +84,7 @@ def _violations(room: str, forbidden: tuple[str, ...]) -> list[str]:
             for t in sorted(targets) if _in(t, *forbidden)]
 
 
-RENDERERS = ("compare.local", "compare.reference")
+RENDERERS = ("compare.local", "compare.reference", "compare.radiosity")
 ABOVE = ("compare.pipeline", "compare.batch", "compare.report", "compare.comparison", "compare.backends",
          "compare.presets", "compare.cli")
 
@@ -98,8 +98,20 @@ def test_the_metrics_import_no_renderer_and_nothing_above_them():
 
 
 def test_the_renderers_import_nothing_above_them():
-    assert _violations("compare.local", ("compare.reference", "compare.metrics") + ABOVE) == []
-    assert _violations("compare.reference", ("compare.local", "compare.metrics") + ABOVE) == []
+    assert _violations("compare.local", ("compare.reference", "compare.radiosity", "compare.metrics") + ABOVE) == []
+    assert _violations("compare.reference", ("compare.local", "compare.radiosity", "compare.metrics") + ABOVE) == []
+    # radiosity stands on the local renderer's helpers (cameras, lights, ray casting), never on the reference
+    assert _violations("compare.radiosity", ("compare.reference", "compare.metrics") + ABOVE) == []
+
+
+#: Who may drive the radiosity renderer: the renderers a comparison drives, and the comparison itself.
+RADIOSITY_USERS = ("compare.radiosity", "compare.backends", "compare.pipeline", "compare.comparison")
+
+
+def test_only_the_comparison_drives_the_radiosity_renderer():
+    bad = [f"{m} imports {t}" for m, targets in GRAPH.items() if not _in(m, *RADIOSITY_USERS)
+           for t in sorted(targets) if _in(t, "compare.radiosity")]
+    assert bad == []
 
 
 def test_the_scene_imports_no_renderer_and_nothing_above_it():

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import importlib
 import time
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -20,7 +20,15 @@ if TYPE_CHECKING:
 
 @dataclass
 class LocalRender:
-    """What the pipeline needs of one local image."""
+    """What the pipeline needs of one local image.
+
+    ``passes``: the image of each reference pass, rendered at that pass's own
+    film samples (None: one deterministic image, e.g. the scalar variant's
+    stratified samples); ``total`` is then their mean.  ``exact_sky`` and
+    ``sky`` (with their ``*_passes``): Lx and Ls of the decomposition
+    (:func:`compare.local.passes.exact_sky_images`), for the shadowed Phong
+    image only.
+    """
 
     total: np.ndarray                      # (H, W, 3) float32
     object_id: np.ndarray | None = None    # (H, W) int, 0 = background
@@ -28,11 +36,23 @@ class LocalRender:
     normal: np.ndarray | None = None       # (H, W, 3)
     ambient_reflectance: np.ndarray | None = None  # (H, W, 3) ρ_a
     seconds: float = 0.0
+    passes: np.ndarray | None = None       # (P, H, W, 3) float32, paired with the reference's passes
+    exact_sky: np.ndarray | None = None    # (H, W, 3) Lx
+    sky: np.ndarray | None = None          # (H, W, 3) Ls
+    exact_sky_passes: np.ndarray | None = None  # (P, H, W, 3)
+    sky_passes: np.ndarray | None = None        # (P, H, W, 3)
+    samples: str = "stratified"            # "reference passes": the reference's own samples
 
 
 @dataclass
 class ReferenceRender:
-    """What the pipeline needs of the reference."""
+    """What the pipeline needs of the reference.
+
+    ``sky_passes``: Ds, the direct light of the sky alone (None without a
+    sky).  ``seeds``, ``spp`` and ``base_seed`` say where each pass put its
+    samples (:func:`compare.mitsuba.samples.sampler_seed`), so the local side
+    can take the same.
+    """
 
     global_passes: np.ndarray              # (P, H, W, 3)
     direct_passes: np.ndarray              # (P, H, W, 3)
@@ -44,6 +64,8 @@ class ReferenceRender:
     versions: dict[str, str] = field(default_factory=dict)
     timings: dict[str, float] = field(default_factory=dict)
     convergence: list[dict] = field(default_factory=list)
+    sky_passes: np.ndarray | None = None   # (P, H, W, 3)
+    base_seed: int = 0
 
 
 class Backend(Protocol):
@@ -54,11 +76,16 @@ class Backend(Protocol):
     def activate(self, variant: str) -> dict[str, str]:
         """Prepare the renderers (choose the Mitsuba variant); returns every version that matters."""
 
-    def render_local(self, scene: Scene, modes: Mapping[str, tuple[str, bool]]) -> dict[str, LocalRender]:
-        """Every local image in ``modes`` (layer name → (shading, shadows)), physical units."""
-
     def render_reference(self, scene: Scene, *, target_error: float | None) -> ReferenceRender:
         """The reference passes of ``scene`` with its own ``render`` settings."""
+
+    def render_local(self, scene: Scene, modes: Mapping[str, tuple[str, bool]], *,
+                     reference: ReferenceRender | None = None, paired: Collection[str] = ()) -> dict[str, LocalRender]:
+        """Every local image in ``modes`` (layer name → (shading, shadows)), physical units.
+
+        With ``reference``, at its passes' own samples where the renderer can
+        (``passes`` kept for the modes in ``paired``): the pipeline renders the reference first.
+        """
 
 
 class MitsubaBackend:
@@ -75,26 +102,59 @@ class MitsubaBackend:
         self.choice = variants.activate(variant)
         return variants.versions(self.choice)
 
-    def render_local(self, scene: Scene, modes: Mapping[str, tuple[str, bool]]) -> dict[str, LocalRender]:
+    def render_local(self, scene: Scene, modes: Mapping[str, tuple[str, bool]], *,
+                     reference: ReferenceRender | None = None, paired: Collection[str] = ()) -> dict[str, LocalRender]:
+        """The local frames at the reference passes' own samples (JIT variants), else at the local renderer's
+        stratified ``render.local_spp`` samples (docs/design.md §2).
+
+        The exact-sky images Lx and Ls go with the shadowed Phong frame (the
+        decomposition's Lv), in a scene with an ambient light.
+        """
         try:
             from .local import render_local_set
+            from .local.lights import ambient_radiance
+            from .local.passes import exact_sky_images, render_local_passes
         except ImportError as e:
             raise PipelineError(f"the local renderer (compare.local) is not available: {e}") from e
+        # Lx and Ls with the shadowed Phong frame, when there is a sky (without one Lx is Lv and Ls is 0)
+        sky = bool((ambient_radiance(scene) > 0).any())
+        sky_modes = [name for name, mode in modes.items() if tuple(mode) == ("phong", True)] if sky else []
+        start = time.perf_counter()
+        if reference is not None and reference.seeds and self._jit():
+            from .mitsuba.samples import PassSamples, sampler_seed
+
+            passes = [PassSamples(sampler_seed(seed, reference.base_seed), reference.spp) for seed in reference.seeds]
+            frames = render_local_passes(scene, passes, modes, paired=paired, exact_sky=sky_modes)
+            seconds = (time.perf_counter() - start) / max(1, len(modes))
+            return {name: LocalRender(total=f.total, object_id=np.asarray(f.object_id), depth=np.asarray(f.depth),
+                                      ambient_reflectance=f.rho_a, seconds=seconds, passes=f.total_passes,
+                                      exact_sky=f.exact_sky, sky=f.sky, exact_sky_passes=f.exact_sky_passes,
+                                      sky_passes=f.sky_passes, samples="reference passes")
+                    for name, f in frames.items()}
         shadings = tuple(dict.fromkeys(shading for shading, _ in modes.values()))
         shadows = tuple(dict.fromkeys(bool(sh) for _, sh in modes.values()))
-        start = time.perf_counter()
-        frames = render_local_set(scene, shadings=shadings, shadows=shadows, units="physical",
+        images = render_local_set(scene, shadings=shadings, shadows=shadows, units="physical",
                                   spp=scene.render.local_spp)
-        seconds = (time.perf_counter() - start) / max(1, len(frames))
+        seconds = (time.perf_counter() - start) / max(1, len(images))
         out = {}
         for name, (shading, sh) in modes.items():
-            img = frames[(shading, bool(sh))]
+            img = images[(shading, bool(sh))]
+            exact = exact_sky_images(img, ambient_radiance(scene)) if name in sky_modes else None
             # the local normal is in camera space; the EXR's normal layer comes from the reference (world space)
             out[name] = LocalRender(total=np.asarray(img.total, dtype=np.float32),
                                     object_id=np.asarray(img.object_id), depth=np.asarray(img.depth),
                                     normal=None, ambient_reflectance=np.asarray(img.rho_a, dtype=np.float32),
-                                    seconds=seconds)
+                                    seconds=seconds,
+                                    exact_sky=None if exact is None else exact[0].astype(np.float32),
+                                    sky=None if exact is None else exact[1].astype(np.float32))
         return out
+
+    def _jit(self) -> bool:
+        """Whether the active variant can follow the reference's own samples (a JIT variant)."""
+        import mitsuba as mi
+
+        variant = self.choice.name if self.choice is not None else mi.variant()
+        return bool(variant) and not str(variant).startswith("scalar")
 
     def render_reference(self, scene: Scene, *, target_error: float | None) -> ReferenceRender:
         try:
@@ -125,6 +185,8 @@ class MitsubaBackend:
             versions={str(k): str(v) for k, v in result.versions.items()},
             timings={str(k): float(v) for k, v in result.timings.items()},
             convergence=history,
+            sky_passes=None if result.sky_passes is None else np.asarray(result.sky_passes, dtype=np.float32),
+            base_seed=int(result.base_seed),
         )
 
 

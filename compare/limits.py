@@ -385,23 +385,38 @@ LOCAL_BYTES_PER_SAMPLE_AND_LIGHT = 8
 METRICS_BYTES_PER_PIXEL = 1536
 
 
+#: Most local samples per pixel one frame takes at once (compare.local.passes.LOCAL_SHARE; a pass of more
+#: samples is rendered in shares of this many).
+LOCAL_SHARE = 64
+#: Local images kept pass by pass, paired with the reference's (compare.comparison.PAIRED_MODES, and the
+#: exact-sky Lx and Ls of the shadowed Phong frame).
+LOCAL_PAIRED_STACKS = 6
+
+
 def render_memory_parts(width: int, height: int, *, passes: int, bounces: int, local_spp: int,
-                        local_frames: int = 6, shadow_lights: int = 1, measure: bool = True) -> dict[str, int]:
+                        local_frames: int = 6, shadow_lights: int = 1, measure: bool = True,
+                        spp: int = 0) -> dict[str, int]:
     """The bytes of each phase of one render (see :func:`render_memory`), by name."""
     px = int(width) * int(height)
-    stacks = passes * (bounces + 1) * px * RGB32  # global + K cumulative bounce images, per pass
+    # global, K cumulative bounce images and the sky's direct light, per pass
+    stacks = passes * (bounces + 2) * px * RGB32
     reference = stacks + px * FILM_BYTES_PER_PIXEL
     local = 0
+    paired = 0
     if local_frames:
+        # a frame takes the reference pass's samples in shares (JIT variants) or its own local_spp (scalar)
+        samples = max(min(int(spp), LOCAL_SHARE), int(local_spp))
         local = px * (local_frames * LOCAL_FRAME_BYTES_PER_PIXEL + LOCAL_BUFFER_BYTES_PER_PIXEL
-                      + local_spp * (LOCAL_BYTES_PER_SAMPLE + shadow_lights * LOCAL_BYTES_PER_SAMPLE_AND_LIGHT))
-    # the pipeline keeps each local frame's total, and ρ_a, depth and ids, while the reference runs
-    kept = px * (local_frames * RGB32 + RGB32 + 12) if local_frames else 0
-    parts = {"local rendering": local, "the reference passes": kept + reference}
+                      + samples * (LOCAL_BYTES_PER_SAMPLE + shadow_lights * LOCAL_BYTES_PER_SAMPLE_AND_LIGHT)
+                      + local_frames * 4 * 8 * 3)  # each mode's float64 sums (mean, pass, ρ_a, sky)
+        paired = passes * LOCAL_PAIRED_STACKS * px * RGB32
+    # the local frames render after the reference, next to its passes; their paired passes stay
+    kept = px * (local_frames * RGB32 + RGB32 + 12) + paired if local_frames else 0
+    parts = {"the reference passes": reference, "local rendering": stacks + local + paired}
     if measure:
-        # layers: local frames, direct, global, 2 stderr, 2 per bounce, 4 gaps, 1 stderr gap, normal (RGB);
-        # depth, object id, 5 metric maps, 3 significance maps (one float32 channel)
-        layers = px * ((local_frames + 10 + 2 * bounces) * RGB32 + 10 * 4)
+        # layers: local frames, local sky, direct, direct sky, global, 3 stderr, 2 per bounce, 6 gaps and their
+        # stderr (RGB); depth, object id, 5 metric maps, 6 significance maps (one float32 channel)
+        layers = px * ((local_frames + 17 + 2 * bounces) * RGB32 + 13 * 4)
         # assembling the layers: the bounce stacks as float64 (K·P) and float64 differences, copies and
         # variance temporaries of one stack (4·P), next to everything above
         parts["the assembly of the layers"] = kept + stacks + layers + passes * (bounces + 4) * px * 2 * RGB32
@@ -413,7 +428,7 @@ def render_memory_parts(width: int, height: int, *, passes: int, bounces: int, l
 
 
 def render_memory(width: int, height: int, *, passes: int, bounces: int, local_spp: int, local_frames: int = 6,
-                  shadow_lights: int = 1, geometry: int = 0, measure: bool = True) -> int:
+                  shadow_lights: int = 1, geometry: int = 0, measure: bool = True, spp: int = 0) -> int:
     """Estimated peak bytes of rendering and measuring one scene (one sweep point).
 
     The largest phase of :func:`render_memory_parts` plus the geometry and
@@ -421,10 +436,12 @@ def render_memory(width: int, height: int, *, passes: int, bounces: int, local_s
     P = ``passes``, K = ``bounces``, S = ``local_spp``, N = width·height:
 
     ================  =======================================================
-    local renderer    frames · 72 B + 24 B + S · (48 + 8·lights) B, per pixel
-    reference passes  P·(K+1)·N·3·4 B (the global and bounce stacks of
-                      :class:`compare.reference.ReferenceRenderer`) + the film,
-                      next to the local images the pipeline keeps
+    reference passes  P·(K+2)·N·3·4 B (the global, bounce and sky stacks of
+                      :class:`compare.reference.ReferenceRenderer`) + the film
+    local renderer    next to those: frames · (72 + 96) B + 24 B + S · (48 +
+                      8·lights) B per pixel, S = min(spp, 64) (the reference
+                      pass's samples, in shares) or ``local_spp`` (scalar),
+                      and its paired passes, 6·P·N·3·4 B
     layers            + the layers + the bounce stacks as float64 and the
                       float64 temporaries of one stack (:mod:`compare.pipeline`)
     metrics           + the layers + 1536 B per pixel (:mod:`compare.metrics`)
@@ -440,7 +457,8 @@ def render_memory(width: int, height: int, *, passes: int, bounces: int, local_s
     bounces : int
         Per-bounce images K.
     local_spp : int
-        Sub-pixel samples of the local renderer.
+        Sub-pixel samples of the local renderer when it takes its own
+        (scalar variants).
     local_frames : int
         Local frames rendered (6: three shadings, with and without shadows);
         0 for a reference image alone (``lightgap render``).
@@ -450,9 +468,12 @@ def render_memory(width: int, height: int, *, passes: int, bounces: int, local_s
         Bytes of the scene's objects (:func:`scene_geometry_memory`).
     measure : bool
         Whether the layers and metrics follow (False: one image written to a file).
+    spp : int
+        Reference samples per pixel per pass (the local frames take them, at
+        most 64 at once).
     """
     parts = render_memory_parts(width, height, passes=passes, bounces=bounces, local_spp=local_spp,
-                                local_frames=local_frames, shadow_lights=shadow_lights, measure=measure)
+                                local_frames=local_frames, shadow_lights=shadow_lights, measure=measure, spp=spp)
     return RENDER_OVERHEAD + int(geometry) + max(parts.values())
 
 
@@ -488,7 +509,8 @@ def check_render_memory(scene: Scene, *, passes: int | None = None, bounces: int
     lights = sum(1 for light in scene.lights if light.type != "ambient")
     geometry = scene_geometry_memory(scene)
     parts = render_memory_parts(cam.width, cam.height, passes=passes, bounces=bounces, local_spp=local_spp,
-                                local_frames=local_frames, shadow_lights=lights, measure=measure)
+                                local_frames=local_frames, shadow_lights=lights, measure=measure,
+                                spp=r.spp if local_frames else 0)
     need = RENDER_OVERHEAD + geometry + max(parts.values())
     over = over_limit_text(need)
     if over is None:

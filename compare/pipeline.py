@@ -1,10 +1,11 @@
 """Render and measure one scene point: the renderers, then the comparison, into a :class:`SceneResult`.
 
 :func:`render_scene` runs, for one validated scene (one sweep point), the
-local renderer (:mod:`compare.local`) in physical units with flat, Gouraud and
-Phong shading, each without and with shadow rays; the reference
-(:mod:`compare.reference`, Mitsuba 3): independent passes of global, direct and
-per-bounce illumination with the AOVs; and the comparison
+reference (:mod:`compare.reference`, Mitsuba 3): independent passes of global,
+direct, per-bounce and sky-only direct illumination with the AOVs; the local
+renderer (:mod:`compare.local`) in physical units with flat, Gouraud and Phong
+shading, each without and with shadow rays, at each reference pass's own
+samples (docs/design.md §2); and the comparison
 (:mod:`compare.comparison`): the layers, the gap decomposition and the image
 metrics. The batch runner (:mod:`compare.batch`) and the report
 (:mod:`compare.report`) only ever see a :class:`~compare.comparison.SceneResult`.
@@ -17,12 +18,19 @@ from collections.abc import Mapping
 from typing import Any
 
 from .backends import Backend, MitsubaBackend
-from .comparison import LOCAL_MODES, SceneResult, assemble_layers, convergence_from_passes, measure
+from .comparison import LOCAL_MODES, PAIRED_MODES, SceneResult, assemble_layers, convergence_from_passes, measure
 from .errors import PipelineError, SceneError
 from .jsonable import plain
 from .limits import require_render_memory
 from .presets import MIN_ADAPTIVE_PASSES, RenderOptions, prepare_scene
 from .scene import Scene
+
+
+def _local_samples(local: Mapping[str, Any]) -> str:
+    """Which samples the local frames took: ``"reference passes"`` (each pass's own, paired) or
+    ``"stratified"`` (the local renderer's own ``render.local_spp``, e.g. in the scalar variant)."""
+    kinds = {getattr(img, "samples", "stratified") for img in local.values()}
+    return kinds.pop() if len(kinds) == 1 else "mixed"
 
 
 def render_scene(scene: Scene, options: RenderOptions | None = None, *, backend: Backend | None = None,
@@ -69,26 +77,27 @@ def render_scene(scene: Scene, options: RenderOptions | None = None, *, backend:
     require_render_memory(effective, passes=MIN_ADAPTIVE_PASSES if options.target_error is not None else None)
 
     timings: dict[str, float] = {}
-    t = time.perf_counter()
-    try:
-        local = backend.render_local(effective, LOCAL_MODES)
-    except (PipelineError, SceneError):
-        raise
-    except Exception as e:  # any renderer failure is reported with its step
-        raise PipelineError(f"local renderer failed: {type(e).__name__}: {e}") from e
-    timings["local"] = time.perf_counter() - t
-    for name, img in local.items():
-        timings[f"local.{name}"] = img.seconds
+    # the reference first: the local frames then take its passes' own samples (docs/design.md §2)
     t = time.perf_counter()
     try:
         ref = backend.render_reference(effective, target_error=options.target_error)
     except (PipelineError, SceneError):
         raise
-    except Exception as e:
+    except Exception as e:  # any renderer failure is reported with its step
         raise PipelineError(f"reference renderer failed: {type(e).__name__}: {e}") from e
     timings["reference"] = time.perf_counter() - t
     for k, v in ref.timings.items():
         timings[f"reference.{k}"] = v
+    t = time.perf_counter()
+    try:
+        local = backend.render_local(effective, LOCAL_MODES, reference=ref, paired=PAIRED_MODES)
+    except (PipelineError, SceneError):
+        raise
+    except Exception as e:
+        raise PipelineError(f"local renderer failed: {type(e).__name__}: {e}") from e
+    timings["local"] = time.perf_counter() - t
+    for name, img in local.items():
+        timings[f"local.{name}"] = img.seconds
 
     layers = assemble_layers(effective, local, ref)
     t = time.perf_counter()
@@ -112,6 +121,7 @@ def render_scene(scene: Scene, options: RenderOptions | None = None, *, backend:
         "settings": options.to_dict(),
         "render": {"spp": ref.spp or r.spp, "passes": int(ref.global_passes.shape[0]), "max_depth": r.max_depth,
                    "bounces": r.bounces, "local_spp": r.local_spp, "seed": r.seed,
+                   "local_samples": _local_samples(local),
                    "resolution": [effective.camera.width, effective.camera.height]},
         "backend": backend.name,
         "variant": ref.variant or versions.get("variant", ""),

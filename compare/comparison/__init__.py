@@ -12,6 +12,7 @@ module          job
 from .layers import LAYERS, LOCAL_MODES, LayerSpec, layer_group, layer_kind, layer_order, layer_spec, stderr_layer_of
 from .measure import (
                      NO_REFERENCE_ENERGY,
+                     PAIRED_MODES,
                      SIGNIFICANCE_ALPHA,
                      assemble_layers,
                      convergence_from_passes,
@@ -22,7 +23,7 @@ from .measure import (
 from .result import SceneResult
 
 __all__ = [
-    "LAYERS", "LOCAL_MODES", "LayerSpec", "NO_REFERENCE_ENERGY", "SIGNIFICANCE_ALPHA", "SceneResult",
+    "LAYERS", "LOCAL_MODES", "LayerSpec", "NO_REFERENCE_ENERGY", "PAIRED_MODES", "SIGNIFICANCE_ALPHA", "SceneResult",
     "assemble_layers", "convergence_from_passes", "gap_layers", "layer_group", "layer_kind", "layer_order",
     "layer_spec", "measure", "significance_layers", "stderr_layer_of",
 ]

@@ -105,19 +105,35 @@ LAYERS: tuple[LayerSpec, ...] = (
     LayerSpec("bounce{k}", "radiance", "reference", "bounce {k}", "what bounce k adds, G_k − G_(k−1) "
               "(G_k: at most k bounces; bounce 1 is the direct light); linear radiance [W·m⁻²·sr⁻¹]",
               stderr="stderr_bounce{k}"),
+    LayerSpec("direct_sky", "radiance", "reference", "Mitsuba direct, sky only", "Ds: Mitsuba, the direct "
+              "light of the sky (the ambient lights) alone, with its occlusion (mean of the passes); linear "
+              "radiance [W·m⁻²·sr⁻¹]", stderr="stderr_direct_sky"),
+    _local("local_sky", "local, exact sky", "Ls: the unoccluded uniform sky reflected exactly, L_a·(ρ_d + "
+           "ρ_s·A(θ_v)), and seen directly where no surface is; linear radiance [W·m⁻²·sr⁻¹]"),
     LayerSpec("gap_total", "signed", "gaps", "total gap", "G − L: everything local illumination misses; "
-              "signed radiance [W·m⁻²·sr⁻¹], > 0: local too dark",
-              stderr="stderr_global"),
+              "signed radiance [W·m⁻²·sr⁻¹], > 0: local too dark", stderr="stderr_gap_total"),
     LayerSpec("gap_shadowing", "signed", "gaps", "shadowing", "Lv − L: light the local model adds where "
-              "lights are occluded; signed radiance [W·m⁻²·sr⁻¹], ≤ 0"),
-    LayerSpec("gap_light_shape", "signed", "gaps", "light shape", "D − Lv: soft shadows, area-light shape, "
-              "occluded sky; signed radiance [W·m⁻²·sr⁻¹]", stderr="stderr_direct"),
+              "lights are occluded; signed radiance [W·m⁻²·sr⁻¹], ≤ 0", stderr="stderr_gap_shadowing"),
+    LayerSpec("gap_ambient", "signed", "gaps", "ambient term", "Lx − Lv: the unoccluded sky reflected exactly, "
+              "L_a·(ρ_d + ρ_s·A(θ_v)), against the ambient term ρ_a·L_a; signed radiance [W·m⁻²·sr⁻¹]",
+              stderr="stderr_gap_ambient"),
+    LayerSpec("gap_sky_occlusion", "signed", "gaps", "sky occlusion", "Ds − Ls: what occluders take from the "
+              "sky (ambient occlusion); signed radiance [W·m⁻²·sr⁻¹], ≤ 0", stderr="stderr_gap_sky_occlusion"),
+    LayerSpec("gap_light_shape", "signed", "gaps", "light shape", "(D − Ds) − (Lx − Ls): soft shadows and "
+              "area-light shape (D − Lv without a sky); signed radiance [W·m⁻²·sr⁻¹], 0 for point, spot and "
+              "directional lights", stderr="stderr_gap_light_shape"),
     LayerSpec("gap_indirect", "signed", "gaps", "indirect", "G − D: interreflection, colour bleeding, "
               "indirect specular; signed radiance [W·m⁻²·sr⁻¹], ≥ 0", stderr="stderr_gap_indirect"),
     LayerSpec("significance_gap_total", "significance", "gaps", "where G − L is significant",
               "+1 where local is significantly too dark, −1 too bright, 0 elsewhere (Benjamini–Hochberg, "
               "false discovery rate 5 %)"),
-    LayerSpec("significance_gap_light_shape", "significance", "gaps", "where D − Lv is significant",
+    LayerSpec("significance_gap_shadowing", "significance", "gaps", "where Lv − L is significant",
+              "+1 / −1 where the shadowing component differs from 0 beyond the noise"),
+    LayerSpec("significance_gap_ambient", "significance", "gaps", "where Lx − Lv is significant",
+              "+1 / −1 where the ambient term's own error differs from 0 beyond the noise"),
+    LayerSpec("significance_gap_sky_occlusion", "significance", "gaps", "where Ds − Ls is significant",
+              "+1 / −1 where sky occlusion differs from 0 beyond the noise"),
+    LayerSpec("significance_gap_light_shape", "significance", "gaps", "where the light shape is significant",
               "+1 / −1 where the light-shape component differs from 0 beyond the noise"),
     LayerSpec("significance_gap_indirect", "significance", "gaps", "where G − D is significant",
               "+1 / −1 where the indirect component differs from 0 beyond the noise"),
@@ -128,7 +144,8 @@ LAYERS: tuple[LayerSpec, ...] = (
     LayerSpec("map_{metric}", "metric", "metric maps", "{metric} map", "the per-pixel map of a display metric "
               "of local against global"),
     LayerSpec("stderr_{layer}", "error", "standard errors", "std. error of {layer}", "per-pixel standard error "
-              "of the mean of the passes [W·m⁻²·sr⁻¹]; smaller is more certain"),
+              "of the mean of the passes [W·m⁻²·sr⁻¹] (of a gap component: of its per-pass images, the local "
+              "ones paired with the reference's); smaller is more certain"),
     LayerSpec("depth", "depth", "geometry", "depth", "distance from the eye along the ray, scene units "
               "(0: background)"),
     LayerSpec("object_id", "id", "geometry", "object id", "which object each pixel sees (most of its samples): "

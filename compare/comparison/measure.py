@@ -13,7 +13,7 @@ registered later is computed too).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -23,8 +23,11 @@ from ..errors import PipelineError
 from ..jsonable import plain
 from ..reference.statistics import mean_and_stderr
 from ..scene import AreaLight, Scene
-from .layers import LOCAL_MODES, stderr_layer_of
+from .layers import LOCAL_MODES
 
+#: The local modes rendered pass by pass, paired with the reference's passes (docs/design.md §2): the
+#: decomposition's L and Lv, and the images the linear metrics measure against the global passes.
+PAIRED_MODES = ("local", "local_gouraud", "local_flat", "local_shadowed")
 #: Why every energy fraction of a black reference is undefined (its ``undefined`` entry).
 NO_REFERENCE_ENERGY = "the reference has no energy (Σ Y(G) = 0): fractions of it are undefined"
 #: Significance level (Benjamini–Hochberg false discovery rate) of the significance map.
@@ -43,6 +46,43 @@ def _mean(passes: np.ndarray) -> np.ndarray:
     return mean_and_stderr(passes)[0]
 
 
+def decomposition_images(local: Mapping[str, LocalRender], ref: ReferenceRender,
+                         passes: bool) -> dict[str, np.ndarray]:
+    """The decomposition's images (:data:`compare.metrics.components.IMAGES`) by name, as given.
+
+    ``passes``: each image's passes where it has them, (P, H, W, 3) (the
+    local ones paired with the reference's); otherwise the mean images.
+    Images the renders lack are left out (their defaults apply: Lx is Lv, Ls
+    and Ds zero; Lv is L without shadow rays).
+    """
+    def pick(mean: np.ndarray | None, stack: np.ndarray | None) -> np.ndarray | None:
+        return stack if passes and stack is not None else mean
+
+    out: dict[str, np.ndarray | None] = {}
+    base = local.get("local")
+    shadowed = local.get("local_shadowed", base)
+    if base is not None:
+        out["local"] = pick(base.total, base.passes)
+    if shadowed is not None:
+        out["local_shadowed"] = pick(shadowed.total, shadowed.passes)
+        out["local_exact_sky"] = pick(shadowed.exact_sky, shadowed.exact_sky_passes)
+        out["local_sky"] = pick(shadowed.sky, shadowed.sky_passes)
+    if ref.sky_passes is not None:
+        out["sky_direct"] = ref.sky_passes if passes else _mean(ref.sky_passes)
+    out["direct"] = ref.direct_passes if passes else _mean(ref.direct_passes)
+    out["global"] = ref.global_passes if passes else _mean(ref.global_passes)
+    return {name: x for name, x in out.items() if x is not None}
+
+
+def _bounce_images(ref: ReferenceRender, passes: bool) -> dict[str, np.ndarray]:
+    """G_1 … G_K by their component names (``global_k``), passes or means."""
+    from ..metrics.components import bounce_image
+
+    if ref.bounce_passes is None:
+        return {}
+    return {bounce_image(k + 1): (x if passes else _mean(x)) for k, x in enumerate(ref.bounce_passes)}
+
+
 def assemble_layers(scene: Scene, local: Mapping[str, LocalRender], ref: ReferenceRender) -> dict[str, np.ndarray]:
     h, w = scene.camera.height, scene.camera.width
     layers: dict[str, np.ndarray] = {}
@@ -51,6 +91,8 @@ def assemble_layers(scene: Scene, local: Mapping[str, LocalRender], ref: Referen
             layers[name] = np.asarray(local[name].total, dtype=np.float32)
     gp, dp = ref.global_passes, ref.direct_passes
     layers["direct"], layers["stderr_direct"] = mean_and_stderr(dp)
+    if ref.sky_passes is not None:
+        layers["direct_sky"], layers["stderr_direct_sky"] = mean_and_stderr(ref.sky_passes)
     layers["global"], layers["stderr_global"] = mean_and_stderr(gp)
     if ref.bounce_passes is not None and len(ref.bounce_passes):
         # bounce_passes are cumulative (G_k: at most k bounces); layer bounce k = G_k − G_{k−1}
@@ -59,9 +101,10 @@ def assemble_layers(scene: Scene, local: Mapping[str, LocalRender], ref: Referen
         for k, passes in enumerate(cumulative):
             layers[f"bounce{k + 1}"], layers[f"stderr_bounce{k + 1}"] = mean_and_stderr(passes - previous)
             previous = passes
-    layers.update(gap_layers(layers))
-    if gp.shape == dp.shape:
-        layers["stderr_gap_indirect"] = mean_and_stderr(gp.astype(np.float64) - dp)[1]
+    shadowed = local.get("local_shadowed")
+    if shadowed is not None and shadowed.sky is not None and ref.sky_passes is not None:
+        layers["local_sky"] = np.asarray(shadowed.sky, dtype=np.float32)
+    layers.update(gap_layers(local, ref))
     # object ids from the local renderer (the object most of a pixel's samples see: what the per-object
     # table uses); depth and world-space normal from the reference's AOVs, else from the local renderer
     base = local.get("local")
@@ -81,24 +124,57 @@ def assemble_layers(scene: Scene, local: Mapping[str, LocalRender], ref: Referen
     return layers
 
 
-def gap_layers(layers: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """The image of every registered gap component that has a layer, from the mean images, float32.
+def gap_layers(local: Mapping[str, LocalRender], ref: ReferenceRender) -> dict[str, np.ndarray]:
+    """The image of every registered gap component that has a layer, and its standard error, float32.
 
-    Each is its registry coefficients over the images in float64
+    Each image is its registry coefficients over the mean images in float64
     (:func:`compare.metrics.components.combine`), rounded once to float32;
-    without shadow rays Lv is L.
+    an image the renders lack is its default (without shadow rays Lv is L,
+    without a sky Lx is Lv and Ls, Ds are 0), and a component that then
+    vanishes has no layer.  Its standard error (``stderr_<layer>``) is that
+    of its per-pass images, Σ c_i·(pass p of image i), over the passes: the
+    paired passes' own spread, in which what two images share cancels
+    (docs/design.md §4); none for a component of deterministic images.  It
+    is never below the arithmetic's own rounding (:func:`rounding_floor`):
+    a difference of two renders of the same light at the same samples is 0
+    up to that, and no significance test may read more into it.
     """
-    from ..metrics.components import COMPONENTS, IMAGES, combine
+    from ..metrics.components import COMPONENTS, combine, components_for
 
-    images = dict(layers)
-    images.setdefault("local_shadowed", images["local"])
+    means = {**decomposition_images(local, ref, passes=False), **_bounce_images(ref, passes=False)}
+    stacks = {**decomposition_images(local, ref, passes=True), **_bounce_images(ref, passes=True)}
+    bounces = 0 if ref.bounce_passes is None else len(ref.bounce_passes)
+    parts = components_for(bounces, images=means)
     out = {}
-    for spec in COMPONENTS.values():
-        if spec.layer is None or not all(name in images for name in spec.coefficients):
+    for c in parts:
+        spec = COMPONENTS[c.name]
+        if spec.layer is None or c.bounce is not None or not c.terms or c.fit is not None:
             continue
-        values = {name: np.asarray(images[name]).astype(np.float64) for name in spec.coefficients if name in IMAGES}
-        out[spec.layer] = combine(spec.terms, values).astype(np.float32)
+        values = {name: np.asarray(means[name], dtype=np.float64) for name, _ in c.terms}
+        out[spec.layer] = combine(c.terms, values).astype(np.float32)
+        noisy = [(name, coefficient) for name, coefficient in c.terms if stacks[name].ndim == 4]
+        if noisy:
+            per_pass = combine(noisy, {name: np.asarray(stacks[name], dtype=np.float64) for name, _ in noisy})
+            floor = rounding_floor(c.terms, values, ref.spp)
+            out[f"stderr_{spec.layer}"] = np.maximum(mean_and_stderr(per_pass)[1], floor).astype(np.float32)
     return out
+
+
+def rounding_floor(terms: Sequence[tuple[str, float]], means: Mapping[str, np.ndarray], spp: int) -> np.ndarray:
+    """γ_N·Σ|c_i|·X̄_i: how far rounding alone may move Σ c_i·X_i (float32, (H, W, 3)).
+
+    Each image of a pass is a box filter of N = ``spp`` float32 samples per
+    pixel (both renderers sum them in float32), so it holds its value to
+    γ_N = N·u/(1 − N·u) relative (u the float32 unit roundoff, Higham §3.1);
+    a combination of such images, to γ_N times the magnitude of its terms.
+    """
+    u = float(np.finfo(np.float32).eps) / 2
+    n = max(int(spp), 1)
+    gamma = n * u / (1.0 - n * u)
+    magnitude = np.zeros(np.shape(means[terms[0][0]]))
+    for name, c in terms:
+        magnitude += abs(c) * np.abs(np.asarray(means[name], dtype=np.float64))
+    return (gamma * magnitude).astype(np.float32)
 
 
 def convergence_from_passes(ref: ReferenceRender) -> list[dict]:
@@ -117,14 +193,19 @@ def convergence_from_passes(ref: ReferenceRender) -> list[dict]:
 
 def measure(scene: Scene, layers: Mapping[str, np.ndarray], local: Mapping[str, LocalRender],
             ref: ReferenceRender) -> tuple[dict, list[dict], dict[str, np.ndarray]]:
-    """Gap decomposition, image metrics, significance; the per-pixel maps as extra layers."""
+    """Gap decomposition, image metrics, significance; the per-pixel maps as extra layers.
+
+    Local images rendered at the reference passes' own samples are measured
+    as paired passes (``test_passes``): pass p of both is left out together,
+    and the noise corrections use the paired differences.
+    """
     from .. import metrics as m
 
     metrics: dict[str, Any] = {}
     maps: dict[str, np.ndarray] = {}
     object_id = layers.get("object_id")
     rho_a = local["local"].ambient_reflectance if "local" in local else None
-    gap, per_object = _decompose(scene, layers, ref, object_id, rho_a)
+    gap, per_object = _decompose(scene, local, ref, object_id, rho_a)
     metrics.update(gap)
     linear, display = m.pipeline_metrics("linear"), m.pipeline_metrics("display")
     gp, dp = ref.global_passes, ref.direct_passes
@@ -134,7 +215,10 @@ def measure(scene: Scene, layers: Mapping[str, np.ndarray], local: Mapping[str, 
         if test_name not in layers:
             continue
         test = layers[test_name]
-        if passes.shape[0] >= 3:
+        paired = local[test_name].passes if test_name in local else None
+        if passes.shape[0] >= 3 and paired is not None:
+            results = m.compute_all_with_noise(passes, test_passes=paired, names=linear)
+        elif passes.shape[0] >= 3:
             results = m.compute_all_with_noise(passes, test, names=linear)
         else:
             results = m.compute_all(_mean(passes), test, names=linear)
@@ -160,27 +244,26 @@ def measure(scene: Scene, layers: Mapping[str, np.ndarray], local: Mapping[str, 
 def significance_layers(layers: Mapping[str, np.ndarray], passes: int) -> tuple[dict[str, np.ndarray], dict]:
     """Where each noisy gap component differs from 0 beyond the noise, and the fraction of pixels where it does.
 
-    A component with a layer and a standard-error layer (docs/design.md §4;
-    G − L, D − Lv, G − D: for G − D that of the paired passes' differences),
-    as (noisy image) − (the other): +1 where it is significantly positive,
-    −1 negative (Benjamini–Hochberg over every pixel and channel).
+    A component with a layer and a standard-error layer (docs/design.md §4:
+    the spread of its per-pass images, paired passes), tested against 0
+    (Student's t with P − 1 degrees of freedom, Benjamini–Hochberg over every
+    pixel and channel): +1 where it is significantly positive, −1 negative.
     """
     from .. import metrics as m
     from ..metrics.components import COMPONENTS
 
     maps, metrics = {}, {}
-    images = dict(layers)
-    images.setdefault("local_shadowed", images["local"])
     for spec in COMPONENTS.values():
-        se = stderr_layer_of(spec.layer, layers) if spec.layer is not None else None
-        if se is None or len(spec.terms) != 2 or not all(name in images for name, _ in spec.terms):
+        if spec.layer is None or spec.layer not in layers:
             continue
-        (upper, c_up), (lower, c_low) = spec.terms
-        if (c_up, c_low) != (1.0, -1.0):
+        se = f"stderr_{spec.layer}"
+        if se not in layers:
             continue
-        sig = m.significance_from_standard_error(images[upper], images[lower], standard_error=layers[se],
-                                                 passes=passes, alpha=SIGNIFICANCE_ALPHA)
-        brighter = (images[upper].astype(np.float64) - images[lower]) @ m.LUMINANCE_WEIGHTS
+        image = np.asarray(layers[spec.layer], dtype=np.float64)
+        # the test takes two non-negative images whose difference is the component
+        sig = m.significance_from_standard_error(np.maximum(image, 0.0), np.maximum(-image, 0.0),
+                                                 standard_error=layers[se], passes=passes, alpha=SIGNIFICANCE_ALPHA)
+        brighter = image @ m.LUMINANCE_WEIGHTS
         maps[f"significance_{spec.layer}"] = np.where(sig.significant, np.sign(brighter), 0.0).astype(np.float32)
         metrics[f"significance.{spec.layer}"] = _json({
             "value": sig.fraction, "count": sig.count, "explained_by_noise": sig.explained_by_noise,
@@ -218,19 +301,20 @@ def _group_metrics(group: str, entry: dict, names: Mapping[int, str]) -> dict:
             for spec in COMPONENTS.values() if spec.list_name is None and isinstance(entry.get(spec.name), dict)}
 
 
-def _decompose(scene: Scene, layers: Mapping[str, np.ndarray], ref: ReferenceRender, object_id: np.ndarray | None,
+def _decompose(scene: Scene, local: Mapping[str, LocalRender], ref: ReferenceRender, object_id: np.ndarray | None,
                rho_a: np.ndarray | None) -> tuple[dict, list[dict]]:
     """:func:`compare.metrics.decompose` → the ``gap.*`` metrics and the per-object table."""
-    from ..metrics import decompose
+    from ..metrics import IMAGES, decompose
     from ..metrics.components import COMPONENTS
     from ..metrics.display import luminance
 
     names = {i + 1: o.name for i, o in enumerate(scene.objects)}
     bounce = np.asarray(ref.bounce_passes) if ref.bounce_passes is not None else None
     groups = {NO_EMITTERS: non_emissive_objects(scene)} if object_id is not None else None
-    d = decompose(local=layers["local"], local_shadowed=layers.get("local_shadowed", layers["local"]),
-                  direct_passes=ref.direct_passes, global_passes=ref.global_passes, bounce_passes=bounce,
-                  object_id=object_id, object_names=names, ambient_reflectance=rho_a, object_groups=groups).to_dict()
+    given = decomposition_images(local, ref, passes=True)
+    images: dict[str, Any] = {IMAGES[name].argument: x for name, x in given.items()}
+    d = decompose(**images, bounce_passes=bounce, object_id=object_id, object_names=names,
+                  ambient_reflectance=rho_a, object_groups=groups).to_dict()
     per_object = d.pop("per_object", {}) or {}
     per_group = d.pop("per_group", {}) or {}
     out: dict[str, Any] = {}

@@ -48,10 +48,12 @@ def _per_channel_dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 class Reduction:
     """What one blockwise sweep over the inputs gives (see :func:`reduce`).
 
-    Stacks s = 0 (G), 1 (D), 2 … K + 1 (G_1 … G_K); δ_{s,p} = pass p − mean of stack s;
-    w = 1 / (Ḡ² + ε) and T = Ḡ − L per pixel and channel; sums run over every pixel and channel.
-    Sums "per label" have n_labels + 1 entries: one per object id, the last over the whole image.
-    Rows are the component images, by their definition (:data:`Row`).
+    Stacks s: the noisy images, G first (s = 0); δ_{s,p} = pass p − mean of stack s; T = Ḡ − L̄ the
+    total gap of the means and δ_{T,p} = Σ_s β_s δ_{s,p} its own deviation in pass p (β_s the total's
+    coefficients over the stacks: +1 for G, −1 for L when L is given as passes); w = 1 / (Ḡ² + ε) per
+    pixel and channel; sums run over every pixel and channel.  Sums "per label" have n_labels + 1
+    entries: one per object id, the last over the whole image.  Rows are the component images, by their
+    definition (:data:`Row`).
     """
 
     mean_g: np.ndarray           # (N, 3) float64 Ḡ, the mean of the global passes
@@ -60,15 +62,14 @@ class Reduction:
     luminance_fixed: dict        # deterministic image → (n_labels + 1,): its Σ Y per label
     images: dict                 # row → (N, 3) signed image, in the passes' precision
     point: dict                  # row → Σ w c T
-    linear_g: dict               # row → (P,) Σ w c δ_{G,p}
+    linear_total: dict           # row → (P,) Σ w c δ_{T,p}
     linear_t: np.ndarray         # (S, P) Σ w T δ_{s,p}
-    cross: np.ndarray            # (S, P, P) Σ w δ_{s,p} δ_{G,p'}, or its diagonals (S, P)
-    rho_passes: np.ndarray | None     # (P, 3) Σ ρ x_p of the global passes per channel
+    cross: np.ndarray            # (S, P, P) Σ w δ_{s,p} δ_{T,p'}, or its diagonals (S, P)
+    rho_t_passes: np.ndarray | None   # (P, 3) Σ ρ T_p per channel (T_p = T + δ_{T,p}: pass p's total gap)
     rho_w_t: np.ndarray | None        # (3,) Σ w ρ T per channel
     rho_w_rho: np.ndarray | None      # (3,) Σ w ρ² per channel
-    rho_w_dg: np.ndarray | None       # (P, 3) Σ w ρ δ_{G,p} per channel
+    rho_w_dt: np.ndarray | None       # (P, 3) Σ w ρ δ_{T,p} per channel
     rho_rho: np.ndarray | None        # (3,) Σ ρ² per channel
-    rho_l: np.ndarray | None          # (3,) Σ ρ L per channel
     rho_labels: np.ndarray | None     # (n_labels + 1, 3) Σ ρ per label and channel
 
 
@@ -87,8 +88,11 @@ class _Blocks:
                  n_labels: int, epsilon: float, full_cross: bool) -> None:
         self.stacks, self.fixed, self.rho, self.rows, self.labels = stacks, fixed, rho, list(rows), labels
         self.n_labels, self.full_cross = n_labels, full_cross
-        self.n_pix = n_pix = fixed[0][1].shape[0]
+        self.n_pix = n_pix = stacks[0][1].shape[1]
         self.P = P = stacks[0][1].shape[0]
+        # the total's coefficients over the stacks: its per-pass deviation δ_T = Σ β_s δ_s
+        index = {name: s for s, (name, _) in enumerate(stacks)}
+        self.beta = [(index[name], c) for name, c in total if name in index]
         # float32 passes (what the renderers give) are reduced in float32 within a block, every sum over
         # a block's pixels then added up in float64: rounding stays ~1e-6 relative, far below the noise.
         dtype: type[np.floating] = np.float32 if all(p.dtype in (np.float16, np.float32) for _, p in stacks) \
@@ -123,21 +127,34 @@ class _Blocks:
         self.standard_error[b] = np.sqrt(np.einsum("pn,pn->n", dev_g, dev_g) / (P * (P - 1))).reshape(nb, 3)
         matrix = self._images(b, means.reshape(S, nb, 3))  # (rows, nb, 3): each row one component's block
         w = 1 / (g * g + self.eps)
-        wt = (w * matrix[self.total]).ravel()  # w·T, T = Ḡ − L
-        w_dg = dev_g * w.ravel()
+        wt = (w * matrix[self.total]).ravel()  # w·T, T = Ḡ − L̄
+        dev_t = self._total_deviation(dev)
+        w_dt = dev_t * w.ravel()
         flat = dev.reshape(S * P, -1)
         out["linear_t"] = np.dot(flat, wt).reshape(S, P)
-        out["cross"] = (np.dot(flat, w_dg.T).reshape(S, P, P) if self.full_cross
-                        else np.einsum("spn,pn->sp", dev, w_dg))  # (np.vecdot holds the GIL)
+        out["cross"] = (np.dot(flat, w_dt.T).reshape(S, P, P) if self.full_cross
+                        else np.einsum("spn,pn->sp", dev, w_dt))  # (np.vecdot holds the GIL)
         rows = matrix.reshape(len(self.rows), -1)  # a view: each block of a row is contiguous
         out["point"] = np.dot(rows, wt)
-        out["linear_g"] = np.dot(rows, w_dg.T)
+        out["linear_total"] = np.dot(rows, w_dt.T)
         # The deterministic images' sums, taken in float64 (they have no mean and deviation to split).
-        out["luminance_fixed"] = per_label(np.stack([image[b] @ LUMINANCE_WEIGHTS for _, image in self.fixed]))
+        out["luminance_fixed"] = (per_label(np.stack([image[b] @ LUMINANCE_WEIGHTS for _, image in self.fixed]))
+                                  if self.fixed else np.zeros((0, self.n_labels + 1)))
         if self.rho is not None:
-            out.update(self._ambient(b, nb, per_label, w, dev_g, matrix[self.total]))
+            out.update(self._ambient(b, nb, per_label, w, dev_t, matrix[self.total]))
         # Sums over the block's pixels are added up over blocks in float64.
         return {k: np.asarray(v, dtype=np.float64) for k, v in out.items()}
+
+    def _total_deviation(self, dev: np.ndarray) -> np.ndarray:
+        """δ_{T,p} = Σ_s β_s δ_{s,p} (P, 3 nb): the total gap's own deviation in each pass (δ_G when L is
+        deterministic, a view then)."""
+        (s0, c0), *rest = self.beta
+        if not rest and c0 == 1.0:
+            return dev[s0]
+        out = dev[s0] * self.dtype(c0)
+        for s, c in rest:
+            out += dev[s] * self.dtype(c)
+        return out
 
     def _per_label(self, b: slice, nb: int) -> Callable[[np.ndarray], np.ndarray]:
         """Sums of rows (M, nb) over each label and the whole block: (M, n_labels + 1), float64."""
@@ -178,21 +195,22 @@ class _Blocks:
         return matrix
 
     def _ambient(self, b: slice, nb: int, per_label: Callable[[np.ndarray], np.ndarray], w: np.ndarray,
-                 dev_g: np.ndarray, total: np.ndarray) -> dict:
-        """The ambient fit's sums over the block (ρ_a against Ḡ, its passes, L and T)."""
-        P, L = self.P, self.fixed[0][1]
+                 dev_t: np.ndarray, total: np.ndarray) -> dict:
+        """The ambient fit's sums over the block (ρ_a against T and its per-pass deviations)."""
+        P = self.P
         assert self.rho is not None  # only a sweep with ρ_a takes the ambient fit's sums
         r = self.rho[b].astype(self.dtype)
         r64 = self.rho[b].astype(np.float64, copy=False)
         wr = w * r
-        rho_dg = _per_channel_dot(dev_g.reshape(P, nb, 3), np.stack([r, wr], axis=-1))  # (P, 3, 2)
+        rho_dt = _per_channel_dot(dev_t.reshape(P, nb, 3), np.stack([r, wr], axis=-1))  # (P, 3, 2)
+        # Σ ρ T_p = Σ ρ T + Σ ρ δ_{T,p}; T in float64 from the block's float64 Ḡ and the total's row
         return {
-            "rho_passes": (np.asarray(rho_dg[..., 0], dtype=np.float64) + np.einsum("nc,nc->c", self.mean_g[b], r64)),
-            "rho_w_dg": rho_dg[..., 1],
+            "rho_t_passes": (np.asarray(rho_dt[..., 0], dtype=np.float64)
+                             + np.einsum("nc,nc->c", total.astype(np.float64), r64)),
+            "rho_w_dt": rho_dt[..., 1],
             "rho_w_t": np.einsum("nc,nc->c", wr, total),
             "rho_w_rho": np.einsum("nc,nc->c", wr, r),
             "rho_rho": np.einsum("nc,nc->c", r64, r64),
-            "rho_l": np.einsum("nc,nc->c", r64, L[b]),
             "rho_labels": per_label(np.ascontiguousarray(r64.T)).T,
         }
 
@@ -206,17 +224,18 @@ def reduce(stacks: Sequence[tuple[str, np.ndarray]], fixed: Sequence[tuple[str, 
     ----------
     stacks : sequence of (str, numpy.ndarray)
         The noisy images by name, their passes (P, N, 3): ``"global"`` first,
-        ``"direct"`` second, then the bounce counts G_1 … G_K.
+        then the others given as passes (D, Ds, and the local images paired
+        with the reference's passes), then the bounce counts G_1 … G_K.
     fixed : sequence of (str, numpy.ndarray)
-        The deterministic images by name, (N, 3) as given: ``"local"`` first,
-        then ``"local_shadowed"``.
+        The deterministic images by name, (N, 3) as given (possibly none).
     rho : numpy.ndarray or None
         ρ_a (N, 3) as given, for the ambient fit.
     rows : sequence of Row
         The component images to compute, each by its coefficients over the
         images of ``stacks`` and ``fixed``.
     total : Row
-        The total gap's row (T, which weighs every share).
+        The total gap's row (T, which weighs every share; its coefficients
+        over the stacks give δ_T).
     labels : numpy.ndarray or None
         Object id per pixel (N,), int64.
     n_labels : int
@@ -257,14 +276,14 @@ def reduce(stacks: Sequence[tuple[str, np.ndarray]], fixed: Sequence[tuple[str, 
         return total_of(key) if rho is not None else None
 
     rows = blocks.rows
-    point, linear_g = total_of("point"), total_of("linear_g")
+    point, linear_total = total_of("point"), total_of("linear_total")
     return Reduction(
         blocks.mean_g, blocks.standard_error,
         list(total_of("luminance")),
         dict(zip((name for name, _ in fixed), total_of("luminance_fixed"), strict=True)),
         dict(zip(rows, blocks.images_all, strict=True)), dict(zip(rows, point, strict=True)),
-        dict(zip(rows, linear_g, strict=True)),
+        dict(zip(rows, linear_total, strict=True)),
         total_of("linear_t"), total_of("cross"),
-        *(total_or_none(k) for k in ("rho_passes", "rho_w_t", "rho_w_rho", "rho_w_dg", "rho_rho", "rho_l",
+        *(total_or_none(k) for k in ("rho_t_passes", "rho_w_t", "rho_w_rho", "rho_w_dt", "rho_rho",
                                      "rho_labels")),
     )

@@ -2,7 +2,7 @@
 
 :data:`COMPONENTS` maps each component's name to a :class:`ComponentSpec`:
 its definition as coefficients over the images of the decomposition
-(:data:`IMAGES`: L, Lv, D, G and the bounce images G_k), the EXR layer that
+(:data:`IMAGES`: L, Lv, Lx, Ls, D, Ds, G and the bounce images G_k), the EXR layer that
 holds it, its formula, title, help text and display colour, whether it is one
 of the additive parts that sum to the total, and whether it is a key metric of
 the index.  The decomposition (:func:`compare.metrics.decompose`) computes
@@ -12,17 +12,30 @@ the coefficients of its noisy images); the pipeline and the report take their
 names, layers, titles and colours from here.  :func:`register_component` adds
 one: a component over existing images is one entry.
 
-=======================  ====================  ==========================================
-component                formula               coefficients
-=======================  ====================  ==========================================
-gap.total                G − L                 global +1, local −1
-gap.shadowing            Lv − L                local_shadowed +1, local −1
-gap.light_shape          D − Lv                direct +1, local_shadowed −1
-gap.indirect             G − D                 global +1, direct −1
-gap.bounce (k = 2 … K)   G_k − G_{k−1}         global_k +1, global_k-1 −1
-gap.bounces_beyond       G − G_K               global +1, global_K −1
-ambient_fit.residual     G − (L + c·ρa)        global +1, local −1, minus the fitted c·ρa
-=======================  ====================  ==========================================
+=======================  ======================  ==============================================
+component                formula                 coefficients
+=======================  ======================  ==============================================
+gap.total                G − L                   global +1, local −1
+gap.shadowing            Lv − L                  local_shadowed +1, local −1
+gap.ambient              Lx − Lv                 local_exact_sky +1, local_shadowed −1
+gap.sky_occlusion        Ds − Ls                 sky_direct +1, local_sky −1
+gap.light_shape          (D − Ds) − (Lx − Ls)    direct +1, sky_direct −1, local_exact_sky −1,
+                                                 local_sky +1
+gap.indirect             G − D                   global +1, direct −1
+gap.bounce (k = 2 … K)   G_k − G_{k−1}           global_k +1, global_k-1 −1
+gap.bounces_beyond       G − G_K                 global +1, global_K −1
+ambient_fit.residual     G − (L + c·ρa)          global +1, local −1, minus the fitted c·ρa
+=======================  ======================  ==============================================
+
+Lx is Lv with its ambient term ρ_a·L_a replaced by the unoccluded sky
+reflected exactly, L_a·(ρ_d + ρ_s·A(θ_v)); Ls that exact sky alone (and the
+sky seen directly); Ds Mitsuba's direct light of the sky alone, occluded.
+Without an ambient light (no Lx, Ls, Ds given) Lx is Lv and Ls and Ds are
+zero: the ambient term and sky occlusion vanish and light shape is D − Lv
+(:attr:`ImageSpec.default`).  The images L, Lv, Lx, Ls may be given as
+passes paired with the reference's (the same film samples in pass p of
+every image, docs/design.md §2): the differences of images that model the
+same light then cancel sample by sample.
 
 The bounce images are named by symbols that each component resolves:
 ``global_k`` and ``global_k-1`` (G_k and G_{k−1} for the bounce k the
@@ -50,7 +63,7 @@ import numpy as np
 if TYPE_CHECKING:
     from .registry import MetricSpec
 
-__all__ = ["BOUNCE_SYMBOLS", "COMPONENTS", "Component", "ComponentSpec", "FIT_IMAGES", "IMAGES", "ImageSpec",
+__all__ = ["ZERO", "BOUNCE_SYMBOLS", "COMPONENTS", "Component", "ComponentSpec", "FIT_IMAGES", "IMAGES", "ImageSpec",
            "SUMMARIES", "SummarySpec", "TOTAL", "bounce_image", "combine", "components_for", "help_texts", "key_names",
            "register_component", "titles", "unregister_component"]
 
@@ -59,6 +72,10 @@ TOTAL = "gap.total"
 
 #: Unit of every component's value (an energy fraction).
 ENERGY_FRACTION = "fraction of the reference energy"
+
+
+#: The default of an image that is zero when it is not given (:attr:`ImageSpec.default`).
+ZERO = "0"
 
 
 @dataclass(frozen=True)
@@ -72,12 +89,20 @@ class ImageSpec:
     symbol : str
         Its symbol in formulas (``"G"``).
     passes : bool
-        Given as independent passes (noisy: its mean and per-pass deviations
-        enter the intervals and the shares' noise terms), or deterministic.
+        Always given as independent passes (the reference's images); False:
+        given either as one deterministic image or as passes paired with the
+        reference's (rendered at each reference pass's own samples, so that
+        pass p of every image shares its film samples, docs/design.md §2).
+        Passes enter the intervals and the shares' noise terms.
     argument : str
         The argument of :func:`~compare.metrics.decompose` that gives it.
     description : str
         One line.
+    default : str or None
+        What the image is when it is not given: another image's name, or
+        :data:`ZERO`; None: it must be given.  (Without a sky the exact-sky
+        images default so that the sky's components vanish and the others
+        keep their meaning.)
     """
 
     name: str
@@ -85,13 +110,22 @@ class ImageSpec:
     passes: bool
     argument: str
     description: str
+    default: str | None = None
 
 
 #: The radiance images of the decomposition, by name, in the order the sweep reads them.
 IMAGES: Mapping[str, ImageSpec] = MappingProxyType({s.name: s for s in (
-    ImageSpec("local", "L", False, "local", "local illumination (Phong / Blinn-Phong), deterministic"),
-    ImageSpec("local_shadowed", "Lv", False, "local_shadowed", "local illumination with shadow rays, deterministic"),
+    ImageSpec("local", "L", False, "local", "local illumination (Phong / Blinn-Phong)"),
+    ImageSpec("local_shadowed", "Lv", False, "local_shadowed", "local illumination with shadow rays"),
+    ImageSpec("local_exact_sky", "Lx", False, "local_exact_sky",
+              "Lv with the ambient term ρ_a·L_a replaced by the unoccluded sky reflected exactly, "
+              "L_a·(ρ_d + ρ_s·A(θ_v))", default="local_shadowed"),
+    ImageSpec("local_sky", "Ls", False, "local_sky",
+              "the unoccluded sky alone, reflected exactly on the surfaces and seen directly elsewhere",
+              default=ZERO),
     ImageSpec("direct", "D", True, "direct_passes", "Mitsuba's direct illumination"),
+    ImageSpec("sky_direct", "Ds", True, "sky_passes",
+              "Mitsuba's direct illumination of the sky alone (the ambient lights), occluded", default=ZERO),
     ImageSpec("global", "G", True, "global_passes", "Mitsuba's global illumination, the reference"),
 )})
 
@@ -115,7 +149,8 @@ def combine(terms: Iterable[tuple[str, float]], values: Mapping[str, np.ndarray]
 
     Coefficients ±1 add or subtract the image itself (G − L is one
     subtraction); others multiply it first.  The first term's image is taken
-    as it is when its coefficient is 1.
+    as it is when its coefficient is 1.  No terms: zeros (of ``out``, else
+    shaped like the first of ``values``).
 
     Parameters
     ----------
@@ -132,6 +167,11 @@ def combine(terms: Iterable[tuple[str, float]], values: Mapping[str, np.ndarray]
     numpy.ndarray
     """
     terms = list(terms)
+    if not terms:  # a component that vanishes for these inputs (every image it names defaults to zero)
+        if out is not None:
+            out.fill(0)
+            return out
+        return np.zeros_like(next(iter(values.values())))
     first, c0 = terms[0]
     acc = values[first]
     if c0 == -1.0:
@@ -238,10 +278,30 @@ class ComponentSpec:
             return ()
         out = []
         for k in (range(1, bounces + 1) if self.per_bounce else (None,)):
-            terms = tuple((_resolve(image, k, bounces), c) for image, c in self.terms)
-            if all(image in available for image, _ in terms):
+            terms = _with_defaults(tuple((_resolve(image, k, bounces), c) for image, c in self.terms), available)
+            if terms is not None:
                 out.append(Component(self, k, terms))
         return tuple(out)
+
+
+def _with_defaults(terms: tuple[tuple[str, float], ...], available: set[str]) -> tuple[tuple[str, float], ...] | None:
+    """``terms`` over the ``available`` images: each missing image replaced by its default (another image,
+    or nothing for :data:`ZERO`), equal images merged, zero coefficients dropped; None if an image without
+    a default is missing.  The terms keep their order (an image merged into an earlier one stays there)."""
+    merged: dict[str, float] = {}
+    for image, c in terms:
+        seen = set()
+        while image not in available:
+            spec = IMAGES.get(image)
+            if spec is None or spec.default is None or image in seen:
+                return None
+            seen.add(image)
+            image = spec.default
+            if image == ZERO:
+                break
+        if image != ZERO:
+            merged[image] = merged.get(image, 0.0) + c
+    return tuple((image, c) for image, c in merged.items() if c != 0.0)
 
 
 def _resolve(image: str, k: int | None, bounces: int) -> str:
@@ -416,7 +476,8 @@ def unregister_component(name: str) -> None:
     del _COMPONENTS[name]
 
 
-def components_for(bounces: int = 0, *, ambient_fit: bool = False) -> tuple[Component, ...]:
+def components_for(bounces: int = 0, *, ambient_fit: bool = False,
+                   images: Iterable[str] | None = None) -> tuple[Component, ...]:
     """The components of a decomposition with ``bounces`` bounce counts (K), in report order.
 
     Parameters
@@ -426,6 +487,10 @@ def components_for(bounces: int = 0, *, ambient_fit: bool = False) -> tuple[Comp
         ``bounce_passes``).
     ambient_fit : bool
         Whether an ambient reflectance is given (the ambient fit's residual).
+    images : iterable of str, optional
+        The images of :data:`IMAGES` given (default: all); one not given is
+        its :attr:`ImageSpec.default` in every component's terms (a
+        component whose terms then cancel has none: its image is zero).
 
     Returns
     -------
@@ -436,7 +501,7 @@ def components_for(bounces: int = 0, *, ambient_fit: bool = False) -> tuple[Comp
         (K ≥ 1), ``ambient_fit.residual`` (with ``ambient_fit``), then those
         registered later.
     """
-    available = set(IMAGES) | {bounce_image(k) for k in range(1, bounces + 1)}
+    available = set(IMAGES if images is None else images) | {bounce_image(k) for k in range(1, bounces + 1)}
     if ambient_fit:
         available.add("ambient_reflectance")
     return tuple(c for spec in COMPONENTS.values() for c in spec.instances(available, bounces))
@@ -496,9 +561,22 @@ def _builtin() -> list[ComponentSpec]:
                       "Σ Y(Lv − L) / Σ Y(G): light the local model adds where lights are occluded "
                       f"[fraction of the reference energy, ≤ 0]; {further}",
                       "#4477aa", layer="gap_shadowing", additive=True, key_rank=20),
-        ComponentSpec("gap.light_shape", (("direct", 1.0), ("local_shadowed", -1.0)), "light shape", "D − Lv",
-                      "Σ Y(D − Lv) / Σ Y(G): soft shadows and area-light shape "
-                      f"[fraction of the reference energy, ≈ 0 for point lights]; {further}",
+        ComponentSpec("gap.ambient", (("local_exact_sky", 1.0), ("local_shadowed", -1.0)), "ambient term",
+                      "Lx − Lv",
+                      "Σ Y(Lx − Lv) / Σ Y(G): the unoccluded sky reflected exactly, L_a·(ρ_d + ρ_s·A(θ_v)), "
+                      "against the ambient term ρ_a·L_a: the ambient term's own error, no occlusion in it "
+                      f"[fraction of the reference energy, 0 without an ambient light]; {further}",
+                      "#997700", layer="gap_ambient", additive=True, key_rank=23),
+        ComponentSpec("gap.sky_occlusion", (("sky_direct", 1.0), ("local_sky", -1.0)), "sky occlusion", "Ds − Ls",
+                      "Σ Y(Ds − Ls) / Σ Y(G): the sky's direct light with its occlusion against the unoccluded "
+                      "sky (ambient occlusion) [fraction of the reference energy, ≤ 0, 0 without an ambient "
+                      f"light]; {further}",
+                      "#332288", layer="gap_sky_occlusion", additive=True, key_rank=26),
+        ComponentSpec("gap.light_shape", (("direct", 1.0), ("sky_direct", -1.0), ("local_exact_sky", -1.0),
+                                          ("local_sky", 1.0)), "light shape", "(D − Ds) − (Lx − Ls)",
+                      "Σ Y((D − Ds) − (Lx − Ls)) / Σ Y(G): soft shadows and area-light shape, the lights other "
+                      "than the sky against their local model with shadow rays [fraction of the reference "
+                      f"energy, 0 for point, spot and directional lights]; {further}",
                       "#ccbb44", layer="gap_light_shape", additive=True, key_rank=30),
         ComponentSpec("gap.indirect", (("global", 1.0), ("direct", -1.0)), "indirect", "G − D",
                       "Σ Y(G − D) / Σ Y(G): interreflection, colour bleeding, indirect specular "

@@ -1,28 +1,35 @@
-"""The gap: what local illumination misses, split into its causes (DESIGN.md §4).
+"""The gap: what local illumination misses, split into its causes (docs/design.md §4).
 
 With L the local image, Lv local with shadow rays, D Mitsuba's direct
-illumination, G its global illumination and G_k global illumination with at
-most k bounces:
+illumination, G its global illumination, G_k global illumination with at
+most k bounces, and for the ambient light (a uniform sky): Lx = Lv with its
+ambient term replaced by the unoccluded sky reflected exactly, Ls that exact
+sky alone, Ds Mitsuba's direct light of the sky alone (occluded):
 
-===============  =====================  ===========================================
-component        image                  meaning
-===============  =====================  ===========================================
-gap.total        G − L                  everything the local model misses (signed)
-gap.shadowing    Lv − L                 light the local model adds where lights are
-                                        occluded (≤ 0)
-gap.light_shape  D − Lv                 soft shadows, area-light shape (≈ 0 for
-                                        point lights)
-gap.indirect     G − D                  interreflection, colour bleeding, indirect
-                                        specular
-gap.bounce k+1   G_{k+1} − G_k          what bounce k + 1 adds
-ambient_fit      G − (L + c·ρ_a)        what the best constant ambient c still misses
-===============  =====================  ===========================================
+=================  =====================  =========================================
+component          image                  meaning
+=================  =====================  =========================================
+gap.total          G − L                  everything the local model misses (signed)
+gap.shadowing      Lv − L                 light the local model adds where lights
+                                          are occluded (≤ 0)
+gap.ambient        Lx − Lv                the ambient term's own error against the
+                                          exact unoccluded sky
+gap.sky_occlusion  Ds − Ls                what occluders take from the sky
+gap.light_shape    (D − Ds) − (Lx − Ls)   soft shadows, area-light shape (0 for
+                                          point, spot, directional lights)
+gap.indirect       G − D                  interreflection, colour bleeding,
+                                          indirect specular
+gap.bounce k       G_k − G_{k−1}          what bounce k adds
+ambient_fit        G − (L + c·ρ_a)        what the best constant ambient c still misses
+=================  =====================  =========================================
 
 The components are those of the registry :data:`~compare.metrics.components.COMPONENTS`,
-each defined there once, as coefficients over the images; this module
-computes whatever the registry holds.
+each defined there once, as coefficients over the images (an image not given
+is its default there: without the sky's images Lx is Lv, Ls and Ds are 0);
+this module computes whatever the registry holds.
 
-total = shadowing + light shape + indirect exactly, as images.
+total = shadowing + ambient term + sky occlusion + light shape + indirect
+exactly, as images.
 
 Every component has an *energy fraction*: Σ Y(component) / Σ Y(G) (Rec. 709
 luminance Y), per image and per object (each object's sums over its own
@@ -32,21 +39,23 @@ quadratic, a component's share is its projection on the total gap,
 
     share_i = mean(w · c_i · T) / mean(w · T²),   T = G − L,  w = 1 / (G² + ε),
 
-so that the shares of the three additive components sum to 1 (a negative share
+so that the shares of the additive components sum to 1 (a negative share
 means a component that cancels part of the others).  Both means are
-noise-corrected: the products that contain Ḡ twice (T², indirect·T) have
-E = true + Var(Ḡ), so Var(Ḡ) is subtracted (the bounce passes are taken to be
-independent of the global passes; the weights w are taken at Ḡ, a
+noise-corrected: E[c̄·T̄] = c·T + Cov(c̄, T̄), and the covariance is estimated
+from the paired passes and subtracted (the weights w are taken at Ḡ, a
 first-order approximation).  Shares are image-level only; they have
 intervals from the same replicates as the energy fractions: with w held at Ḡ,
 their sums are bilinear in the pass means, so every replicate's sums follow
 exactly from per-pass sums of the one sweep (see :class:`_Shares`).
 
-Passes: pass p of D, of G and of each G_k are independent renders; intervals
-come from the delete-one jackknife over the pass index (all inputs' pass p
-left out together, valid whether or not pass p of two inputs are correlated)
-or from a seeded bootstrap over the pass index.  Energy fractions are ratios of
-sums that are linear in the passes, so every replicate costs only a few
+Passes: pass p of D, of G, of Ds and of each G_k share the pass's seed, and
+the local images may be given as passes too, rendered at the film samples of
+the reference's pass p (docs/design.md §2): pass p of every input is one
+draw of the pipeline, passes are independent of each other.  Intervals come
+from the delete-one jackknife over the pass index (all inputs' pass p left
+out together, valid whatever the correlation of the images within a pass)
+or from a seeded bootstrap over the pass index.  Energy fractions are ratios
+of sums that are linear in the passes, so every replicate costs only a few
 multiplications of per-pass sums.  Every input is read once, block by block
 of pixels on the metric threads (:mod:`compare.metrics._parallel`), its values
 checked and every sum taken while the block is in cache
@@ -66,7 +75,7 @@ from ._checks import ImageValueError, check_channels, check_epsilon
 from ._gap_shares import Shares
 from ._gap_sweep import Reduction, reduce
 from ._resampling import Resampling
-from .components import COMPONENTS, TOTAL, Component, bounce_image, combine, components_for
+from .components import COMPONENTS, IMAGES, TOTAL, Component, bounce_image, combine, components_for
 from .display import LUMINANCE_WEIGHTS
 from .gap_results import AmbientFit, GapComponent, GapDecomposition, GroupInfo, ObjectInfo
 from .pair import DEFAULT_EPSILON
@@ -80,48 +89,64 @@ __all__ = ["AmbientFit", "GapComponent", "GapDecomposition", "GroupInfo", "Objec
 
 @dataclass
 class _Inputs:
-    """The checked inputs of :func:`decompose`, as given (their values are checked in the sweep)."""
+    """The checked inputs of :func:`decompose`, as given (their values are checked in the sweep).
 
-    local: np.ndarray
-    local_shadowed: np.ndarray
-    direct: np.ndarray
-    global_: np.ndarray
+    ``images``: every image of :data:`~compare.metrics.components.IMAGES` given, by name, as its
+    passes (P, ..., 3) for the names in ``noisy``, else one image (..., 3); ``shape`` is a pass's.
+    """
+
+    images: dict[str, np.ndarray]
+    noisy: frozenset[str]
+    shape: tuple[int, ...]
     bounces: np.ndarray | None
     rho: np.ndarray | None
 
     @property
-    def shape(self) -> tuple[int, ...]:
-        return self.local.shape
-
-    @property
     def passes(self) -> int:
-        return self.global_.shape[0]
+        return self.images["global"].shape[0]
 
     @property
     def bounce_counts(self) -> int:
         return 0 if self.bounces is None else self.bounces.shape[0]
 
 
-def _check_shapes(local: ArrayLike, local_shadowed: ArrayLike, direct_passes: ArrayLike, global_passes: ArrayLike,
-                  bounce_passes: ArrayLike | None, ambient_reflectance: ArrayLike | None) -> _Inputs:
-    """Every input's shape, dtype and pass count (values come later, in the sweep)."""
-    L_in = check_channels("local", local)
-    shape = L_in.shape
-    Lv_in = check_channels("local_shadowed", local_shadowed)
-    if Lv_in.shape != shape:
-        raise ImageValueError(f"local_shadowed must have the shape of local {shape}, got {Lv_in.shape}")
-    D_in = check_channels("direct_passes", direct_passes, leading=1)
+def _check_shapes(given: Mapping[str, ArrayLike | None], bounce_passes: ArrayLike | None,
+                  ambient_reflectance: ArrayLike | None) -> _Inputs:
+    """Every input's shape, dtype and pass count (values come later, in the sweep).
+
+    ``given``: each image's argument (:attr:`ImageSpec.argument`) → its value or None.
+    """
+    global_passes = given["global_passes"]
+    if global_passes is None:
+        raise ImageValueError("global_passes must be given")
     G_in = check_channels("global_passes", global_passes, leading=1)
-    for name, arr in (("direct_passes", D_in), ("global_passes", G_in)):
-        if arr.shape[1:] != shape:
-            raise ImageValueError(f"each pass of {name} must have the shape of local {shape}, got {arr.shape[1:]}")
-    n_passes = G_in.shape[0]
+    shape, n_passes = G_in.shape[1:], G_in.shape[0]
     if n_passes < 2:
         raise ImageValueError(f"global_passes must hold at least 2 independent passes, got {n_passes}")
-    if D_in.shape[0] != n_passes:
-        raise ImageValueError(f"direct_passes and global_passes must hold the same number of passes "
-                              f"(the interval leaves pass p of every input out together), got "
-                              f"{D_in.shape[0]} and {n_passes}")
+    images, noisy = {}, set()
+    for spec in IMAGES.values():
+        value = G_in if spec.name == "global" else given.get(spec.argument)
+        if value is None:
+            if spec.default is None:
+                raise ImageValueError(f"{spec.argument} must be given")
+            continue
+        arr = np.asarray(value)
+        as_passes = spec.passes or arr.ndim == len(shape) + 1
+        arr = check_channels(spec.argument, arr, leading=1 if as_passes else 0)
+        if as_passes:
+            if arr.shape[1:] != shape:
+                raise ImageValueError(f"each pass of {spec.argument} must have the shape of a global pass {shape}, "
+                                      f"got {arr.shape[1:]}")
+            if arr.shape[0] != n_passes:
+                raise ImageValueError(f"{spec.argument} and global_passes must hold the same number of passes "
+                                      f"(the interval leaves pass p of every input out together), got "
+                                      f"{arr.shape[0]} and {n_passes}")
+            noisy.add(spec.name)
+        elif arr.shape != shape:
+            raise ImageValueError(f"{spec.argument} must have the shape of a global pass {shape} (one image), or "
+                                  f"({n_passes}, {', '.join(map(str, shape))}) (its passes, paired with the "
+                                  f"reference's), got {arr.shape}")
+        images[spec.name] = arr
     B_in = None
     if bounce_passes is not None:
         B_in = check_channels("bounce_passes", bounce_passes, leading=2)
@@ -134,8 +159,9 @@ def _check_shapes(local: ArrayLike, local_shadowed: ArrayLike, direct_passes: Ar
     if ambient_reflectance is not None:
         rho_in = check_channels("ambient_reflectance", ambient_reflectance)
         if rho_in.shape != shape:
-            raise ImageValueError(f"ambient_reflectance must have the shape of local {shape}, got {rho_in.shape}")
-    return _Inputs(L_in, Lv_in, D_in, G_in, B_in, rho_in)
+            raise ImageValueError(f"ambient_reflectance must have the shape of a global pass {shape}, "
+                                  f"got {rho_in.shape}")
+    return _Inputs(images, frozenset(noisy), shape, B_in, rho_in)
 
 
 def _object_labels(object_id: ArrayLike | None, object_names: Sequence[str] | Mapping[int, str] | None,
@@ -213,13 +239,17 @@ class _AmbientSums:
 
 
 def _fit_ambient(red: Reduction, weights: np.ndarray, rs: Resampling, rho: np.ndarray) -> _AmbientSums:
-    """c = Σ ρ (G − L) / Σ ρ², per channel (0 where ρ is 0 everywhere), from the sweep's sums."""
-    rho_rho, rho_L = red.rho_rho, red.rho_l
+    """c = Σ ρ (G − L) / Σ ρ², per channel (0 where ρ is 0 everywhere), from the sweep's sums.
+
+    Σ ρ T_p of every pass (T_p = G_p − L_p, L's own pass when it is given as
+    passes) gives the fit of every replicate; ρ itself is the image given.
+    """
+    rho_rho, rho_t = red.rho_rho, red.rho_t_passes
     # the sweep had ρ_a (the fit is made only then): its ambient sums are there
-    assert rho_rho is not None and rho_L is not None and red.rho_passes is not None and red.rho_labels is not None
+    assert rho_rho is not None and rho_t is not None and red.rho_labels is not None
     safe = np.where(rho_rho > 0, rho_rho, 1.0)
-    c_full = np.where(rho_rho > 0, (red.rho_passes.mean(axis=0) - rho_L) / safe, 0.0)
-    c_reps = np.where(rho_rho > 0, (weights @ red.rho_passes - rho_L) / safe, 0.0)
+    c_full = np.where(rho_rho > 0, rho_t.mean(axis=0) / safe, 0.0)
+    c_reps = np.where(rho_rho > 0, (weights @ rho_t) / safe, 0.0)
     c_low, c_high, _ = rs.bounds(c_full, c_reps)
     rho_sums = red.rho_labels  # (n_labels + 1, 3)
     fitted_full = (rho_sums * c_full) @ LUMINANCE_WEIGHTS  # Y of c·ρ summed per label
@@ -287,7 +317,9 @@ class _Estimates:
 
 
 def decompose(*, local: ArrayLike, local_shadowed: ArrayLike, direct_passes: ArrayLike, global_passes: ArrayLike,
-              bounce_passes: ArrayLike | None = None, object_id: ArrayLike | None = None,
+              bounce_passes: ArrayLike | None = None, local_exact_sky: ArrayLike | None = None,
+              local_sky: ArrayLike | None = None, sky_passes: ArrayLike | None = None,
+              object_id: ArrayLike | None = None,
               object_names: Sequence[str] | Mapping[int, str] | None = None,
               ambient_reflectance: ArrayLike | None = None,
               object_groups: Mapping[str, Iterable[int]] | None = None, confidence: float = 0.95, rng_seed: int = 0,
@@ -297,18 +329,32 @@ def decompose(*, local: ArrayLike, local_shadowed: ArrayLike, direct_passes: Arr
 
     Parameters
     ----------
-    local : array_like, shape (..., 3)
+    local : array_like, shape (..., 3) or (P, ..., 3)
         L, the local (physical Phong / Blinn-Phong) image, linear radiance
-        [W·m⁻²·sr⁻¹], deterministic.
-    local_shadowed : array_like, shape (..., 3)
-        Lv, local illumination with shadow rays, deterministic.
+        [W·m⁻²·sr⁻¹]: one deterministic image, or its passes paired with the
+        reference's (pass p rendered at the film samples of the reference's
+        pass p, docs/design.md §2), which then enter every interval.
+    local_shadowed : array_like, shape (..., 3) or (P, ..., 3)
+        Lv, local illumination with shadow rays (one image or paired passes).
     direct_passes : array_like, shape (P, ..., 3)
         Independent passes of D, Mitsuba's direct illumination.
     global_passes : array_like, shape (P, ..., 3)
         Independent passes of G, Mitsuba's global illumination (the reference);
-        same P as ``direct_passes``, from different seeds.
+        same P as ``direct_passes``.  Pass p of every input may share its
+        samples with pass p of the others (the intervals and the noise
+        corrections use the paired passes' own covariances).
     bounce_passes : array_like, shape (K, P, ..., 3), optional
         G_k for k = 1 … K: at most k bounces (cumulative; G_1 ≈ D), P passes each.
+    local_exact_sky : array_like, shape (..., 3) or (P, ..., 3), optional
+        Lx, Lv with its ambient term ρ_a·L_a replaced by the unoccluded sky
+        reflected exactly, L_a·(ρ_d + ρ_s·A(θ_v)); default Lv (no sky).
+    local_sky : array_like, shape (..., 3) or (P, ..., 3), optional
+        Ls, that exact unoccluded sky alone (and the sky seen directly where
+        no surface is); default 0.
+    sky_passes : array_like, shape (P, ..., 3), optional
+        Ds, Mitsuba's direct light of the sky alone (the ambient lights),
+        occluded; default 0.  With Lx and Ls it splits the gap's sky into the
+        ambient term's own error (Lx − Lv) and sky occlusion (Ds − Ls).
     object_id : array_like of int, shape (...), optional
         Per-pixel object id: 0 background (no per-object entry), 1 … N objects.
     object_names : sequence or mapping, optional
@@ -346,28 +392,37 @@ def decompose(*, local: ArrayLike, local_shadowed: ArrayLike, direct_passes: Arr
     """
     rs = Resampling(resampling, confidence, resamples, rng_seed)
     epsilon = check_epsilon(epsilon)
-    given = _check_shapes(local, local_shadowed, direct_passes, global_passes, bounce_passes, ambient_reflectance)
+    arguments = {"local": local, "local_shadowed": local_shadowed, "local_exact_sky": local_exact_sky,
+                 "local_sky": local_sky, "direct_passes": direct_passes, "sky_passes": sky_passes,
+                 "global_passes": global_passes}
+    given = _check_shapes(arguments, bounce_passes, ambient_reflectance)
     shape, n_passes, K = given.shape, given.passes, given.bounce_counts
     labels, names = _object_labels(object_id, object_names, shape[:-1])
     groups = _object_groups(object_groups, labels, names)
     specs = tuple(COMPONENTS.values())
-    parts = components_for(K, ambient_fit=given.rho is not None)  # what the registry holds, for these inputs
+    # what the registry holds, for these inputs (an image not given is its default)
+    parts = components_for(K, ambient_fit=given.rho is not None, images=given.images)
     total = next(c for c in parts if c.name == TOTAL)
 
     # ---- flatten pixels: (N, 3) images, (P, N, 3) passes; their values are checked in the sweep
     n_pix = int(np.prod(shape[:-1], dtype=np.int64))
     rho2 = given.rho.reshape(n_pix, 3) if given.rho is not None else None
     n_labels = (int(labels.max()) + 1) if labels is not None and labels.size else 1
-    stacks = [("global", given.global_.reshape(n_passes, n_pix, 3)),
-              ("direct", given.direct.reshape(n_passes, n_pix, 3))]
+    # the noisy images: G first (its mean weighs the shares), then the others given as passes, then G_1 … G_K
+    noisy = ["global"] + [name for name in given.images if name in given.noisy and name != "global"]
+    stacks = [(name, given.images[name].reshape(n_passes, n_pix, 3)) for name in noisy]
     if given.bounces is not None:
         stacks += list(zip((bounce_image(k + 1) for k in range(K)), given.bounces.reshape(K, n_passes, n_pix, 3),
                            strict=True))
-    fixed = [("local", given.local.reshape(n_pix, 3)), ("local_shadowed", given.local_shadowed.reshape(n_pix, 3))]
-    originals = {"local": given.local, "local_shadowed": given.local_shadowed}
+    fixed = [(name, x.reshape(n_pix, 3)) for name, x in given.images.items() if name not in given.noisy]
+    # every input as given, for the error messages, in the order they are reported: the local images first
+    by_argument = {IMAGES[name].argument: x for name, x in given.images.items()}
+    local_arguments = ("local", "local_shadowed", "local_exact_sky", "local_sky")
+    originals: dict[str, np.ndarray] = {a: by_argument[a] for a in local_arguments if a in by_argument}
     if given.rho is not None:
         originals["ambient_reflectance"] = given.rho
-    originals.update({"global_passes": given.global_, "direct_passes": given.direct})
+    originals.update({a: by_argument[a] for a in ("global_passes", "direct_passes", "sky_passes")
+                      if a in by_argument})
     if given.bounces is not None:
         originals["bounce_passes"] = given.bounces
 
@@ -400,7 +455,9 @@ def decompose(*, local: ArrayLike, local_shadowed: ArrayLike, direct_passes: Arr
         "bounce_counts": K,
         "luminance_weights": LUMINANCE_WEIGHTS.tolist(),
         "energy_fraction": "sum(Y(component)) / sum(Y(G)), Rec. 709 Y",
-        "relmse_share": "mean(w c T) / mean(w T^2), w = 1/(G^2 + epsilon), T = G - L, noise-corrected",
+        "relmse_share": "mean(w c T) / mean(w T^2), w = 1/(G^2 + epsilon), T = G - L, noise-corrected "
+                        "(the paired passes' covariance of c and T subtracted)",
+        "paired_local": sorted(IMAGES[name].argument for name in given.noisy if not IMAGES[name].passes),
         "object_names": {str(i): names[i] for i in label_ids},
     }
     return GapDecomposition(tuple(done), ambient, red.mean_g.reshape(shape), red.standard_error.reshape(shape),

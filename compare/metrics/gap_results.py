@@ -240,8 +240,18 @@ class GapDecomposition:
         return self._required("gap.shadowing")
 
     @property
+    def ambient(self) -> GapComponent:
+        """Lx − Lv: the unoccluded sky reflected exactly against the ambient term (0 without a sky)."""
+        return self._required("gap.ambient")
+
+    @property
+    def sky_occlusion(self) -> GapComponent:
+        """Ds − Ls: the sky's occlusion (0 without a sky)."""
+        return self._required("gap.sky_occlusion")
+
+    @property
     def light_shape(self) -> GapComponent:
-        """D − Lv."""
+        """(D − Ds) − (Lx − Ls): D − Lv without a sky."""
         return self._required("gap.light_shape")
 
     @property
@@ -251,7 +261,7 @@ class GapDecomposition:
 
     @property
     def bounces(self) -> tuple[GapComponent, ...]:
-        """G_{k+1} − G_k for k = 1 … K − 1 (empty without bounce passes)."""
+        """G_k − G_{k−1} for k = 2 … K (empty without bounce passes)."""
         return tuple(c for c in self.parts if c.name == "gap.bounce")
 
     @property

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from ..scene import AreaLight, Object, Scene
+from ..scene import AmbientLight, AreaLight, Object, Scene
 from . import bsdf, mapping
 from .meshes import upload_mesh
 
@@ -80,7 +80,7 @@ def _analytic_shape(obj: Object, mi: ModuleType, textured: bool = False) -> dict
 
 def to_mitsuba_dict(scene: Scene, mi: ModuleType, *, integrator: dict | None = None, spp: int | None = None,
                     seed: int = 0, analytic: bool = False, force_plugin: bool = False,
-                    sampler: str | dict = "independent") -> dict[str, Any]:
+                    sampler: str | dict = "independent", emitters: str = "all") -> dict[str, Any]:
     """The scene as a dict for ``mi.load_dict(d, optimize=False)``.
 
     Parameters
@@ -100,11 +100,17 @@ def to_mitsuba_dict(scene: Scene, mi: ModuleType, *, integrator: dict | None = N
         purely diffuse ones.
     sampler : str or dict
         A sampler type (given ``spp`` and ``seed``), or a whole sampler dict.
+    emitters : {"all", "sky"}
+        Every light, or only the ambient lights (Mitsuba's ``constant``
+        environment, the uniform sky): the scene whose direct illumination is
+        the sky's alone, with its occlusion (docs/design.md §4).
 
     Notes
     -----
     Shapes are keyed by object name, so ``shape.id()`` is the object's name.
     """
+    if emitters not in ("all", "sky"):
+        raise ValueError(f"emitters must be 'all' or 'sky', got {emitters!r}")
     uses_plugin = force_plugin or any(m.has_specular or m.is_textured for m in scene.materials.values())
     if uses_plugin:
         bsdf.register()  # the plugin, registered with Mitsuba for the current variant
@@ -113,7 +119,8 @@ def to_mitsuba_dict(scene: Scene, mi: ModuleType, *, integrator: dict | None = N
         "sensor": sensor_dict(scene, mi, spp=spp or scene.render.spp, sampler=sampler, seed=seed),
         "integrator": integrator or {"type": "path", "max_depth": int(scene.render.max_depth)},
     }
-    emissive = {light.object: light.radiance for light in scene.lights if isinstance(light, AreaLight)}
+    emissive = {light.object: light.radiance for light in scene.lights
+                if isinstance(light, AreaLight) and emitters == "all"}
     for obj in scene.objects:
         mat = scene.materials[obj.material]
         props: dict[str, Any] = {"bsdf": mi.load_dict(mapping.bsdf_dict(mat, force_plugin=force_plugin))}
@@ -126,10 +133,24 @@ def to_mitsuba_dict(scene: Scene, mi: ModuleType, *, integrator: dict | None = N
         else:
             d[obj.name] = mesh_object(obj, mi, props, texcoords=mat.is_textured)
     for i, light in enumerate(scene.lights):
+        if emitters == "sky" and not isinstance(light, AmbientLight):
+            continue
         e = mapping.emitter_dict(light, mi)
         if e is not None:
             d[f"emitter-{i}-{light.name}"] = e
     return d
+
+
+def emits(scene: Scene) -> tuple[bool, bool]:
+    """(whether the sky emits, whether anything else does): the ambient lights of non-zero radiance, and
+    every other light or emissive object of non-zero power (what :func:`to_mitsuba_dict` gives Mitsuba)."""
+    def bright(light: Any) -> bool:
+        power = next((getattr(light, k) for k in ("intensity", "irradiance", "radiance") if hasattr(light, k)), None)
+        return power is not None and any(float(x) > 0 for x in power)
+
+    sky = any(isinstance(light, AmbientLight) and bright(light) for light in scene.lights)
+    other = any(not isinstance(light, AmbientLight) and bright(light) for light in scene.lights)
+    return sky, other
 
 
 def load(scene: Scene, mi: ModuleType, **kwargs: Any) -> Any:

@@ -89,10 +89,14 @@ def pass_positions(mi: ModuleType, width: int, height: int, samples: PassSamples
         The positions, in Mitsuba's float32 arithmetic: (column + u)·(1/W) and
         (row + v)·(1/H), (u, v) the lane's first two PCG32 draws.
     """
+    import drjit as dr
+
     count = samples.count
     pixel = index // count
-    lane = pixel * samples.spp + (index - pixel * count) + samples.first  # the sample's lane in the wavefront
-    v0, v1 = mi.sample_tea_32(mi.UInt32(samples.seed), lane)
+    # the seed and the share's first sample as opaque values: every pass runs the kernels of the first
+    first = dr.opaque(mi.UInt32, samples.first)
+    lane = pixel * samples.spp + (index - pixel * count) + first  # the sample's lane in the wavefront
+    v0, v1 = mi.sample_tea_32(dr.opaque(mi.UInt32, samples.seed), lane)
     rng = mi.PCG32()
     rng.seed(mi.UInt64(v0), mi.UInt64(v1))
     u = rng.next_float32()

@@ -14,6 +14,10 @@ global G           all light transport (or ≤ max_depth)  ``path``, ``max_depth
 bounce G_k         light with at most k bounces          ``path``, ``max_depth = k + 1``
 direct D           G_1: emission seen directly + one     (the k = 1 image)
                    bounce of light
+sky direct D_sky   the direct light of the sky alone     ``path``, ``max_depth = 2``, on the
+                   (the ambient lights), with its        scene with only its ambient lights
+                   occlusion                             (D itself when the sky is all that
+                                                         emits; none without a sky)
 =================  ====================================  =====================================
 
 All images are linear radiance, W·m⁻²·sr⁻¹ per RGB channel, float32 (H, W, 3).
@@ -144,6 +148,13 @@ class ReferenceRenderer:
             depth = check_max_depth(scene.render.max_depth)
             self._mscene = bridge.load(scene, mi, integrator={"type": "path", "max_depth": depth},
                                        spp=scene.render.spp, seed=scene.render.seed, force_plugin=force_plugin)
+            sky, other = bridge.emits(scene)
+            #: how D_sky is had: None (no sky), "direct" (the sky is all that emits), "render" (a scene of its own)
+            self.sky_kind: str | None = None if not sky else "render" if other else "direct"
+            # the sky alone, with the same sampler seed: its passes take the same film samples as the others
+            self._sky_scene = bridge.load(scene, mi, spp=scene.render.spp, seed=scene.render.seed,
+                                          force_plugin=force_plugin, emitters="sky") if self.sky_kind == "render" \
+                else None
             # one path integrator per max_depth, created once and reused by every pass
             self._integrators = {depth: self._mscene.integrator()}
             for k in range(1, scene.render.bounces + 1):
@@ -167,7 +178,7 @@ class ReferenceRenderer:
 
     # ---- one image
 
-    def _render_image(self, integrator: Any, seed: int, spp: int) -> np.ndarray:
+    def _render_image(self, integrator: Any, seed: int, spp: int, scene: Any = None) -> np.ndarray:
         mi = self._mi
         if self._jit:
             import drjit as dr
@@ -175,7 +186,7 @@ class ReferenceRenderer:
             seed_value = dr.opaque(mi.UInt32, seed)  # opaque: a new seed does not recompile the kernel
         else:
             seed_value = seed
-        img = mi.render(self._mscene, integrator=integrator, seed=seed_value, spp=spp)
+        img = mi.render(self._mscene if scene is None else scene, integrator=integrator, seed=seed_value, spp=spp)
         out = np.array(img, dtype=np.float32)
         if out.shape != self.shape + (3,):
             raise RuntimeError(f"Mitsuba returned an image of shape {out.shape}; expected {self.shape + (3,)}")
@@ -251,16 +262,17 @@ class ReferenceRenderer:
             "aov": self.aov_seconds,
             "global": buf.t_global,
             "bounces": buf.t_bounces,
+            "sky": buf.t_sky,
             "first_pass": buf.first_pass,
             "render": render_seconds,
             "total": self.load_seconds + self.aov_seconds + render_seconds,
         }
-        g, b = buf.images()
-        return self._result(run, buf, g, b, reached, stop_reason, timings)
+        g, b, sky = buf.images()
+        return self._result(run, buf, g, b, reached, stop_reason, timings, sky)
 
     def _run(self, run: RunSettings) -> tuple[_Passes, float, str, float]:
         """The pass loop: passes until ``run`` says stop; (passes, error reached, stop reason, seconds)."""
-        buf = _Passes(run.first_capacity(), len(run.bounce_depths), self.shape)
+        buf = _Passes(run.first_capacity(), len(run.bounce_depths), self.shape, sky=self._sky_scene is not None)
         running = RunningError(run.error_name if run.error_fn is None else None, self.shape)
         reached = math.nan
         mi = self._mi
@@ -277,7 +289,8 @@ class ReferenceRenderer:
                     if run.error_fn is None:
                         reached = running.value()
                     else:  # the hook sees the passes so far (views, not copies)
-                        partial = self._result(run, buf, buf.g[:n], buf.b[:, :n], math.nan, "partial", {})
+                        partial = self._result(run, buf, buf.g[:n], buf.b[:, :n], math.nan, "partial", {},
+                                               None if buf.sky is None else buf.sky[:n])
                         reached = float(run.error_fn(partial))
                 elapsed = time.perf_counter() - start
                 step = ConvergenceStep(n, n * run.spp, reached, elapsed)
@@ -291,7 +304,7 @@ class ReferenceRenderer:
 
     def _render_pass(self, buf: _Passes, p: int, seed: int, spp: int, global_integrator: Any,
                      bounce_integrators: list[Any]) -> None:
-        """Pass ``p``: the global image and G_1..G_K, all with ``seed``, into ``buf``."""
+        """Pass ``p``: the global image, G_1..G_K and the sky's direct light, all with ``seed``, into ``buf``."""
         t0 = time.perf_counter()
         buf.g[p] = self._render_image(global_integrator, seed, spp)
         t1 = time.perf_counter()
@@ -301,10 +314,14 @@ class ReferenceRenderer:
             else:
                 buf.b[k, p] = self._render_image(integrator, seed, spp)
         t2 = time.perf_counter()
-        buf.record(seed, t0, t1, t2)
+        if buf.sky is not None:
+            buf.sky[p] = self._render_image(self._integrator(2), seed, spp, scene=self._sky_scene)
+        buf.record(seed, t0, t1, t2, time.perf_counter())
 
     def _result(self, run: RunSettings, buf: _Passes, g: np.ndarray, b: np.ndarray, reached: float,
-                stop_reason: str, timings: dict[str, float]) -> ReferenceResult:
+                stop_reason: str, timings: dict[str, float], sky: np.ndarray | None) -> ReferenceResult:
+        if self.sky_kind == "direct":
+            sky = b[0]  # the sky is all that emits: its direct light is D
         return ReferenceResult(
             global_passes=g,
             bounce_passes=b,
@@ -325,21 +342,24 @@ class ReferenceRenderer:
             force_plugin=self.force_plugin,
             scene_name=self.scene.name,
             scene_digest=self.scene.digest,
+            sky_passes=sky,
+            base_seed=int(self.scene.render.seed),
         )
 
 
 class _Passes:
     """The passes of a run so far: the image buffers (grown as needed), seeds, history and timings."""
 
-    def __init__(self, capacity: int, bounces: int, shape: tuple[int, int]) -> None:
+    def __init__(self, capacity: int, bounces: int, shape: tuple[int, int], *, sky: bool = False) -> None:
         h, w = shape
         self.capacity = capacity
         self.g = np.empty((capacity, h, w, 3), np.float32)
         self.b = np.empty((bounces, capacity, h, w, 3), np.float32)
+        self.sky = np.empty((capacity, h, w, 3), np.float32) if sky else None
         self.seeds: list[int] = []
         self.history: list[ConvergenceStep] = []
         self.pass_seconds: list[tuple[float, float]] = []
-        self.t_global = self.t_bounces = 0.0
+        self.t_global = self.t_bounces = self.t_sky = 0.0
         self.first_pass = math.nan
         self.last_pass = 0.0
 
@@ -350,26 +370,32 @@ class _Passes:
             self.capacity = min(max_passes, self.capacity * 2)
             self.g = _grow(self.g, self.capacity, axis=0)
             self.b = _grow(self.b, self.capacity, axis=1)
+            if self.sky is not None:
+                self.sky = _grow(self.sky, self.capacity, axis=0)
         return p
 
-    def record(self, seed: int, t0: float, t1: float, t2: float) -> None:
-        """A pass is rendered: its seed and timings (its global image took t1 − t0, the G_k t2 − t1)."""
+    def record(self, seed: int, t0: float, t1: float, t2: float, t3: float) -> None:
+        """A pass is rendered: its seed and timings (its global image took t1 − t0, the G_k t2 − t1, the sky
+        t3 − t2)."""
         self.t_global += t1 - t0
         self.t_bounces += t2 - t1
+        self.t_sky += t3 - t2
         self.pass_seconds.append((t1 - t0, t2 - t1))
         if not self.seeds:
-            self.first_pass = t2 - t0
-        self.last_pass = t2 - t0
+            self.first_pass = t3 - t0
+        self.last_pass = t3 - t0
         self.seeds.append(seed)
 
-    def images(self) -> tuple[np.ndarray, np.ndarray]:
-        """The global and G_k passes rendered, trimmed to their count and read-only."""
+    def images(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """The global, G_k and sky passes rendered, trimmed to their count and read-only."""
         n = len(self.seeds)
         g = self.g if self.g.shape[0] == n else self.g[:n].copy()
         b = self.b if self.b.shape[1] == n else self.b[:, :n].copy()
-        g.setflags(write=False)
-        b.setflags(write=False)
-        return g, b
+        sky = None if self.sky is None else self.sky if self.sky.shape[0] == n else self.sky[:n].copy()
+        for x in (g, b, sky):
+            if x is not None:
+                x.setflags(write=False)
+        return g, b, sky
 
 
 def _grow(buf: np.ndarray, capacity: int, axis: int) -> np.ndarray:

@@ -66,6 +66,14 @@ class ReferenceResult:
     force_plugin : bool
         Whether every material went through ``lightgap_phong``.
     scene_name, scene_digest : str
+    sky_passes : ndarray, (P, H, W, 3) float32, or None
+        D_sky, the direct light of the sky alone (the ambient lights) with its
+        occlusion, one image per pass with the pass's seed; the direct passes
+        themselves when the sky is all that emits; None without a sky.
+    base_seed : int
+        The seed of the scene's sampler (``render.seed``): pass p's samples
+        are where Mitsuba's sampler seeded with ``seeds[p] + base_seed`` puts
+        them (:func:`compare.mitsuba.samples.sampler_seed`).
     """
 
     global_passes: np.ndarray
@@ -87,6 +95,8 @@ class ReferenceResult:
     force_plugin: bool
     scene_name: str = ""
     scene_digest: str = ""
+    sky_passes: np.ndarray | None = None
+    base_seed: int = 0
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property

@@ -113,11 +113,24 @@ DOCUMENTED_LAYERS = {
     **{name: ("radiance", 3) for name in ("local", "local_gouraud", "local_flat", "local_shadowed",
                                            "local_gouraud_shadowed", "local_flat_shadowed", "direct", "global")},
     **{name: ("signed", 3) for name in ("gap_total", "gap_shadowing", "gap_light_shape", "gap_indirect")},
-    # a standard error for every mean of passes: D, G and G − D (the paired passes' differences)
-    **{name: ("error", 3) for name in ("stderr_direct", "stderr_global", "stderr_gap_indirect")},
+    # a standard error for every mean of passes: D, G, and every gap component with a noisy image (the spread
+    # of its per-pass images: the paired passes' differences)
+    **{name: ("error", 3) for name in ("stderr_direct", "stderr_global", "stderr_gap_total", "stderr_gap_light_shape",
+                                       "stderr_gap_indirect")},
     **{f"map_{m}": ("metric", 1) for m in ("ssim", "flip_hdr", "flip_ldr", "delta_e_2000", "delta_e_itp")},
     **{f"significance_{g}": ("significance", 1) for g in ("gap_total", "gap_light_shape", "gap_indirect")},
     "depth": ("depth", 1), "object_id": ("id", 1), "normal": ("normal", 3),
+}
+
+#: With the local images rendered at the reference's samples (paired passes): shadowing is noisy too.
+PAIRED_LAYERS = {"stderr_gap_shadowing": ("error", 3), "significance_gap_shadowing": ("significance", 1)}
+
+#: With an ambient light (a sky): its direct light alone, the exact unoccluded sky, and their two components.
+SKY_LAYERS = {
+    "direct_sky": ("radiance", 3), "stderr_direct_sky": ("error", 3), "local_sky": ("radiance", 3),
+    **{f"gap_{g}": ("signed", 3) for g in ("ambient", "sky_occlusion")},
+    **{f"stderr_gap_{g}": ("error", 3) for g in ("ambient", "sky_occlusion")},
+    **{f"significance_gap_{g}": ("significance", 1) for g in ("ambient", "sky_occlusion")},
 }
 
 #: The documented ranges of the metric maps' values (SSIM ≤ 1, FLIP in [0, 1], colour differences ≥ 0).
@@ -125,16 +138,18 @@ METRIC_MAP_VALUES = {"map_ssim": (-1.0, 1.0), "map_flip_hdr": (0.0, 1.0), "map_f
                      "map_delta_e_2000": (0.0, np.inf), "map_delta_e_itp": (0.0, np.inf)}
 
 
-def documented_layers(bounces: int) -> dict:
-    """:data:`DOCUMENTED_LAYERS` with bounce1 … bounceK and their standard errors."""
-    out = dict(DOCUMENTED_LAYERS)
+def documented_layers(bounces: int, *, paired: bool = False, sky: bool = False) -> dict:
+    """:data:`DOCUMENTED_LAYERS` with bounce1 … bounceK and their standard errors (and the paired and sky
+    layers, :data:`PAIRED_LAYERS`, :data:`SKY_LAYERS`)."""
+    out = {**DOCUMENTED_LAYERS, **(PAIRED_LAYERS if paired else {}), **(SKY_LAYERS if sky else {})}
     for k in range(1, bounces + 1):
         out[f"bounce{k}"] = ("radiance", 3)
         out[f"stderr_bounce{k}"] = ("error", 3)
     return out
 
 
-def assert_documented_layers(layers: dict, height: int, width: int, *, bounces: int, objects: int) -> None:
+def assert_documented_layers(layers: dict, height: int, width: int, *, bounces: int, objects: int,
+                             paired: bool = False, sky: bool = False) -> None:
     """Every documented layer is there, of its kind, shape, dtype and range; nothing undocumented is.
 
     Radiance, gaps, errors, maps, significance, depth and normals are float32 (the renderers' precision),
@@ -142,7 +157,7 @@ def assert_documented_layers(layers: dict, height: int, width: int, *, bounces: 
     and depths ≥ 0; significance in {−1, 0, +1}; ids in [0, objects]; normals of unit length or 0."""
     from compare.comparison import layer_kind
 
-    expected = documented_layers(bounces)
+    expected = documented_layers(bounces, paired=paired, sky=sky)
     missing = sorted(set(expected) - set(layers))
     assert not missing, f"layers missing: {missing}"
     extra = sorted(set(layers) - set(expected))

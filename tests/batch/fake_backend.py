@@ -50,7 +50,7 @@ class FakeBackend:
         scale = 1.0 + (_seed(scene) % 97) / 97.0
         return ids, (shade * scale).astype(np.float64), albedo
 
-    def render_local(self, scene, modes):
+    def render_local(self, scene, modes, *, reference=None, paired=()):
         _log(scene, "local")
         ids, L, albedo = self._base(scene)
         h, w = ids.shape

@@ -32,7 +32,7 @@ def test_real_batch_writes_consistent_layers_and_reruns_identically(tmp_path, mi
     layers, attrs = read_exr(out / "real" / "real.exr")
     # every documented layer (stderr_*, map_*, significance_* included), of its kind, shape and dtype, stored
     # as 32-bit FLOAT (no half-float rounding of the radiance)
-    assert_documented_layers(layers, 16, 24, bounces=2, objects=2)
+    assert_documented_layers(layers, 16, 24, bounces=2, objects=2, paired=True, sky=True)
     assert_stored_as_float(out / "real" / "real.exr", layers)
     L, Lv, D, G = (layers[k].astype(np.float64) for k in ("local", "local_shadowed", "direct", "global"))
     for name in ("local", "local_flat", "local_gouraud", "local_shadowed", "direct", "global", "bounce1", "bounce2"):
@@ -45,17 +45,25 @@ def test_real_batch_writes_consistent_layers_and_reruns_identically(tmp_path, mi
     # layers, rounded once to float32 (half an ulp of the difference)
     np.testing.assert_allclose(layers["gap_total"], G - L, rtol=eps, atol=0)
     np.testing.assert_allclose(layers["gap_shadowing"], Lv - L, rtol=eps, atol=0)
-    np.testing.assert_allclose(layers["gap_light_shape"], D - Lv, rtol=eps, atol=0)
+    # with a sky, light shape is (D − Ds) − (Lx − Ls): with the ambient term Lx − Lv and sky occlusion Ds − Ls
+    # it adds up to D − Lv
+    Ds, Ls = layers["direct_sky"].astype(np.float64), layers["local_sky"].astype(np.float64)
+    ambient = layers["gap_ambient"].astype(np.float64)
+    np.testing.assert_allclose(layers["gap_sky_occlusion"], Ds - Ls, rtol=eps, atol=0)
+    # D − Lv = ambient term + sky occlusion + light shape; 4 float32 layers summed: a few ε of the largest
+    np.testing.assert_allclose(layers["gap_light_shape"] + ambient + layers["gap_sky_occlusion"], D - Lv, rtol=0,
+                               atol=4 * eps * max(float(D.max()), float(Lv.max())))
     np.testing.assert_allclose(layers["gap_indirect"], G - D, rtol=eps, atol=0)
     np.testing.assert_array_equal(layers["bounce1"], layers["direct"])  # G_1 is the direct image: the same passes
     assert set(np.unique(layers["object_id"])) <= {0, 1, 2}
     assert attrs["lightgap.variant"] == mi.variant()
     doc = json.loads((out / "metrics.json").read_text())
     m = doc["scenes"][0]["metrics"]
-    for k in ("gap.total", "gap.shadowing", "gap.light_shape", "gap.indirect", "ambient_fit"):
+    parts = ("gap.shadowing", "gap.ambient", "gap.sky_occlusion", "gap.light_shape", "gap.indirect")
+    for k in ("gap.total", *parts, "ambient_fit"):
         assert {"value", "ci_low", "ci_high"} <= set(m[k]) and m[k]["ci_low"] <= m[k]["value"] <= m[k]["ci_high"], k
     assert isinstance(m["gap.bounces"], list)
-    total = m["gap.shadowing"]["value"] + m["gap.light_shape"]["value"] + m["gap.indirect"]["value"]
+    total = sum(m[k]["value"] for k in parts)
     # float64 ratios of sums over 384 pixels: rounding ~ γ₁₁₅₂·(Σ|Y| / Σ Y(G)) ≈ 4e-13, far below 1e-9
     assert abs(total - m["gap.total"]["value"]) < 1e-9
     assert [o["name"] for o in doc["scenes"][0]["objects"]] == ["ball", "floor"]

@@ -91,6 +91,21 @@ def smooth_image(size: int, seed: int = 0, low: float = 0.05, high: float = 2.0)
     return low + (high - low) * img
 
 
+def replicate_moments(w: np.ndarray, counts: np.ndarray):
+    """(mean, cov) of one replicate with pass ``counts``: its re-weighted mean of passes (P, ...) and
+    Σ w·Cov'(x̄, ȳ), the covariance of its means from the paired passes, Σ_p n_p (x_p − x')(y_p − y') / ((k − 1) k)."""
+    k = counts.sum()
+    weights = counts / k
+
+    def mean(x: np.ndarray) -> np.ndarray:
+        return np.tensordot(weights, x, axes=1)
+
+    def cov(x: np.ndarray, y: np.ndarray) -> float:
+        return float(np.sum(w * np.tensordot(counts, (x - mean(x)) * (y - mean(y)), axes=1)) / ((k - 1) * k))
+
+    return mean, cov
+
+
 @pytest.fixture
 def sims():
     """The simulation factories of this file, for tests that need them."""

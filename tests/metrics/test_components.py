@@ -41,19 +41,21 @@ def _mean_images(scene) -> dict:
 
 
 def test_the_registry_holds_the_components_in_report_order():
-    assert list(metrics.COMPONENTS) == ["gap.total", "gap.shadowing", "gap.light_shape", "gap.indirect",
-                                        "gap.bounce", "gap.bounces_beyond", "ambient_fit.residual"]
+    assert list(metrics.COMPONENTS) == ["gap.total", "gap.shadowing", "gap.ambient", "gap.sky_occlusion",
+                                        "gap.light_shape", "gap.indirect", "gap.bounce", "gap.bounces_beyond",
+                                        "ambient_fit.residual"]
     spec = metrics.COMPONENTS
     assert spec["gap.total"].coefficients == {"global": 1.0, "local": -1.0}
     assert spec["gap.indirect"].coefficients == {"global": 1.0, "direct": -1.0}
     assert spec["gap.bounce"].coefficients == {"global_k": 1.0, "global_k-1": -1.0}
     assert {n: s.layer for n, s in spec.items() if s.layer} == {
-        "gap.total": "gap_total", "gap.shadowing": "gap_shadowing", "gap.light_shape": "gap_light_shape",
-        "gap.indirect": "gap_indirect"}
+        "gap.total": "gap_total", "gap.shadowing": "gap_shadowing", "gap.ambient": "gap_ambient",
+        "gap.sky_occlusion": "gap_sky_occlusion", "gap.light_shape": "gap_light_shape", "gap.indirect": "gap_indirect"}
     # the report's colours (compare/report/charts.py) and the total's black tick
     assert {n: spec[n].colour for n in ("gap.shadowing", "gap.light_shape", "gap.indirect", "gap.total")} == {
         "gap.shadowing": "#4477aa", "gap.light_shape": "#ccbb44", "gap.indirect": "#ee6677", "gap.total": "#000"}
-    assert [n for n, s in spec.items() if s.additive] == ["gap.shadowing", "gap.light_shape", "gap.indirect"]
+    assert [n for n, s in spec.items() if s.additive] == ["gap.shadowing", "gap.ambient", "gap.sky_occlusion",
+                                                          "gap.light_shape", "gap.indirect"]
     with pytest.raises(TypeError):
         metrics.COMPONENTS["gap.new"] = spec["gap.total"]  # type: ignore[index]
 
@@ -71,8 +73,9 @@ def test_every_entry_has_its_texts_and_the_key_metrics_keep_their_order():
     for name, spec in {**metrics.COMPONENTS, **metrics.SUMMARIES, **metrics.METRICS}.items():
         for text in (spec.title, spec.help, spec.unit):
             assert text and "\n" not in text, (name, text)
-    assert metrics.key_names() == ("gap.total", "gap.shadowing", "gap.light_shape", "gap.indirect", "ambient_fit",
-                                   "relmse", "flip_hdr", "energy_ratio")
+    assert metrics.key_names() == ("gap.total", "gap.shadowing", "gap.ambient", "gap.sky_occlusion",
+                                   "gap.light_shape", "gap.indirect", "ambient_fit", "relmse", "flip_hdr",
+                                   "energy_ratio")
     titles = metrics.titles()
     assert titles["gap.total"] == "total gap" and titles["relmse"] == "relMSE" and titles["ambient_fit"] == "ambient fit"
     assert set(metrics.help_texts()) == set(titles)
@@ -82,7 +85,8 @@ def test_every_entry_has_its_texts_and_the_key_metrics_keep_their_order():
 def test_components_of_a_decomposition_with_K_bounces(K):
     plain = metrics.components_for(K)
     names = [(c.name, c.bounce) for c in plain]
-    expected = [("gap.total", None), ("gap.shadowing", None), ("gap.light_shape", None), ("gap.indirect", None)]
+    expected = [("gap.total", None), ("gap.shadowing", None), ("gap.ambient", None), ("gap.sky_occlusion", None),
+                ("gap.light_shape", None), ("gap.indirect", None)]
     expected += [("gap.bounce", k) for k in range(2, K + 1)] + ([("gap.bounces_beyond", None)] if K else [])
     assert names == expected
     fitted = metrics.components_for(K, ambient_fit=True)
@@ -105,7 +109,7 @@ def test_the_registry_coefficients_reproduce_the_decomposition_images(dtype):
     cast = {k: (v.astype(dtype) if isinstance(v, np.ndarray) and v.dtype.kind == "f" else v) for k, v in scene.items()}
     d = metrics.decompose(**cast, ambient_reflectance=rho.astype(dtype))
     images = {k: v.astype(dtype) for k, v in _mean_images(scene).items()}
-    listed = metrics.components_for(3, ambient_fit=True)
+    listed = metrics.components_for(3, ambient_fit=True, images=("local", "local_shadowed", "direct", "global"))
     assert [(c.name, c.bounce) for c in d.components()] == [(c.name, c.bounce) for c in listed]
     G = images["global"].astype(np.float64)
     for c, got in zip(listed, d.components()):
@@ -117,6 +121,22 @@ def test_the_registry_coefficients_reproduce_the_decomposition_images(dtype):
         if dtype is np.float64:
             fraction = luminance(expected).sum() / luminance(G).sum()
             assert got.energy_fraction.value == pytest.approx(fraction, rel=1e-12, abs=1e-15), (c.name, c.bounce)
+
+
+def test_an_image_not_given_is_its_default_in_every_component():
+    """Without the sky's images Lx is Lv and Ls, Ds are zero: the ambient term and sky occlusion have no terms
+    (zero images) and light shape is D − Lv, so the additive parts still sum to the total."""
+    without = {(c.name, c.bounce): c.terms for c in metrics.components_for(
+        1, images=("local", "local_shadowed", "direct", "global"))}
+    assert without[("gap.ambient", None)] == () and without[("gap.sky_occlusion", None)] == ()
+    assert without[("gap.light_shape", None)] == (("direct", 1.0), ("local_shadowed", -1.0))
+    full = {(c.name, c.bounce): c.terms for c in metrics.components_for(1)}
+    assert full[("gap.light_shape", None)] == (("direct", 1.0), ("sky_direct", -1.0), ("local_exact_sky", -1.0),
+                                               ("local_sky", 1.0))
+    assert metrics.components_for(1, images=("local", "direct", "global")) and not [
+        c for c in metrics.components_for(1, images=("local", "direct", "global")) if c.name == "gap.shadowing"]
+    zero = comp.combine((), {"x": np.ones((2, 3), np.float32)})
+    assert zero.dtype == np.float32 and not zero.any()
 
 
 def test_combine_is_the_left_to_right_sum_of_the_terms():
@@ -163,8 +183,8 @@ def test_a_component_over_existing_images_is_one_registry_entry(registered, sims
     out = json.loads(json.dumps(d.to_dict()))
     assert out["gap.direct_gap"]["value"] == new.energy_fraction.value
     assert set(out["per_object"]["plane"]) >= {"gap.direct_gap", "gap.total"}
-    assert list(out)[:6] == ["reference_energy", "relmse", "gap.total", "gap.shadowing", "gap.light_shape",
-                             "gap.indirect"]
+    assert list(out)[:8] == ["reference_energy", "relmse", "gap.total", "gap.shadowing", "gap.ambient",
+                             "gap.sky_occlusion", "gap.light_shape", "gap.indirect"]
     assert "gap.direct_gap" in metrics.titles() and metrics.components_for()[-1].name == "gap.direct_gap"
 
 

@@ -11,6 +11,7 @@ import pytest
 from compare import metrics
 from compare.metrics import ImageValueError
 
+from .conftest import replicate_moments
 from .test_parallel import decomposition_magnitudes, gamma
 
 
@@ -263,28 +264,29 @@ def _scene_with_bounces_and_ambient(sims, *, size, passes, seed):
 
 
 def _brute_force_shares(scene, rho, counts, epsilon=metrics.images.DEFAULT_EPSILON):
-    """Every replicate's relMSE shares recomputed from its own re-weighted passes (w held at the full Ḡ)."""
+    """Every replicate's relMSE shares recomputed from its own re-weighted passes (w held at the full Ḡ).
+
+    The noise correction of Σ w c T is Σ w Cov'(c̄, T̄), the covariance of the replicate's means from the
+    paired passes: Σ_p n_p (c_p − c')(T_p − T') / ((k − 1) k) (c_p, T_p: pass p's images).
+    """
     G, D, B = scene["global_passes"], scene["direct_passes"], scene["bounce_passes"]
     L, Lv = scene["local"], scene["local_shadowed"]
     w = 1.0 / (G.mean(axis=0) ** 2 + epsilon)
+    T_p = G - L
+    per_pass = {"gap.total": T_p, "gap.shadowing": None, "gap.ambient": None, "gap.sky_occlusion": None,
+                "gap.light_shape": D - Lv, "gap.indirect": G - D, "gap.bounce": B[1] - B[0],
+                "gap.bounces_beyond": G - B[-1], "ambient_fit.residual": T_p}
     out = []
     for n in counts:
-        k = n.sum()
-        om = n / k
-
-        def mean(x):
-            return np.tensordot(om, x, axes=1)
-
-        g, d, b = mean(G), mean(D), [mean(x) for x in B]
-        var = np.tensordot(n, (G - g) ** 2, axes=1) / ((k - 1) * k)
-        bias = np.sum(w * var)
-        t = g - L
-        c = np.sum(rho * (g - L), axis=(0, 1)) / np.sum(rho * rho, axis=(0, 1))
-        den = np.sum(w * t * t) - bias
-        comps = {"gap.total": (t, 1), "gap.shadowing": (Lv - L, 0), "gap.light_shape": (d - Lv, 0),
-                 "gap.indirect": (g - d, 1), "gap.bounce": (b[1] - b[0], 0), "gap.bounces_beyond": (g - b[-1], 1),
-                 "ambient_fit.residual": (t - c * rho, 1)}
-        out.append({name: (np.sum(w * img * t) - a * bias) / den for name, (img, a) in comps.items()})
+        mean, cov = replicate_moments(w, n)
+        t = mean(T_p)
+        c = np.sum(rho * t, axis=(0, 1)) / np.sum(rho * rho, axis=(0, 1))
+        den = np.sum(w * t * t) - cov(T_p, T_p)
+        images = {name: (mean(x) if x is not None else Lv - L if name == "gap.shadowing" else np.zeros_like(L))
+                  for name, x in per_pass.items()}
+        images["ambient_fit.residual"] = t - c * rho
+        out.append({name: (np.sum(w * images[name] * t) - (cov(x, T_p) if x is not None else 0.0)) / den
+                    for name, x in per_pass.items()})
     return out
 
 
@@ -363,8 +365,9 @@ def _gamma(n: int) -> float:
 
 def test_relmse_and_shares_equal_the_noise_modules_independent_estimates(sims):
     """The decomposition's noise-corrected relMSE is the one :mod:`compare.metrics.noise` computes for L
-    against the global passes, and every share is its component's noise-corrected Σ w c T over it, with
-    Var(Ḡ) = s² from :func:`noise.mean_and_standard_error` (std with ddof = 1, over √P) and w = 1/(Ḡ² + ε).
+    against the global passes, and every share is its component's noise-corrected Σ w c T over it: minus
+    Σ w Cov(c̄, T̄), the covariance of the means from the paired passes (Var(Ḡ) = s² from
+    :func:`noise.mean_and_standard_error` for the total: std with ddof = 1, over √P), w = 1/(Ḡ² + ε).
 
     Both sides sum the same 3N float64 terms (in other orders, after a few float64 products each), so they
     agree within 2·γ_{3N+8} times the magnitude of the terms summed, over the result (Higham §4.2);
@@ -389,12 +392,19 @@ def test_relmse_and_shares_equal_the_noise_modules_independent_estimates(sims):
     assert raw - corrected > 1e3 * tol * magnitude  # the correction itself is far above the rounding
 
     w = 1.0 / (G * G + DEFAULT_EPSILON)
-    T, bias = G - L, float(np.sum(w * s * s))
+    T, P = G - L, Gp.shape[0]
     D = Dp.mean(axis=0)
-    for c, image, alpha in ((d.total, T, 1.0), (d.shadowing, Lv - L, 0.0), (d.light_shape, D - Lv, 0.0),
-                            (d.indirect, G - D, 1.0)):
-        expected = (float(np.sum(w * image * T)) - alpha * bias) / n / corrected
-        terms = (float(np.sum(w * np.abs(image * T))) + alpha * bias) / n / corrected + abs(expected) * magnitude / corrected
+
+    def covariance(x):  # Σ w Cov(x̄, T̄) from the paired passes, and the magnitude of its terms
+        products = w * ((x - x.mean(axis=0)) * (Gp - G)).sum(axis=0) / (P * (P - 1))
+        return float(products.sum()), float(np.abs(products).sum())
+
+    assert abs(covariance(Gp)[0] - float(np.sum(w * s * s))) <= tol * covariance(Gp)[1]
+    for c, image, passes in ((d.total, T, Gp - L), (d.shadowing, Lv - L, None), (d.light_shape, D - Lv, Dp - Lv),
+                             (d.indirect, G - D, Gp - Dp)):
+        cov, cov_terms = covariance(passes) if passes is not None else (0.0, 0.0)
+        expected = (float(np.sum(w * image * T)) - cov) / n / corrected
+        terms = (float(np.sum(w * np.abs(image * T))) + cov_terms) / n / corrected + abs(expected) * magnitude / corrected
         assert abs(c.relmse_share - expected) <= tol * terms, (c.name, c.relmse_share, expected, tol * terms)
     assert d.total.relmse_share == 1.0 or abs(d.total.relmse_share - 1.0) <= tol * (1 + magnitude / corrected)
 

@@ -45,7 +45,7 @@ def _value(result, key):
     return result.metrics[key]["value"]
 
 
-COMPONENTS = ("gap.shadowing", "gap.light_shape", "gap.indirect")
+COMPONENTS = ("gap.shadowing", "gap.ambient", "gap.sky_occlusion", "gap.light_shape", "gap.indirect")
 
 
 def _largest(result) -> str:
@@ -96,14 +96,17 @@ def test_sky_missing_light_sits_where_objects_occlude_the_sky(mi):
     ground = ids == 1 + [o.name for o in scene.objects].index("ground")
     objects = (ids > 0) & ~ground
     distance = ndimage.distance_transform_edt(~objects)  # pixels to the nearest object pixel
-    # the sky the objects hide from the ground: D − L (no shadow rays for ambient light, so light shape = AO)
+    # the sky the objects hide from the ground: D − L (no other light: sky occlusion and the ambient term's own
+    # error, which is 0 on the diffuse ground)
     missing = metrics.luminance(r.layers["direct"] - r.layers["local"]) / metrics.luminance(r.layers["local"])
     near = ground & (distance <= 3)
     far = ground & (distance >= 25)
     assert near.sum() > 20 and far.sum() > 20
     assert missing[near].mean() < -0.10, "the ground next to the objects should lose >10 % of its sky"
     assert missing[far].mean() > missing[near].mean() / 3
-    assert r.metrics["gap.light_shape"]["ci_high"] < 0
+    assert r.metrics["gap.sky_occlusion"]["ci_high"] < 0
+    occluded = r.layers["gap_sky_occlusion"]
+    assert metrics.luminance(occluded)[near].mean() < metrics.luminance(occluded)[far].mean()
 
 
 def test_integrating_sphere_indirect_fraction_equals_albedo(mi):
@@ -145,24 +148,28 @@ def test_shading_models_phong_beats_gouraud_beats_flat(mi):
 
 @pytest.mark.parametrize("name, point", [("shadows", 0), ("light-types", 0), ("light-types", 1), ("light-types", 2)])
 def test_under_delta_lights_local_with_shadow_rays_is_mitsubas_direct_light(name, point, mi):
-    """Point, spot and directional lights have no shape: D − Lv vanishes within the noise, nearly everywhere
-    (what is left are silhouette pixels, where four local samples and the reference's random ones see a
-    different share of each side), while the total gap is significant over much of the image."""
+    """Point, spot and directional lights have no shape: at the same samples D − Lv is 0 in every pass up to
+    float32 rounding (each pixel a box filter of N float32 samples on both sides: γ_N of its value), so no
+    pixel is significant, not even on silhouettes, while the total gap is significant over much of the image."""
     r = _result(name, point)
-    assert r.metrics["significance.gap_light_shape"]["value"] < 0.01, r.metrics["significance.gap_light_shape"]
+    assert r.metadata["render"]["local_samples"] == "reference passes"
+    assert r.metrics["significance.gap_light_shape"]["value"] == 0.0, r.metrics["significance.gap_light_shape"]
     assert r.metrics["significance.gap_total"]["value"] > 0.05
+    n, u = r.metadata["render"]["spp"], float(np.finfo(np.float32).eps) / 2
+    bound = 2 * n * u / (1 - n * u)  # D and Lv, each within γ_N, over Σ Y(G) ≥ Σ Y(D)
     ls = r.metrics["gap.light_shape"]
-    assert abs(ls["value"]) < 0.01, ls
+    assert max(abs(ls[k]) for k in ("value", "ci_low", "ci_high")) <= bound, (ls, bound)
 
 
-def test_under_the_sky_light_shape_is_significant_where_the_sphere_occludes_it(mi):
+def test_under_the_sky_sky_occlusion_is_significant_where_the_sphere_occludes_it(mi):
     """The ambient light is a uniform sky: the local model adds it unoccluded, while Mitsuba's direct light
-    is occluded — by the sphere on the floor around it, by the floor on the sphere's underside.  D − Lv is
-    then significant on both objects, and negative wherever it is."""
+    is occluded — by the sphere on the floor around it, by the floor on the sphere's underside.  Ds − Ls is
+    then significant on both objects, and negative wherever it is; light shape (no other light) is 0."""
     r = _result("light-types", 3)
-    assert r.metrics["significance.gap_light_shape"]["value"] > 0.05
-    assert r.metrics["gap.light_shape"]["ci_high"] < 0
-    sig, ids = r.layers["significance_gap_light_shape"], r.layers["object_id"]
+    assert r.metrics["significance.gap_sky_occlusion"]["value"] > 0.05
+    assert r.metrics["gap.sky_occlusion"]["ci_high"] < 0
+    assert r.metrics["significance.gap_light_shape"]["value"] == 0.0
+    sig, ids = r.layers["significance_gap_sky_occlusion"], r.layers["object_id"]
     assert (sig < 0).sum() > 0.95 * (sig != 0).sum()
     names = [o.name for o in load_scene(SCENES / "light-types.toml").objects]
     for name in ("floor", "sphere"):

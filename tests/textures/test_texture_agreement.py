@@ -39,7 +39,7 @@ def _check(local, direct, what):
     bound = 64 * EPS * direct.max()
     relmse = float(np.mean((local.total - direct) ** 2 / (direct**2 + 1e-2)))
     assert direct.max() > 0.05 and (local.alpha > 0).mean() > 0.5, "the quad must be lit and fill the image"
-    assert err.max() <= bound, f"{what}: worst pixel differs by {err.max():.3g} (bound {bound:.3g}), relMSE {relmse:.3g}"
+    assert err.max() <= bound, f"{what}: worst pixel off by {err.max():.3g} (bound {bound:.3g}), relMSE {relmse:.3g}"
     assert relmse <= 1e-3
 
 

@@ -177,7 +177,7 @@ def test_validate_goes_on_over_every_bad_path(tmp_path):
     assert "/dev/zero: a character device, not a regular file" in out
     assert f"{tmp_path / 'nope.toml'}: file not found" in out
     assert any(line.startswith(f"{meshy}: objects[1].file: mesh file 'pipe.obj': a FIFO") for line in out)
-    assert f"{tmp_path / 'dir.toml'}: no scene files (*.toml) in this directory" in out
+    assert f"{tmp_path / 'dir.toml'}: no scene files (*.toml, *.gltf, *.glb) in this directory" in out
     assert not any(line.startswith(str(good)) for line in out)
     assert "7 of 8 scene files are invalid" in r.stderr
 

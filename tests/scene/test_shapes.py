@@ -154,7 +154,7 @@ def test_bad_obj_mesh_is_rejected(tmp_path, content, words):
 
 def test_unsupported_mesh_format_is_rejected(tmp_path):
     (tmp_path / "m.stl").write_text("solid x\n")
-    with pytest.raises(SceneError, match=r"objects\[0\]\.file.*\.obj or \.ply"):
+    with pytest.raises(SceneError, match=r"objects\[0\]\.file.*\.obj, \.ply, \.gltf or \.glb"):
         load_scene(mesh_scene(tmp_path, "m.stl", index=0))
 
 

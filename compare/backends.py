@@ -16,6 +16,7 @@ from .scene import Scene
 
 if TYPE_CHECKING:
     from .mitsuba.variants import VariantChoice
+    from .rungs import RungRender
 
 
 @dataclass
@@ -148,6 +149,17 @@ class MitsubaBackend:
                                     exact_sky=None if exact is None else exact[0].astype(np.float32),
                                     sky=None if exact is None else exact[1].astype(np.float32))
         return out
+
+    def render_rungs(self, scene: Scene, reference: ReferenceRender,
+                     local: Mapping[str, LocalRender]) -> dict[str, RungRender]:
+        """The ladder's other rungs that apply to ``scene`` (:mod:`compare.rungs`, docs/design.md §6).
+
+        A backend without this method renders none (the test backends); the pipeline then compares the
+        local renderer and the reference alone.
+        """
+        from .rungs import render_rungs
+
+        return render_rungs(scene, reference, local)
 
     def _jit(self) -> bool:
         """Whether the active variant can follow the reference's own samples (a JIT variant)."""

@@ -98,11 +98,16 @@ def render_scene(scene: Scene, options: RenderOptions | None = None, *, backend:
     timings["local"] = time.perf_counter() - t
     for name, img in local.items():
         timings[f"local.{name}"] = img.seconds
+    # the ladder's other rungs (docs/design.md §6), at the same samples; a backend may render none
+    render_rungs = getattr(backend, "render_rungs", None)
+    rungs = render_rungs(effective, ref, local) if render_rungs is not None else {}
+    for name, rung in rungs.items():
+        timings[f"rung.{name}"] = rung.seconds
 
-    layers = assemble_layers(effective, local, ref)
+    layers = assemble_layers(effective, local, ref, rungs)
     t = time.perf_counter()
     try:
-        metrics, objects, maps = measure(effective, layers, local, ref)
+        metrics, objects, maps = measure(effective, layers, local, ref, rungs)
         layers.update(maps)
     except Exception as e:
         raise PipelineError(f"metrics failed: {type(e).__name__}: {e}") from e
@@ -131,6 +136,7 @@ def render_scene(scene: Scene, options: RenderOptions | None = None, *, backend:
         "timings": timings,
         "sweep": dict(sweep) if sweep else None,
         "reference_history": ref.convergence,
+        "rungs": {name: rung.metadata for name, rung in rungs.items()},
     }
     return SceneResult(scene=effective.name, label=label, layers=layers, metrics=metrics, objects=objects,
                        convergence=convergence, metadata=plain(metadata, finite=True))

@@ -14,7 +14,7 @@ registered later is computed too).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -24,6 +24,9 @@ from ..jsonable import plain
 from ..reference.statistics import mean_and_stderr
 from ..scene import AreaLight, Scene
 from .layers import LOCAL_MODES
+
+if TYPE_CHECKING:
+    from ..rungs import RungRender
 
 #: The local modes rendered pass by pass, paired with the reference's passes (docs/design.md §2): the
 #: decomposition's L and Lv, and the images the linear metrics measure against the global passes.
@@ -46,14 +49,16 @@ def _mean(passes: np.ndarray) -> np.ndarray:
     return mean_and_stderr(passes)[0]
 
 
-def decomposition_images(local: Mapping[str, LocalRender], ref: ReferenceRender,
-                         passes: bool) -> dict[str, np.ndarray]:
+def decomposition_images(local: Mapping[str, LocalRender], ref: ReferenceRender, passes: bool,
+                         rungs: Mapping[str, RungRender] | None = None) -> dict[str, np.ndarray]:
     """The decomposition's images (:data:`compare.metrics.components.IMAGES`) by name, as given.
 
     ``passes``: each image's passes where it has them, (P, H, W, 3) (the
     local ones paired with the reference's); otherwise the mean images.
     Images the renders lack are left out (their defaults apply: Lx is Lv, Ls
-    and Ds zero; Lv is L without shadow rays).
+    and Ds zero; Lv is L without shadow rays).  The ``rungs``' images
+    (:data:`~compare.metrics.gap_images.RUNG_IMAGES`) come as each rung gave
+    them: passes paired with the reference's, or one image (whose mean is itself).
     """
     def pick(mean: np.ndarray | None, stack: np.ndarray | None) -> np.ndarray | None:
         return stack if passes and stack is not None else mean
@@ -71,6 +76,9 @@ def decomposition_images(local: Mapping[str, LocalRender], ref: ReferenceRender,
         out["sky_direct"] = ref.sky_passes if passes else _mean(ref.sky_passes)
     out["direct"] = ref.direct_passes if passes else _mean(ref.direct_passes)
     out["global"] = ref.global_passes if passes else _mean(ref.global_passes)
+    for rung in (rungs or {}).values():
+        for name, image in rung.images.items():
+            out[name] = image if passes or image.ndim == 3 else _mean(image)
     return {name: x for name, x in out.items() if x is not None}
 
 
@@ -83,7 +91,8 @@ def _bounce_images(ref: ReferenceRender, passes: bool) -> dict[str, np.ndarray]:
     return {bounce_image(k + 1): (x if passes else _mean(x)) for k, x in enumerate(ref.bounce_passes)}
 
 
-def assemble_layers(scene: Scene, local: Mapping[str, LocalRender], ref: ReferenceRender) -> dict[str, np.ndarray]:
+def assemble_layers(scene: Scene, local: Mapping[str, LocalRender], ref: ReferenceRender,
+                    rungs: Mapping[str, RungRender] | None = None) -> dict[str, np.ndarray]:
     h, w = scene.camera.height, scene.camera.width
     layers: dict[str, np.ndarray] = {}
     for name in LOCAL_MODES:
@@ -104,7 +113,9 @@ def assemble_layers(scene: Scene, local: Mapping[str, LocalRender], ref: Referen
     shadowed = local.get("local_shadowed")
     if shadowed is not None and shadowed.sky is not None and ref.sky_passes is not None:
         layers["local_sky"] = np.asarray(shadowed.sky, dtype=np.float32)
-    layers.update(gap_layers(local, ref))
+    for rung in (rungs or {}).values():
+        layers.update({name: np.asarray(image, dtype=np.float32) for name, image in rung.layers.items()})
+    layers.update(gap_layers(local, ref, rungs))
     # object ids from the local renderer (the object most of a pixel's samples see: what the per-object
     # table uses); depth and world-space normal from the reference's AOVs, else from the local renderer
     base = local.get("local")
@@ -124,7 +135,8 @@ def assemble_layers(scene: Scene, local: Mapping[str, LocalRender], ref: Referen
     return layers
 
 
-def gap_layers(local: Mapping[str, LocalRender], ref: ReferenceRender) -> dict[str, np.ndarray]:
+def gap_layers(local: Mapping[str, LocalRender], ref: ReferenceRender,
+               rungs: Mapping[str, RungRender] | None = None) -> dict[str, np.ndarray]:
     """The image of every registered gap component that has a layer, and its standard error, float32.
 
     Each image is its registry coefficients over the mean images in float64
@@ -141,8 +153,8 @@ def gap_layers(local: Mapping[str, LocalRender], ref: ReferenceRender) -> dict[s
     """
     from ..metrics.components import COMPONENTS, combine, components_for
 
-    means = {**decomposition_images(local, ref, passes=False), **_bounce_images(ref, passes=False)}
-    stacks = {**decomposition_images(local, ref, passes=True), **_bounce_images(ref, passes=True)}
+    means = {**decomposition_images(local, ref, False, rungs), **_bounce_images(ref, passes=False)}
+    stacks = {**decomposition_images(local, ref, True, rungs), **_bounce_images(ref, passes=True)}
     bounces = 0 if ref.bounce_passes is None else len(ref.bounce_passes)
     parts = components_for(bounces, images=means)
     out = {}
@@ -192,7 +204,8 @@ def convergence_from_passes(ref: ReferenceRender) -> list[dict]:
 
 
 def measure(scene: Scene, layers: Mapping[str, np.ndarray], local: Mapping[str, LocalRender],
-            ref: ReferenceRender) -> tuple[dict, list[dict], dict[str, np.ndarray]]:
+            ref: ReferenceRender, rungs: Mapping[str, RungRender] | None = None,
+            ) -> tuple[dict, list[dict], dict[str, np.ndarray]]:
     """Gap decomposition, image metrics, significance; the per-pixel maps as extra layers.
 
     Local images rendered at the reference passes' own samples are measured
@@ -205,7 +218,7 @@ def measure(scene: Scene, layers: Mapping[str, np.ndarray], local: Mapping[str, 
     maps: dict[str, np.ndarray] = {}
     object_id = layers.get("object_id")
     rho_a = local["local"].ambient_reflectance if "local" in local else None
-    gap, per_object = _decompose(scene, local, ref, object_id, rho_a)
+    gap, per_object = _decompose(scene, local, ref, object_id, rho_a, rungs)
     metrics.update(gap)
     linear, display = m.pipeline_metrics("linear"), m.pipeline_metrics("display")
     gp, dp = ref.global_passes, ref.direct_passes
@@ -302,18 +315,20 @@ def _group_metrics(group: str, entry: dict, names: Mapping[int, str]) -> dict:
 
 
 def _decompose(scene: Scene, local: Mapping[str, LocalRender], ref: ReferenceRender, object_id: np.ndarray | None,
-               rho_a: np.ndarray | None) -> tuple[dict, list[dict]]:
+               rho_a: np.ndarray | None, rungs: Mapping[str, RungRender] | None = None) -> tuple[dict, list[dict]]:
     """:func:`compare.metrics.decompose` → the ``gap.*`` metrics and the per-object table."""
     from ..metrics import IMAGES, decompose
     from ..metrics.components import COMPONENTS
     from ..metrics.display import luminance
+    from ..metrics.gap_images import RUNG_IMAGES
 
     names = {i + 1: o.name for i, o in enumerate(scene.objects)}
     bounce = np.asarray(ref.bounce_passes) if ref.bounce_passes is not None else None
     groups = {NO_EMITTERS: non_emissive_objects(scene)} if object_id is not None else None
-    given = decomposition_images(local, ref, passes=True)
-    images: dict[str, Any] = {IMAGES[name].argument: x for name, x in given.items()}
-    d = decompose(**images, bounce_passes=bounce, object_id=object_id, object_names=names,
+    given = decomposition_images(local, ref, True, rungs)
+    images: dict[str, Any] = {IMAGES[name].argument: x for name, x in given.items() if name not in RUNG_IMAGES}
+    ladder = {name: x for name, x in given.items() if name in RUNG_IMAGES}
+    d = decompose(**images, rungs=ladder, bounce_passes=bounce, object_id=object_id, object_names=names,
                   ambient_reflectance=rho_a, object_groups=groups).to_dict()
     per_object = d.pop("per_object", {}) or {}
     per_group = d.pop("per_group", {}) or {}

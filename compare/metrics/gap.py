@@ -77,6 +77,7 @@ from ._gap_sweep import Reduction, reduce
 from ._resampling import Resampling
 from .components import COMPONENTS, IMAGES, TOTAL, Component, bounce_image, combine, components_for
 from .display import LUMINANCE_WEIGHTS
+from .gap_images import RUNG_IMAGES
 from .gap_results import AmbientFit, GapComponent, GapDecomposition, GroupInfo, ObjectInfo
 from .pair import DEFAULT_EPSILON
 from .results import Estimate
@@ -324,7 +325,7 @@ def decompose(*, local: ArrayLike, local_shadowed: ArrayLike, direct_passes: Arr
               ambient_reflectance: ArrayLike | None = None,
               object_groups: Mapping[str, Iterable[int]] | None = None, confidence: float = 0.95, rng_seed: int = 0,
               resampling: str = "jackknife", resamples: int = 1000,
-              epsilon: float = DEFAULT_EPSILON) -> GapDecomposition:
+              epsilon: float = DEFAULT_EPSILON, rungs: Mapping[str, ArrayLike] | None = None) -> GapDecomposition:
     """Split the gap between local illumination and path tracing into its causes.
 
     Parameters
@@ -379,6 +380,11 @@ def decompose(*, local: ArrayLike, local_shadowed: ArrayLike, direct_passes: Arr
         Bootstrap draws.
     epsilon : float
         ε of relMSE, (x − r)² / (r² + ε), for the error shares.
+    rungs : mapping of str to array_like, optional
+        The images of the ladder's other rungs (docs/design.md §6) by their
+        name in :data:`~compare.metrics.gap_images.RUNG_IMAGES`, each one image
+        (..., 3) or its passes paired with the reference's (P, ..., 3); one
+        not given is its default (:attr:`ImageSpec.default`).
 
     Returns
     -------
@@ -395,6 +401,11 @@ def decompose(*, local: ArrayLike, local_shadowed: ArrayLike, direct_passes: Arr
     arguments = {"local": local, "local_shadowed": local_shadowed, "local_exact_sky": local_exact_sky,
                  "local_sky": local_sky, "direct_passes": direct_passes, "sky_passes": sky_passes,
                  "global_passes": global_passes}
+    for name, image in (rungs or {}).items():
+        if name not in RUNG_IMAGES:
+            known = ", ".join(sorted(RUNG_IMAGES)) or "none registered"
+            raise ImageValueError(f"rungs: unknown image {name!r}; expected one of: {known}")
+        arguments[IMAGES[name].argument] = image
     given = _check_shapes(arguments, bounce_passes, ambient_reflectance)
     shape, n_passes, K = given.shape, given.passes, given.bounce_counts
     labels, names = _object_labels(object_id, object_names, shape[:-1])
@@ -423,6 +434,7 @@ def decompose(*, local: ArrayLike, local_shadowed: ArrayLike, direct_passes: Arr
         originals["ambient_reflectance"] = given.rho
     originals.update({a: by_argument[a] for a in ("global_passes", "direct_passes", "sky_passes")
                       if a in by_argument})
+    originals.update({a: x for a, x in by_argument.items() if a not in originals})
     if given.bounces is not None:
         originals["bounce_passes"] = given.bounces
 

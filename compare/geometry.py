@@ -20,7 +20,6 @@ reading (v → 1 − v, as Mitsuba's OBJ loader does); PLY ``u``/``v`` (or
 
 from __future__ import annotations
 
-import io
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -57,12 +56,16 @@ class TriangleMesh:
     uvs : ndarray, (V, 2) float64, or None
         Texture coordinates per vertex (module notes: (0, 0) is the image's
         top-left corner); ``None`` for a mesh without them.
+    warnings : tuple of str
+        What reading its file noticed (non-planar polygons), for the scene's
+        warnings.
     """
 
     positions: np.ndarray
     faces: np.ndarray
     normals: np.ndarray | None = None
     uvs: np.ndarray | None = None
+    warnings: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "positions", frozen_array(np.asarray(self.positions, dtype=np.float64)))
@@ -107,7 +110,7 @@ class TriangleMesh:
         return TriangleMesh(p, self.faces, n, self.uvs)
 
     def with_flipped_winding(self) -> TriangleMesh:
-        return TriangleMesh(self.positions, self.faces[:, ::-1], self.normals, self.uvs)
+        return TriangleMesh(self.positions, self.faces[:, ::-1], self.normals, self.uvs, self.warnings)
 
     def check(self) -> None:
         """Raise :class:`MeshError` if the mesh is unusable."""
@@ -117,11 +120,11 @@ class TriangleMesh:
             raise MeshError(f"faces have shape {self.faces.shape}, expected (F, 3)")
         if self.face_count == 0:
             raise MeshError("the mesh has no faces")
-        bad = ~np.isfinite(self.positions).all(axis=1)
-        if bad.any():
+        if not np.isfinite(self.positions).all():  # (the fast test first; the message needs the slow one)
+            bad = ~np.isfinite(self.positions).all(axis=1)
             raise MeshError(f"{int(bad.sum())} vertices are NaN or infinite (first: vertex {int(np.argmax(bad))})")
-        out = (self.faces < 0) | (self.faces >= self.vertex_count)
-        if out.any():
+        if int(self.faces.min()) < 0 or int(self.faces.max()) >= self.vertex_count:
+            out = (self.faces < 0) | (self.faces >= self.vertex_count)
             f = int(np.argmax(out.any(axis=1)))
             raise MeshError(
                 f"face {f} has vertex index {int(self.faces[f][out[f]][0])} outside [0, {self.vertex_count - 1}]"
@@ -136,8 +139,13 @@ class TriangleMesh:
                 raise MeshError(f"texture coordinates have shape {self.uvs.shape}, expected ({self.vertex_count}, 2)")
             if not np.isfinite(self.uvs).all():
                 raise MeshError("texture coordinates contain NaN or infinite values")
-        if not (self.face_areas() > 0).any():
+        if not self._some_face_has_area():
             raise MeshError("every face of the mesh is degenerate (zero area)")
+
+    def _some_face_has_area(self) -> bool:
+        """Whether some face has a non-zero area (the first thousand faces looked at first: usually enough)."""
+        head = TriangleMesh(self.positions, self.faces[:1024])
+        return bool((head.face_areas() > 0).any()) or bool((self.face_areas() > 0).any())
 
 
 def normal_matrix(world_from_object: np.ndarray) -> np.ndarray:
@@ -337,7 +345,9 @@ def load_mesh(path: Path, smooth: bool, *, data: bytes | None = None,
               coordinate_limit: float | None = None) -> TriangleMesh:
     """Read a Wavefront .obj or a .ply file (ASCII or binary) into a triangle mesh.
 
-    Polygons are triangulated as fans. ``smooth`` keeps the file's vertex
+    Polygons are triangulated in their own plane (:mod:`compare.polygons`:
+    fans where convex, ear clipping where concave, a warning for non-planar
+    ones). ``smooth`` keeps the file's vertex
     normals (or computes area-weighted ones if it has none); ``smooth=False``
     drops them so every renderer uses face normals.
 
@@ -368,15 +378,24 @@ def load_mesh(path: Path, smooth: bool, *, data: bytes | None = None,
             data = limits.read_regular_file(path, limits.mesh_file_max_bytes(), what="a mesh file")
         except InputFileError as e:
             raise MeshError(f"cannot read {path}: {e.reason}") from None
+    from .mesh_files import read_obj, read_ply
+
     if suffix == ".obj":
-        positions, faces, normals, uvs = _read_obj(data, path.name, coordinate_limit)
+        positions, polygons, normals, uvs = read_obj(data, path.name, coordinate_limit)
     else:
-        positions, faces, normals, uvs = _read_ply(data, path.name, coordinate_limit)
-    return mesh_from_arrays(positions, faces, normals, uvs, smooth)
+        positions, polygons, normals, uvs = read_ply(data, path.name, coordinate_limit)
+    if isinstance(polygons, np.ndarray):  # triangles already
+        return mesh_from_arrays(positions, polygons, normals, uvs, smooth)
+    from .polygons import triangulate
+
+    tri = triangulate(positions, polygons)
+    warning = tri.warning(path.name)
+    return mesh_from_arrays(positions, tri.triangles, normals, uvs, smooth,
+                            warnings=(warning,) if warning else ())
 
 
 def mesh_from_arrays(positions: ArrayLike, faces: ArrayLike, normals: ArrayLike | None, uvs: ArrayLike | None,
-                     smooth: bool) -> TriangleMesh:
+                     smooth: bool, warnings: tuple[str, ...] = ()) -> TriangleMesh:
     """A checked mesh from the arrays a mesh file holds (every mesh reader ends here).
 
     ``smooth`` keeps the vertex normals given, normalised (or computes
@@ -388,7 +407,8 @@ def mesh_from_arrays(positions: ArrayLike, faces: ArrayLike, normals: ArrayLike 
     MeshError
         The mesh is unusable (:meth:`TriangleMesh.check`).
     """
-    mesh = TriangleMesh(np.asarray(positions), np.asarray(faces), None, None if uvs is None else np.asarray(uvs))
+    mesh = TriangleMesh(np.asarray(positions), np.asarray(faces), None, None if uvs is None else np.asarray(uvs),
+                        tuple(warnings))
     mesh.check()
     if not smooth:
         return mesh
@@ -397,197 +417,9 @@ def mesh_from_arrays(positions: ArrayLike, faces: ArrayLike, normals: ArrayLike 
         if n.shape == mesh.positions.shape and np.isfinite(n).all():
             length = np.linalg.norm(n, axis=1, keepdims=True)
             if (length > 0).all():
-                return TriangleMesh(mesh.positions, mesh.faces, n / length, mesh.uvs)
-    return TriangleMesh(mesh.positions, mesh.faces, vertex_normals_from_faces(mesh.positions, mesh.faces), mesh.uvs)
-
-
-def _beyond(xyz: Iterable[float], limit: float | None) -> float | None:
-    """The first coordinate of ``xyz`` beyond ±``limit`` (infinite ones included), or None."""
-    if limit is None:
-        return None
-    return next((x for x in xyz if abs(x) > limit), None)
-
-
-_MeshArrays = tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]
-
-
-# long: one loop over the file's records
-def _read_obj(data: bytes, name: str, coordinate_limit: float | None = None) -> _MeshArrays:
-    """Wavefront OBJ: ``v``, ``vt``, ``vn`` and ``f`` records; other records are ignored.
-
-    Vertices that are referenced with different normals or texture
-    coordinates are split, so the result has one of each per vertex;
-    ``vt``'s v is flipped (v → 1 − v: OBJ counts it upward).
-    """
-    positions: list[list[float]] = []
-    normals: list[list[float]] = []
-    texcoords: list[list[float]] = []
-    corners: list[tuple[int, int, int]] = []  # (position index, normal index or -1, texcoord index or -1)
-    polygons: list[list[int]] = []
-    key_of: dict[tuple[int, int, int], int] = {}
-    with io.TextIOWrapper(io.BytesIO(data), encoding="utf-8", errors="replace") as f:
-        for lineno, line in enumerate(f, 1):
-            parts = line.split()
-            if not parts or parts[0].startswith("#"):
-                continue
-            tag = parts[0]
-            try:
-                if tag == "v":
-                    positions.append([float(x) for x in parts[1:4]])
-                    if len(positions[-1]) != 3:
-                        raise ValueError("a vertex needs 3 coordinates")
-                    x = _beyond(positions[-1], coordinate_limit)
-                    if x is not None:
-                        raise ValueError(f"vertex {len(positions)} has coordinate {x:g}, beyond "
-                                         f"±{coordinate_limit:g} (the renderers work in 32-bit floats)")
-                elif tag == "vn":
-                    normals.append([float(x) for x in parts[1:4]])
-                    if len(normals[-1]) != 3:
-                        raise ValueError("a normal needs 3 components")
-                elif tag == "vt":
-                    texcoords.append([float(x) for x in parts[1:3]])
-                    if len(texcoords[-1]) == 1:
-                        texcoords[-1].append(0.0)
-                    if not texcoords[-1] or not all(math.isfinite(x) for x in texcoords[-1]):
-                        raise ValueError("a texture coordinate needs 1 or 2 finite numbers")
-                elif tag == "f":
-                    if len(parts) < 4:
-                        raise ValueError("a face needs at least 3 vertices")
-                    poly = []
-                    for ref in parts[1:]:
-                        fields = ref.split("/")
-                        vi = int(fields[0])
-                        vi = vi - 1 if vi > 0 else len(positions) + vi
-                        ni = ti = -1
-                        if len(fields) >= 3 and fields[2]:
-                            ni = int(fields[2])
-                            ni = ni - 1 if ni > 0 else len(normals) + ni
-                            if not 0 <= ni < len(normals):
-                                raise ValueError(f"normal index {fields[2]} out of range")
-                        if len(fields) >= 2 and fields[1]:
-                            ti = int(fields[1])
-                            ti = ti - 1 if ti > 0 else len(texcoords) + ti
-                            if not 0 <= ti < len(texcoords):
-                                raise ValueError(f"texture coordinate index {fields[1]} out of range")
-                        if not 0 <= vi < len(positions):
-                            raise ValueError(f"vertex index {fields[0]} out of range (have {len(positions)})")
-                        key = (vi, ni, ti)
-                        if key not in key_of:
-                            key_of[key] = len(corners)
-                            corners.append(key)
-                        poly.append(key_of[key])
-                    polygons.append(poly)
-            except ValueError as e:
-                raise MeshError(f"{name} line {lineno}: {e}") from None
-    if not polygons:
-        raise MeshError(f"{name} has no faces")
-    tris = [(p[0], p[k], p[k + 1]) for p in polygons for k in range(1, len(p) - 1)]
-    pos = np.array(positions, dtype=np.float64)[[c[0] for c in corners]]
-    nrm = uv = None
-    if normals and all(c[1] >= 0 for c in corners):
-        nrm = np.array(normals, dtype=np.float64)[[c[1] for c in corners]]
-    if texcoords and all(c[2] >= 0 for c in corners):
-        uv = np.array(texcoords, dtype=np.float64)[[c[2] for c in corners]]
-        uv[:, 1] = 1.0 - uv[:, 1]  # OBJ's v counts upward, lightgap's (glTF's) downward
-    return pos, np.array(tris, dtype=np.int64), nrm, uv
-
-
-#: Names of a PLY vertex's texture coordinates, in the order they are looked for.
-PLY_UV_NAMES = (("u", "v"), ("s", "t"), ("texture_u", "texture_v"), ("texture_s", "texture_t"))
-
-
-def _read_ply(data: bytes, name: str, coordinate_limit: float | None = None) -> _MeshArrays:
-    """A PLY file's positions, triangles (polygons as fans), normals and texture coordinates, if any."""
-    from plyfile import PlyData
-
-    fast = _read_binary_triangles(data)
-    if fast is not None:
-        v, faces = fast
-    else:
-        try:
-            ply = PlyData.read(io.BytesIO(data))
-        except Exception as e:  # plyfile raises several types on malformed files
-            raise MeshError(f"{name} is not a valid PLY file: {e}") from None
-        names = [el.name for el in ply.elements]
-        if "vertex" not in names:
-            raise MeshError(f"{name} has no 'vertex' element")
-        if "face" not in names:
-            raise MeshError(f"{name} has no faces")
-        v = ply["vertex"].data
-        faces = _ply_polygons(ply["face"].data, name)
-    try:
-        pos = np.stack([v["x"], v["y"], v["z"]], -1).astype(np.float64)
-    except (ValueError, KeyError):
-        raise MeshError(f"{name}: vertices need x, y and z properties") from None
-    if coordinate_limit is not None:
-        bad = np.abs(pos).max(axis=1, initial=0.0) > coordinate_limit  # NaN compares False: check() reports it
-        if bad.any():
-            i = int(np.argmax(bad))
-            x = _beyond(pos[i], coordinate_limit)
-            raise MeshError(f"{name}: vertex {i} (counting from 0) has coordinate {x:g}, beyond "
-                            f"±{coordinate_limit:g} (the renderers work in 32-bit floats)")
-    fields = v.dtype.names or ()
-    nrm = uv = None
-    if all(k in fields for k in ("nx", "ny", "nz")):
-        nrm = np.stack([v["nx"], v["ny"], v["nz"]], -1).astype(np.float64)
-    uv_names = next((pair for pair in PLY_UV_NAMES if all(k in fields for k in pair)), None)
-    if uv_names is not None:
-        uv = np.stack([v[uv_names[0]], v[uv_names[1]]], -1).astype(np.float64)
-    return pos, faces, nrm, uv
-
-
-def _ply_polygons(fdata: np.ndarray, name: str) -> np.ndarray:
-    """The triangles of a PLY face element read by plyfile (polygons as fans)."""
-    key = next((k for k in ("vertex_indices", "vertex_index") if k in (fdata.dtype.names or ())), None)
-    if key is None:
-        raise MeshError(f"{name}: faces need a 'vertex_indices' list property")
-    tris: list[tuple[int, int, int]] = []
-    for poly in fdata[key]:
-        poly = [int(i) for i in poly]
-        if len(poly) < 3:
-            raise MeshError(f"{name}: a face has {len(poly)} vertices, expected at least 3")
-        tris.extend((poly[0], poly[k], poly[k + 1]) for k in range(1, len(poly) - 1))
-    if not tris:
-        raise MeshError(f"{name} has no faces")
-    return np.array(tris, dtype=np.int64)
-
-
-def _read_binary_triangles(data: bytes) -> tuple[np.ndarray, np.ndarray] | None:
-    """(vertex records, triangles) of a binary PLY of triangles only, read at once with NumPy; None otherwise.
-
-    The common layout (``vertex`` then ``face`` with one list property, every
-    list of length 3, nothing after them) is read without a Python loop over
-    faces; any other file (ASCII, polygons, more elements, a malformed one)
-    gives None and is read by plyfile, which reports what is wrong.
-    """
-    from plyfile import PlyData, PlyListProperty
-
-    try:
-        stream = io.BytesIO(data)
-        header = PlyData._parse_header(stream)  # plyfile's own header parser (its reader loops over faces)
-    except Exception:
-        return None
-    elements = list(header.elements)
-    if header.text or [e.name for e in elements] != ["vertex", "face"]:
-        return None
-    order = header.byte_order
-    vertex, face = elements
-    if any(isinstance(p, PlyListProperty) for p in vertex.properties):
-        return None
-    lists = [p for p in face.properties if isinstance(p, PlyListProperty)]
-    if len(face.properties) != 1 or len(lists) != 1 or lists[0].name not in ("vertex_indices", "vertex_index"):
-        return None
-    v_dtype = np.dtype([(p.name, p.dtype(order)) for p in vertex.properties])
-    f_dtype = np.dtype([("n", order + lists[0].len_dtype), ("i", order + lists[0].val_dtype, (3,))])
-    start = stream.tell()
-    v_end = start + vertex.count * v_dtype.itemsize
-    if v_end + face.count * f_dtype.itemsize != len(data) or face.count == 0:
-        return None
-    records = np.frombuffer(data, dtype=v_dtype, count=vertex.count, offset=start)
-    f = np.frombuffer(data, dtype=f_dtype, count=face.count, offset=v_end)
-    if not (f["n"] == 3).all():
-        return None
-    return records, f["i"].astype(np.int64)
+                return TriangleMesh(mesh.positions, mesh.faces, n / length, mesh.uvs, mesh.warnings)
+    return TriangleMesh(mesh.positions, mesh.faces, vertex_normals_from_faces(mesh.positions, mesh.faces), mesh.uvs,
+                        mesh.warnings)
 
 
 def ply_bytes(mesh: TriangleMesh) -> bytes:

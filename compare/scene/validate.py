@@ -144,13 +144,17 @@ def _read_lights(c: Checker, top: Table, base_dir: Path, materials: dict[str, Ma
 
 
 def _warnings(source: str, lights: Sequence[Light], objects: Sequence[Object | None]) -> tuple[SceneIssue, ...]:
-    """What is valid but rarely meant: a black or empty scene (its metrics say what is undefined)."""
+    """What is valid but rarely meant: a black or empty scene (its metrics say what is undefined), a mesh
+    file's non-planar polygons."""
     warnings = []
     if not lights:
         warnings.append(SceneIssue(source, "lights", "the scene has no lights and no emissive objects: "
                                                      "every image is black"))
     if not objects:
         warnings.append(SceneIssue(source, "objects", "the scene has no objects: the images show only the sky"))
+    for i, o in enumerate(objects):  # what reading a mesh file noticed (non-planar polygons)
+        if o is not None:
+            warnings.extend(SceneIssue(source, f"objects[{i}].file", text) for text in o.mesh.warnings)
     return tuple(warnings)
 
 

@@ -373,8 +373,37 @@ def test_keys_move_what_they_should(page, report_dir):
     _settle(page)
     assert np.array_equal(_image(page), shown)
     ev = _state(page, "exposure")[0]
+    box = _panel_box(page)
+    sx, sy = round(box["width"] * 0.3), round(box["height"] * 0.6)
+    ix, iy = (int(v) for v in page.evaluate(f"() => lightgapViewer.toImage(0, {sx} + 0.5, {sy} + 0.5)"))
+    value = _layers(report_dir, "plain")[keys[1]][iy, ix]
+
+    def on_screen(exposure):  # what the canvas shows at (sx, sy), and what the display model says it should
+        _settle(page)
+        model = DisplayModel(exposure=exposure, tone_mapper=_state(page, "tonemap")[0])
+        expected = np.rint(model.encode(value[None, None]) * 255)
+        return np.asarray(_screen_pixel(page, sx, sy)[:3]), expected.astype(int).reshape(3)
+
+    shown, expected = on_screen(ev)
+    assert np.abs(shown - expected).max() <= 1
     page.keyboard.press("e")
     assert _state(page, "exposure")[0] == pytest.approx(ev + 0.5)
+    brighter, expected = on_screen(ev + 0.5)
+    assert np.abs(brighter - expected).max() <= 1 and brighter.sum() > shown.sum()
+    # + zooms by 1.25 about the panel's centre, 0 fits again: the canvas shows the image pixel now under (sx, sy)
+    centre = page.evaluate(f"() => lightgapViewer.toImage(0, {box['width'] / 2}, {box['height'] / 2})")
+    scale = page.evaluate("() => lightgapViewer.toScreen(0, 1, 0)[0] - lightgapViewer.toScreen(0, 0, 0)[0]")
+    page.keyboard.press("+")
+    _settle(page)
+    assert page.evaluate(f"() => lightgapViewer.toImage(0, {box['width'] / 2}, {box['height'] / 2})") == pytest.approx(centre)
+    assert page.evaluate("() => lightgapViewer.toScreen(0, 1, 0)[0] - lightgapViewer.toScreen(0, 0, 0)[0]") == \
+        pytest.approx(1.25 * scale)
+    jx, jy = (int(v) for v in page.evaluate(f"() => lightgapViewer.toImage(0, {sx} + 0.5, {sy} + 0.5)"))
+    assert (jx, jy) != (ix, iy)
+    assert _screen_pixel(page, sx, sy)[:3] == _image(page)[jy, jx, :3].tolist()
+    page.keyboard.press("0")
+    _settle(page)
+    assert page.evaluate("() => lightgapViewer.toScreen(0, 1, 0)[0] - lightgapViewer.toScreen(0, 0, 0)[0]") == pytest.approx(scale)
     page.keyboard.press("Shift+E")
     page.keyboard.press("Shift+E")
     assert _state(page, "exposure")[0] == pytest.approx(ev - 0.5)
@@ -503,4 +532,33 @@ def test_switching_sweep_points_shows_the_last_one_asked_for(page, report_dir):
     assert not np.array_equal(first, _image(page))  # k_diffuse 0.2 → 0.7: the other picture
     assert page.locator("section.headline:not([hidden])").get_attribute("data-stem") == stems[1]
     assert page.evaluate("() => document.body.dataset.error") is None
+    _assert_clean(page, report_dir)
+
+
+def test_error_views_keep_the_twelve_last_used_and_a_view_computed_again_is_the_same(page, report_dir):
+    """The viewer keeps its error maps (and luminances) for the 12 views last used: memory stays bounded however
+    many layer pairs are looked at, a view in use stays cached, and one computed again shows the same pixels."""
+    _open(page, report_dir / "plain" / "index.html")
+    first = {"a": "local", "b": "global", "mode": "abs"}
+    page.evaluate(f"() => lightgapViewer.set({json.dumps(first)})")
+    shown = _image(page)
+    key = page.evaluate("() => Object.keys(lightgapViewer.state.cache).find(k => k.endsWith('|E|abs|local|global'))")
+    assert key
+    views = page.evaluate("""() => { const s = lightgapViewer.state, names = s.point.names().filter(
+        n => s.point.entries[n].kind === 'radiance' && s.point.entries[n].form !== 'alias' && n !== 'global');
+        return names.flatMap(a => ['sq', 'relabs', 'relsq', 'diff'].map(m => ({a: a, b: 'global', mode: m}))); }""")
+    assert len(views) > 24
+
+    def show(views_, touch):
+        return page.evaluate("""async ([views, first, touch, key]) => { const v = lightgapViewer, sizes = [], kept = [];
+            for (const w of views) { await v.set(w); sizes.push(Object.keys(v.state.cache).length);
+              kept.push(key in v.state.cache); if (touch) await v.set(first); }
+            return [Math.max(...sizes), kept.every(k => k)]; }""", [views_, first, touch, key])
+
+    largest, kept = show(views[:16], True)  # the first view shown between the others: used last, never dropped
+    assert largest <= 12 and kept
+    largest, _ = show(views[16:], False)  # not shown while 12 others are: dropped
+    assert largest <= 12 and page.evaluate(f"() => !({json.dumps(key)} in lightgapViewer.state.cache)")
+    page.evaluate(f"() => lightgapViewer.set({json.dumps(first)})")
+    assert np.array_equal(_image(page), shown)
     _assert_clean(page, report_dir)

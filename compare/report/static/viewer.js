@@ -5,7 +5,8 @@
 (function (LG) {
   "use strict";
   var META = JSON.parse(document.getElementById("lg-meta").textContent);
-  var D = LG.data, P = new LG.draw.Painter(META), VIEWS = LG.draw.VIEWS;
+  var D = LG.data, P = new LG.draw.Painter(META), VIEWS = LG.draw.VIEWS, fmt = LG.draw.fmt;
+  var bar = LG.draw.bar, classes = function (text) { return P.legendOfClasses(text); };
   var $ = function (id) { return document.getElementById(id); };
   var MODES = ["wipe", "single", "flip", "grid", "diff", "abs", "sq", "relabs", "relsq", "flipmap", "false"];
   var state = {
@@ -14,6 +15,7 @@
     requested: null, drag: null, panels: [], cache: {}, slots: {}, order: [], lastDraw: 0, ready: false
   };
   var points = {};
+  var CACHED = 12;  // error maps and luminances kept (each 6 bytes a pixel: 72 MB at one megapixel)
 
   // ------------------------------------------------------------------ what each panel shows
 
@@ -46,8 +48,7 @@
     var f = Math.pow(2, state.scale), d = state.meta.display;
     if (mode === "diff") return [-d.signed_limit * f, d.signed_limit * f];
     var key = state.meta.stem + "|E|" + mode + "|" + A.name + "|" + B.name;
-    if (!state.cache[key]) state.cache[key] = {values: LG.draw.errorMap(mode, A, B, META.epsilon)};
-    var c = state.cache[key];
+    var c = cached(key, function () { return LG.draw.errorMap(mode, A, B, META.epsilon); });
     if (c.p99 === undefined) c.p99 = D.percentile(c.values, 0.99, false);
     return [0, c.p99 * f];
   }
@@ -73,8 +74,8 @@
       var A = pt.loaded[a], B = pt.loaded[b], rg = viewRange(kind, A, B);
       slotKey = "V|" + kind + "|" + a + "|" + b; key = slotKey + "|" + state.scale;
       make = function (out) {
-        var ek = pt.meta.stem + "|E|" + kind + "|" + a + "|" + b, values = kind === "diff" ? (state.cache[ek] = state.cache[ek] ||
-          {values: LG.draw.errorMap(kind, A, B, META.epsilon)}).values : state.cache[ek].values;
+        var ek = pt.meta.stem + "|E|" + kind + "|" + a + "|" + b;
+        var values = cached(ek, function () { return LG.draw.errorMap(kind, A, B, META.epsilon); }).values;
         var lut = kind === "diff" ? P.signedLut(rg[1]) : P.rangeLut(rg[0], rg[1], false);
         return P.scalar(halvesOf(ek, values), lut, out);
       };
@@ -97,8 +98,17 @@
     return slot;
   }
   function halvesOf(key, values) {
-    var c = state.cache[key] = state.cache[key] || {values: values};
+    var c = cached(key, function () { return values; });
     return c.halves || (c.halves = D.halves(values));
+  }
+  var cacheOrder = [];  // the cache's keys, least recently used first
+  function cached(key, make) {  // an error map or a luminance, with its half floats: the 12 last used are kept
+    var at = cacheOrder.indexOf(key);
+    if (at >= 0) cacheOrder.splice(at, 1);
+    if (!state.cache[key]) state.cache[key] = {values: make()};
+    cacheOrder.push(key);
+    while (cacheOrder.length > CACHED) delete state.cache[cacheOrder.shift()];
+    return state.cache[key];
   }
   function settings() {
     return {exposure: state.exposure, tonemap: state.tonemap, scale: state.scale, display: state.meta.display};
@@ -249,40 +259,6 @@
 
   // ------------------------------------------------------------------ colour bar and display model
 
-  function fmt(v) {
-    if (v === undefined || v === null || !isFinite(v)) return String(v);
-    if (v === 0) return "0";
-    var a = Math.abs(v), s = (a >= 1e-3 && a < 1e5) ? String(Number(v.toPrecision(3))) : v.toExponential(2);
-    return s.replace("-", "−");
-  }
-  function bar(table, lo, hi, text, extra) {
-    var span = document.createElement("span"), c = document.createElement("canvas"), l = document.createElement("span"),
-      r = document.createElement("span"), t = document.createElement("span");
-    span.className = "bar"; span.setAttribute("data-lo", String(lo)); span.setAttribute("data-hi", String(hi));
-    c.width = 256; c.height = 1;
-    var im = c.getContext("2d").createImageData(256, 1);
-    new Uint32Array(im.data.buffer).set(table.length === 256 ? table : table.slice(0, 256));
-    c.getContext("2d").putImageData(im, 0, 0);
-    l.textContent = extra && extra.left ? extra.left : fmt(lo);
-    r.textContent = extra && extra.right ? extra.right : fmt(hi);
-    t.textContent = text;
-    span.appendChild(l); span.appendChild(c); span.appendChild(r); span.appendChild(t);
-    return span;
-  }
-  function classes(text) {
-    var span = document.createElement("span");
-    span.className = "bar classes";
-    [["significantly < 0 (blue)", P.classes[0]], ["within the noise", P.classes[1]], ["significantly > 0 (red)", P.classes[2]]]
-      .forEach(function (c) {
-        var s = document.createElement("span"), sw = document.createElement("i"), v = c[1];
-        sw.className = "class-swatch";
-        sw.style.background = "rgb(" + (v & 255) + "," + ((v >>> 8) & 255) + "," + ((v >>> 16) & 255) + ")";
-        s.appendChild(sw); s.appendChild(document.createTextNode(c[0] + "  "));
-        span.appendChild(s);
-      });
-    span.appendChild(document.createTextNode(text));
-    return span;
-  }
   function legendOf(name) {  // the colour bar of one layer
     var l = state.point.loaded[name];
     if (!l) return null;

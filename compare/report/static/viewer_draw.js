@@ -1,4 +1,4 @@
-// lightgap viewer, drawing: every layer kind and error view as 8-bit RGBA, through 65 536-entry lookup tables.
+// lightgap viewer, drawing: every layer kind and error view as 8-bit RGBA, through 65 536-entry lookup tables; colour bars.
 // Values are looked up by the bits of their nearest half float (relative step 2⁻¹¹, far below one 8-bit level),
 // so a slider move rebuilds one table (≤ 31 744 evaluations) and does one typed-array lookup per pixel.
 // Display model (as compare.metrics.DisplayModel): radiance × 2^EV → tone mapper → sRGB OETF → 8 bit; exposure and
@@ -7,9 +7,28 @@
 // over their range; significance: three classes; depth: magma; ids: a palette; normals: (n + 1)/2.
 (function (LG) {
   "use strict";
-  var D = LG.data, HALF = new Float32Array(65536), SRGB = new Uint8Array(65536);
-  for (var h = 0; h < 65536; h++) HALF[h] = D.halfToFloat(h);
-  for (var q = 0; q < 65536; q++) SRGB[q] = Math.round(255 * srgb(q / 65535));  // 8-bit sRGB of display-linear q/65535
+  var D = LG.data, HALF = halfTable(), SRGB = srgbTable();
+
+  function halfTable() {  // every half float's value (D.halfToFloat), from its bits: no Math.pow at page load
+    var out = new Float32Array(65536), bits = new Uint32Array(out.buffer);
+    for (var h = 0; h < 65536; h++) {
+      var sign = (h & 0x8000) << 16, e = (h >> 10) & 0x1f, f = h & 0x3ff;
+      if (e === 0) out[h] = (sign ? -f : f) * 5.9604644775390625e-8;  // subnormal: f · 2⁻²⁴, exact
+      else bits[h] = (sign | (e === 31 ? 0x7f800000 : (e + 112) << 23) | (f << 13)) >>> 0;
+    }
+    return out;
+  }
+  function srgbTable() {  // SRGB[q] = round(255 · srgb(q / 65535)), 8-bit sRGB of display-linear q/65535: it only
+    var out = new Uint8Array(65536), level = function (q) { return Math.round(255 * srgb(q / 65535)); }, from = 0;
+    for (var k = 1; k <= 255; k++) {  // grows, so each level's first q is found by bisection (4 080 evaluations)
+      var lo = from, hi = 65536;
+      while (lo < hi) { var mid = (lo + hi) >> 1; if (level(mid) >= k) hi = mid; else lo = mid + 1; }
+      out.fill(k - 1, from, lo);
+      from = lo;
+    }
+    out.fill(255, from);
+    return out;
+  }
 
   function srgb(v) {  // IEC 61966-2-1 transfer function, display-linear [0, 1] → encoded [0, 1]
     v = v <= 0 ? 0 : (v >= 1 ? 1 : v);
@@ -154,5 +173,42 @@
     return out;
   }
 
-  LG.draw = {Painter: Painter, VIEWS: VIEWS, errorMap: errorMap, srgb: srgb, tone: tone, pack: pack};
+  // ------------------------------------------------------------------ colour bars (DOM)
+
+  function fmt(v) {  // three significant digits, a true minus sign
+    if (v === undefined || v === null || !isFinite(v)) return String(v);
+    if (v === 0) return "0";
+    var a = Math.abs(v), s = (a >= 1e-3 && a < 1e5) ? String(Number(v.toPrecision(3))) : v.toExponential(2);
+    return s.replace("-", "−");
+  }
+  function bar(table, lo, hi, text, extra) {
+    var span = document.createElement("span"), c = document.createElement("canvas"), l = document.createElement("span"),
+      r = document.createElement("span"), t = document.createElement("span");
+    span.className = "bar"; span.setAttribute("data-lo", String(lo)); span.setAttribute("data-hi", String(hi));
+    c.width = 256; c.height = 1;
+    var im = c.getContext("2d").createImageData(256, 1);
+    new Uint32Array(im.data.buffer).set(table.length === 256 ? table : table.slice(0, 256));
+    c.getContext("2d").putImageData(im, 0, 0);
+    l.textContent = extra && extra.left ? extra.left : fmt(lo);
+    r.textContent = extra && extra.right ? extra.right : fmt(hi);
+    t.textContent = text;
+    span.appendChild(l); span.appendChild(c); span.appendChild(r); span.appendChild(t);
+    return span;
+  }
+  Painter.prototype.legendOfClasses = function (text) {  // the three classes of a significance map
+    var span = document.createElement("span");
+    span.className = "bar classes";
+    [["significantly < 0 (blue)", this.classes[0]], ["within the noise", this.classes[1]], ["significantly > 0 (red)", this.classes[2]]]
+      .forEach(function (c) {
+        var s = document.createElement("span"), sw = document.createElement("i"), v = c[1];
+        sw.className = "class-swatch";
+        sw.style.background = "rgb(" + (v & 255) + "," + ((v >>> 8) & 255) + "," + ((v >>> 16) & 255) + ")";
+        s.appendChild(sw); s.appendChild(document.createTextNode(c[0] + "  "));
+        span.appendChild(s);
+      });
+    span.appendChild(document.createTextNode(text));
+    return span;
+  };
+
+  LG.draw = {Painter: Painter, VIEWS: VIEWS, errorMap: errorMap, srgb: srgb, tone: tone, pack: pack, fmt: fmt, bar: bar};
 })(window.LIGHTGAP = window.LIGHTGAP || {});

@@ -23,7 +23,8 @@ from typing import Any
 
 from ..comparison.layers import layer_group, layer_order, layer_spec
 
-#: The report's layer groups, in order: catalogue group → shown group.
+#: The report's layer groups, in order: catalogue group → shown group (a group the catalogue adds, such as the
+#: ladder's other renderers, is shown under its own name after the reference, in catalogue order).
 GROUPS = {"local": "local", "reference": "reference", "standard errors": "reference", "gaps": "gaps",
           "metric maps": "metric maps", "geometry": "AOVs"}
 GROUP_ORDER = ("local", "reference", "gaps", "metric maps", "AOVs", "other")
@@ -157,8 +158,9 @@ def layer_label(name: str) -> tuple[str, str]:
 
 
 def layer_group_of(name: str) -> str:
-    """The report's group of a layer (:data:`GROUPS`)."""
-    return GROUPS.get(layer_group(name), "other")
+    """The report's group of a layer (:data:`GROUPS`; a group the catalogue adds keeps its name)."""
+    group = layer_group(name)
+    return GROUPS.get(group, group)
 
 
 def grouped_layers(names: Iterable[str]) -> list[tuple[str, list[str]]]:
@@ -166,7 +168,9 @@ def grouped_layers(names: Iterable[str]) -> list[tuple[str, list[str]]]:
     by: dict[str, list[str]] = {}
     for n in layer_order(names):
         by.setdefault(layer_group_of(n), []).append(n)
-    return [(g, by[g]) for g in GROUP_ORDER if g in by]
+    added = [g for g in by if g not in GROUP_ORDER]  # in catalogue order (dicts keep insertion order)
+    order = [*GROUP_ORDER[:2], *added, *GROUP_ORDER[2:]]
+    return [(g, by[g]) for g in order if g in by]
 
 
 # --------------------------------------------------------------------------- metrics

@@ -133,6 +133,25 @@ def test_every_layer_and_metric_of_a_batch_has_a_title_and_an_explanation(report
     assert "emit no light" in metric_label("gap.total[no_emitters]")[1]
 
 
+def test_a_layer_the_catalogue_adds_is_shown_with_its_words_in_its_own_group(monkeypatch):
+    """The report reads the layer catalogue: a layer added there (a rung of the ladder) needs nothing in the report."""
+    import compare.comparison.layers as catalogue
+    from compare.comparison.result import SceneResult
+    from compare.report.scene import viewer_point
+
+    spec = catalogue.LayerSpec("rung_test", "radiance", "rungs", "a test rung", "T: a renderer the catalogue adds")
+    monkeypatch.setattr(catalogue, "LAYERS", catalogue.LAYERS + (spec,))
+    rng = np.random.default_rng(1)
+    layers = {n: rng.random((6, 8, 3), dtype=np.float32) for n in ("local", "global", "rung_test")}
+    layers["gap_total"] = (layers["global"].astype(np.float64) - layers["local"]).astype(np.float32)
+    viewer, files = viewer_point("t", "", SceneResult("t", "", layers))
+    assert [g for g, _ in viewer["groups"]] == ["local", "reference", "rungs", "gaps"]
+    entry = next(e for e in viewer["layers"] if e["name"] == "rung_test")
+    assert (entry["title"], entry["help"], entry["kind"], entry["group"]) == (spec.title, spec.help, "radiance", "rungs")
+    assert entry["form"] == "chunk" and entry["file"] in files
+    assert next(e for e in viewer["layers"] if e["name"] == "gap_total")["form"] == "derived"
+
+
 # --------------------------------------------------------------------------- charts
 
 

@@ -17,6 +17,9 @@ flags), from ``file://``:
   the viewer draws (it includes the wait for that frame, up to one 60 Hz interval).
 - Time to interactive: navigation start → the first picture drawn (``body[data-ready]``), for the synthetic page
   and, with ``--report``, for every scene page of a batch's report.
+- Beside each wall time, the CPU time of the page's main thread (DevTools' ``ThreadTime``): on a machine shared
+  with other work (the load average is printed first) the wall times include the wait for a CPU; the CPU time
+  says what the page itself costs.
 - The report's size on disk per kind of file (with ``--report``).
 
 The drawing path is printed: the viewer draws with typed-array loops over 65 536-entry lookup tables on the
@@ -26,6 +29,7 @@ main thread (2D canvas); it does not use WebGL.
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import tempfile
@@ -119,13 +123,23 @@ def time_moves(page, selector: str, values: list[str], layer: str, mode: str) ->
     return drawn, framed
 
 
-def interactive_ms(browser, path: Path, viewport=(1400, 900)) -> float:
+def _thread_ms(cdp) -> float:
+    """CPU time of the page's main thread so far (ms): what a busy machine's waiting does not inflate."""
+    return 1000 * next(m["value"] for m in cdp.send("Performance.getMetrics")["metrics"] if m["name"] == "ThreadTime")
+
+
+def interactive_ms(browser, path: Path, viewport=(1400, 900)) -> tuple[float, float]:
+    """(navigation start → the first picture drawn, the main thread's CPU time meanwhile), in ms."""
     page = browser.new_page(viewport={"width": viewport[0], "height": viewport[1]})
+    cdp = page.context.new_cdp_session(page)
+    cdp.send("Performance.enable", {"timeDomain": "threadTicks"})
+    page.goto("about:blank")
+    cpu0 = _thread_ms(cdp)
     page.goto(path.as_uri())
     page.wait_for_selector("body[data-ready]", timeout=60000)
-    ms = page.evaluate("() => window.lightgapReadyMs")
+    ms, cpu = page.evaluate("() => window.lightgapReadyMs"), _thread_ms(cdp) - cpu0
     page.close()
-    return float(ms)
+    return float(ms), cpu
 
 
 def sizes(report: Path) -> dict[str, int]:
@@ -151,6 +165,9 @@ def main() -> None:
     args = ap.parse_args()
     from playwright.sync_api import sync_playwright
 
+    load = os.getloadavg()
+    print(f"{os.cpu_count()} CPUs, load average {load[0]:.1f} (wall times grow with it; CPU times much less)")
+
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         page_path = write_page(Path(tmp), args.size)
@@ -161,8 +178,11 @@ def main() -> None:
             print(f"Chromium {browser.version}; drawing: typed-array loops over 65 536-entry lookup tables on the "
                   "main thread, 2D canvas (no WebGL)")
             ready = [interactive_ms(browser, page_path) for _ in range(3)]
-            print(f"time to interactive, {args.size}² page: {', '.join(f'{r:.0f}' for r in ready)} ms")
+            print(f"time to interactive, {args.size}² page: {', '.join(f'{r:.0f}' for r, _ in ready)} ms "
+                  f"(main thread's CPU time {', '.join(f'{c:.0f}' for _, c in ready)} ms)")
             page = browser.new_page(viewport={"width": 1400, "height": 900})
+            cdp = page.context.new_cdp_session(page)
+            cdp.send("Performance.enable", {"timeDomain": "threadTicks"})
             page.goto(page_path.as_uri())
             page.wait_for_selector("body[data-ready]", timeout=60000)
             n = max(20, args.moves)
@@ -173,17 +193,21 @@ def main() -> None:
                      ("scale, total gap", "#scale", [str(-8 + 0.5 * (i % 32)) for i in range(m)], "gap_total", "single")]
             for name, sel, values, layer, mode in cases:
                 page.evaluate(MOVE, [sel, "0", "0.05", layer, mode])  # warm up: layers loaded, code compiled
+                cpu0 = _thread_ms(cdp)
                 drawn, framed = time_moves(page, sel, values, layer, mode)
-                print(f"{name:30s} redraw {_stats(drawn)}")
+                cpu = (_thread_ms(cdp) - cpu0) / (2 * len(drawn))
+                print(f"{name:30s} redraw {_stats(drawn)}; main thread's CPU time {cpu:.1f} ms a move (mean)")
                 print(f"{'':30s} input → next frame drawn {_stats(framed)}")
             page.close()
             if args.report:
-                times = {}
+                times, cpus = {}, {}
                 for scene_page in sorted(args.report.glob("*/index.html")):
-                    times[scene_page.parent.name] = interactive_ms(browser, scene_page)
+                    times[scene_page.parent.name], cpus[scene_page.parent.name] = interactive_ms(browser, scene_page)
                 print("time to interactive per scene page (ms): "
                       + ", ".join(f"{k} {v:.0f}" for k, v in times.items()))
-                print(f"  max {max(times.values()):.0f} ms, median {statistics.median(times.values()):.0f} ms")
+                print(f"  max {max(times.values()):.0f} ms, median {statistics.median(times.values()):.0f} ms; "
+                      f"main thread's CPU time max {max(cpus.values()):.0f} ms, "
+                      f"median {statistics.median(cpus.values()):.0f} ms")
             browser.close()
     if args.report:
         s = sizes(args.report)

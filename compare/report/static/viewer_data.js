@@ -11,9 +11,17 @@
   var W709 = [0.2126, 0.7152, 0.0722];
 
   function unpack(text, nbytes) {  // 13 bits per pair of characters, least significant first
-    var out = new Uint8Array(nbytes), acc = 0, nb = 0, o = 0, n = text.length;
-    for (var i = 0; i + 1 < n && o < nbytes; i += 2) {
-      acc |= (INDEX[text.charCodeAt(i)] + 93 * INDEX[text.charCodeAt(i + 1)]) << nb;
+    var out = new Uint8Array(nbytes), n = text.length, blocks = Math.min(Math.floor(n / 16), Math.floor(nbytes / 13));
+    var o = 0, i = 0, acc = 0, nb = 0, C = function (k) { return INDEX[text.charCodeAt(k)] + 93 * INDEX[text.charCodeAt(k + 1)]; };
+    for (var b = 0; b < blocks; b++, i += 16, o += 13) {  // 16 characters: 8 groups of 13 bits, 13 bytes
+      var g0 = C(i), g1 = C(i + 2), g2 = C(i + 4), g3 = C(i + 6), g4 = C(i + 8), g5 = C(i + 10), g6 = C(i + 12), g7 = C(i + 14);
+      out[o] = g0; out[o + 1] = (g0 >> 8) | (g1 << 5); out[o + 2] = g1 >> 3; out[o + 3] = (g1 >> 11) | (g2 << 2);
+      out[o + 4] = (g2 >> 6) | (g3 << 7); out[o + 5] = g3 >> 1; out[o + 6] = (g3 >> 9) | (g4 << 4); out[o + 7] = g4 >> 4;
+      out[o + 8] = (g4 >> 12) | (g5 << 1); out[o + 9] = (g5 >> 7) | (g6 << 6); out[o + 10] = g6 >> 2;
+      out[o + 11] = (g6 >> 10) | (g7 << 3); out[o + 12] = g7 >> 5;
+    }
+    for (; i + 1 < n && o < nbytes; i += 2) {  // the rest, a pair at a time
+      acc |= C(i) << nb;
       nb += 13;
       while (nb >= 8 && o < nbytes) { out[o++] = acc & 255; acc >>>= 8; nb -= 8; }
     }

@@ -81,9 +81,7 @@ def read_accessor(g: GltfFile, index: int) -> np.ndarray:
                                  width, n)
     if acc.get("normalized", False) and dtype.kind in "iu":
         values = _normalised(values)
-    if values.dtype.kind == "f":
-        finite = np.isfinite(values).all(axis=1)
-        if not finite.all():
-            bad = int(np.argmin(finite))
-            raise g.error(ptr, f"element {bad} is {values[bad].tolist()}: accessor values must be finite")
+    if values.dtype.kind == "f" and not np.isfinite(values).all():  # (the fast test first: a row-wise one is slow)
+        bad = int(np.argmin(np.isfinite(values).all(axis=1)))
+        raise g.error(ptr, f"element {bad} is {values[bad].tolist()}: accessor values must be finite")
     return values

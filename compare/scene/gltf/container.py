@@ -3,10 +3,13 @@
 The GLB header and chunks are checked here, with the byte offsets in the
 messages (the magic, the version, the declared length against the file's,
 chunk lengths within the file, a JSON chunk first, at most one BIN chunk);
-the JSON is parsed by Python, checked (:mod:`~compare.scene.gltf.schema`) and
-then read through pygltflib's object model (:class:`pygltflib.GLTF2`), whose
-data-URI decoding the buffers and images use. External buffers and images
-are read as regular files with a size cap, relative to the glTF file.
+the JSON is parsed by Python and checked (:mod:`~compare.scene.gltf.schema`);
+pygltflib decodes the data URIs of buffers and images, and gives the same
+document as its object model (:class:`pygltflib.GLTF2`) on demand. External
+buffers and images are read as regular files with a size cap, relative to the
+glTF file. The file's SHA-256 is computed in a thread while the file is
+decoded (hashlib releases the GIL): a 28 MB file's hash takes as long as
+Mitsuba takes to load the same mesh from PLY.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import hashlib
 import json
 import os
 import struct
+import threading
 import urllib.parse
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -47,20 +51,29 @@ class GltfFile:
         The file as given.
     doc : dict
         The JSON, checked against :mod:`~compare.scene.gltf.schema`.
-    gltf : pygltflib.GLTF2
-        The same document as pygltflib's objects.
-    binary : bytes or None
-        A GLB's BIN chunk.
-    file_sha256 : str
-        SHA-256 of the file's own bytes.
+    binary : bytes or memoryview or None
+        A GLB's BIN chunk (a view of the file's bytes).
+    sha256 : _Sha256
+        SHA-256 of the file's own bytes (:attr:`file_sha256`).
     """
 
     path: Path
     doc: dict
-    gltf: Any
-    binary: bytes | None
-    file_sha256: str = ""
-    _buffers: dict[int, bytes] = field(default_factory=dict)
+    binary: bytes | memoryview | None
+    sha256: _Sha256
+    _buffers: dict[int, bytes | memoryview] = field(default_factory=dict)
+
+    @property
+    def file_sha256(self) -> str:
+        """SHA-256 of the file's own bytes (waits for the hashing thread)."""
+        return self.sha256.hexdigest()
+
+    @property
+    def gltf(self) -> Any:
+        """The document as pygltflib's :class:`~pygltflib.GLTF2` (made on demand; the JSON checked first)."""
+        from pygltflib import GLTF2
+
+        return GLTF2.from_json(json.dumps(self.doc), infer_missing=True)
 
     def geometry_sha256(self) -> str:
         """SHA-256 of the file and of every external buffer in order: what its meshes are made of."""
@@ -102,7 +115,7 @@ class GltfFile:
         except ValueError as e:
             raise self.error(ptr, f"the data URI is not valid base64 ({e})") from None
 
-    def buffer(self, index: int) -> bytes:
+    def buffer(self, index: int) -> bytes | memoryview:
         """The bytes of buffer ``index`` (at least its ``byteLength``, checked)."""
         if index in self._buffers:
             return self._buffers[index]
@@ -124,7 +137,7 @@ class GltfFile:
         self._buffers[index] = data
         return data
 
-    def buffer_view(self, index: int) -> tuple[bytes, int, int, int | None]:
+    def buffer_view(self, index: int) -> tuple[bytes | memoryview, int, int, int | None]:
         """(buffer bytes, byte offset, byte length, byte stride) of buffer view ``index``, its bounds checked."""
         bv = self.doc["bufferViews"][index]
         data = self.buffer(bv["buffer"])
@@ -149,7 +162,7 @@ class GltfFile:
             data = self._data_uri(ptr + "/uri", uri)
         elif "bufferView" in spec:
             buf, offset, length, _ = self.buffer_view(spec["bufferView"])
-            data, mime = buf[offset:offset + length], spec.get("mimeType", "")
+            data, mime = bytes(buf[offset:offset + length]), spec.get("mimeType", "")
         else:
             raise self.error(ptr, "an image needs a uri or a bufferView")
         if mime not in _MIME:
@@ -158,8 +171,25 @@ class GltfFile:
         return data, _MIME[mime], None
 
 
-def _glb_chunks(file: str, data: bytes) -> tuple[bytes, bytes | None]:
-    """The JSON and BIN chunks of a GLB file, its header and chunk layout checked."""
+class _Sha256:
+    """The SHA-256 of a file's bytes, hashed in a thread of its own (hashlib releases the GIL)."""
+
+    def __init__(self, data: bytes) -> None:
+        self._hash = hashlib.sha256()
+        self._thread = threading.Thread(target=self._hash.update, args=(data,), name="lightgap-gltf-sha256",
+                                        daemon=True)
+        self._thread.start()
+        self._digest: str | None = None
+
+    def hexdigest(self) -> str:
+        if self._digest is None:
+            self._thread.join()
+            self._digest = self._hash.hexdigest()
+        return self._digest
+
+
+def _glb_chunks(file: str, data: bytes) -> tuple[memoryview, memoryview | None]:
+    """The JSON and BIN chunks of a GLB file (views of ``data``), its header and chunk layout checked."""
     def bad(message: str) -> SceneError:
         return SceneError.single(file, "", f"not a valid GLB file: {message}")
 
@@ -172,7 +202,8 @@ def _glb_chunks(file: str, data: bytes) -> tuple[bytes, bytes | None]:
         raise bad(f"container version {version}; only version 2 is read")
     if length != len(data):
         raise bad(f"the header declares {length} bytes but the file has {len(data)}")
-    chunks: list[tuple[int, bytes]] = []
+    chunks: list[tuple[int, memoryview]] = []
+    view = memoryview(data)
     at = 12
     while at < length:
         if at + 8 > length:
@@ -180,7 +211,7 @@ def _glb_chunks(file: str, data: bytes) -> tuple[bytes, bytes | None]:
         size, kind = struct.unpack_from("<II", data, at)
         if at + 8 + size > length:
             raise bad(f"the chunk at byte {at} declares {size} bytes, past the end of the file ({length} bytes)")
-        chunks.append((kind, data[at + 8:at + 8 + size]))
+        chunks.append((kind, view[at + 8:at + 8 + size]))
         at += 8 + size  # chunk lengths include their padding
     if not chunks or chunks[0][0] != _JSON:
         raise bad("the first chunk is not the JSON chunk")
@@ -198,21 +229,19 @@ def read_gltf_file(path: str | os.PathLike[str]) -> GltfFile:
     SceneError
         With the file and a JSON pointer (``""`` for the file as a whole).
     """
-    from pygltflib import GLTF2
-
     path = Path(os.fsdecode(path))
     file = os.fsdecode(path)
     try:
         data = limits.read_regular_file(path, _max_bytes(), what="a glTF file")
     except InputFileError as e:
         raise SceneError.single(file, "", e.reason) from None
+    sha256 = _Sha256(data)
     binary = None
+    text_bytes: bytes | memoryview = data
     if path.suffix.lower() == ".glb" or data[:4] == _GLB_MAGIC:
         text_bytes, binary = _glb_chunks(file, data)
-    else:
-        text_bytes = data
     try:
-        doc = json.loads(text_bytes.decode("utf-8"))
+        doc = json.loads(bytes(text_bytes).decode("utf-8"))
     except UnicodeDecodeError as e:
         raise SceneError.single(file, "", f"the glTF JSON is not UTF-8 (byte {e.start})") from None
     except (json.JSONDecodeError, RecursionError) as e:
@@ -220,8 +249,7 @@ def read_gltf_file(path: str | os.PathLike[str]) -> GltfFile:
     issues = check_document(file, doc)
     if issues:
         raise SceneError(issues)
-    gltf = GLTF2.from_json(json.dumps(doc), infer_missing=True)  # checked: pygltflib converts nothing silently
-    return GltfFile(path, doc, gltf, binary, hashlib.sha256(data).hexdigest())
+    return GltfFile(path, doc, binary, sha256)
 
 
 def issue(file: str, ptr: str, message: str) -> SceneIssue:

@@ -135,6 +135,12 @@ def _check_memory(g: GltfFile, placed: list[Placed]) -> None:
                                                   f"or raise {limits.MEMORY_LIMIT_ENV}")
 
 
+def _box(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi) of an (N, 3) array, column by column (NumPy's ``min(axis=0)`` of an (N, 3) array is ~40× slower)."""
+    columns = positions.T
+    return np.array([c.min() for c in columns]), np.array([c.max() for c in columns])
+
+
 class _Builder:
     """The state of one conversion: names taken, meshes and images held, warnings."""
 
@@ -200,12 +206,17 @@ class _Builder:
         return out
 
     def bounds(self, objects: list[dict[str, Any]]) -> tuple[np.ndarray, np.ndarray]:
-        """The world-space box around every object's vertices."""
+        """A world-space box around every object: its object-space box's corners, transformed."""
         lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+        boxes: dict[str, np.ndarray] = {}
         for o in objects:
+            key = mesh_key(o["file"], o["primitive"], o.get("texcoord"))
+            if key not in boxes:
+                a, b = _box(self.meshes[key].positions)
+                boxes[key] = np.array([[(a, b)[(k >> i) & 1][i] for i in range(3)] for k in range(8)])
             m = np.asarray(o["transform"]["matrix"])
-            p = self.meshes[mesh_key(o["file"], o["primitive"], o.get("texcoord"))].positions @ m[:3, :3].T + m[:3, 3]
-            lo, hi = np.minimum(lo, p.min(axis=0)), np.maximum(hi, p.max(axis=0))
+            c = boxes[key] @ m[:3, :3].T + m[:3, 3]
+            lo, hi = np.minimum(lo, c.min(axis=0)), np.maximum(hi, c.max(axis=0))
         if not np.isfinite(lo).all():
             lo, hi = np.full(3, -1.0), np.full(3, 1.0)
         return lo, hi

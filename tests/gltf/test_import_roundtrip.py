@@ -75,3 +75,18 @@ def test_import_is_validated_before_anything_is_written(tmp_path):
     out = tmp_path / "out" / "room.toml"
     assert cli.main(["import", str(gltf), "--out", str(out)]) == 2
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+def test_a_scene_without_lights_imports_too(tmp_path):
+    """Valid and black: the TOML keeps its empty list of lights, and reads back as the glTF file does."""
+    b = textured_room()
+    b.doc.pop("extensions")
+    b.doc["extensionsUsed"].remove("KHR_lights_punctual")
+    for node in b.doc["nodes"]:
+        node.pop("extensions", None)
+    gltf = write(b, tmp_path)
+    out = tmp_path / "dark.toml"
+    assert cli.main(["import", str(gltf), "--out", str(out)]) == 0
+    assert tomllib.loads(out.read_text())["lights"] == []
+    direct, imported = load_scene(gltf), load_scene(out)
+    assert direct.lights == imported.lights == () and len(imported.objects) == len(direct.objects) == 3

@@ -51,16 +51,17 @@ def _value(v: Any) -> str:
     if isinstance(v, str):
         return json.dumps(v, ensure_ascii=False)
     if isinstance(v, dict):
-        return "{ " + ", ".join(f"{_key(k)} = {_value(x)}" for k, x in v.items()) + " }"
+        return "{ " + ", ".join(f"{_key(k)} = {_value(x)}" for k, x in v.items()) + " }" if v else "{}"
     return "[" + ", ".join(_value(x) for x in v) + "]"
 
 
 def toml_text(data: dict[str, Any]) -> str:
     """The scene table as TOML in the README's layout: top keys, ``[camera]``, ``[materials.NAME]``,
     ``[[objects]]``, ``[[lights]]`` (nested tables inline); it reads back as ``data``, exactly."""
-    lines = [f"{_key(k)} = {_value(v)}" for k, v in data.items() if not isinstance(v, (dict, list))]
+    empty = (dict, list)  # top keys: values, and the empty tables and lists (a scene without lights)
+    lines = [f"{_key(k)} = {_value(v)}" for k, v in data.items() if not isinstance(v, empty) or not v]
     for k, v in data.items():
-        if isinstance(v, dict) and k != "materials":
+        if isinstance(v, dict) and v and k != "materials":
             lines += ["", f"[{_key(k)}]", *(f"{_key(a)} = {_value(b)}" for a, b in v.items())]
     for name, table in data.get("materials", {}).items():
         lines += ["", f"[materials.{_key(name)}]", *(f"{_key(a)} = {_value(b)}" for a, b in table.items())]

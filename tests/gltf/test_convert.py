@@ -160,3 +160,24 @@ def test_no_lights_gets_a_default_light_only_when_asked(tmp_path):
     assert _one(b, tmp_path).lights == ()
     lit = _one(b, tmp_path, default_light=True)
     assert len(lit.lights) == 1 and isinstance(lit.lights[0], PointLight)
+
+
+def test_a_scenes_extras_lightgap_give_its_description_and_render_table_and_are_checked(tmp_path):
+    b = GltfBuilder()
+    b.node(mesh=b.mesh(QUAD, QUAD_FACES, normals=UP))
+    b.doc["scenes"][0]["extras"] = {"lightgap": {"description": "a quad", "render": {"spp": 8, "passes": 3}},
+                                    "other-tool": {"anything": [1, 2]}}
+    scene = _one(b, tmp_path)
+    assert scene.description == "a quad" and (scene.render.spp, scene.render.passes) == (8, 3)
+    b.doc["scenes"][0]["extras"] = "not an object: another application's, ignored"
+    assert _one(b, tmp_path).description.endswith("imported by lightgap")
+    for ours, pointer, message in [({"description": 3}, "/description", "expected a string"),
+                                   ({"descripton": "x"}, "/descripton", "unknown key 'descripton'")]:
+        b.doc["scenes"][0]["extras"] = {"lightgap": ours}
+        with pytest.raises(SceneError) as e:
+            _one(b, tmp_path)
+        assert [(i.path, message in i.message) for i in e.value.issues] == \
+            [("/scenes/0/extras/lightgap" + pointer, True)]
+    b.doc["scenes"][0]["extras"] = {"lightgap": {"render": {"spp": 0}}}
+    with pytest.raises(SceneError, match="render.spp"):  # checked as a TOML scene's [render] is
+        _one(b, tmp_path)

@@ -11,6 +11,11 @@ image (:mod:`~compare.scene.gltf.sources`: ``file = "x.glb"``, ``primitive =
 "/meshes/0/primitives/1"``; ``texture = "x.glb"``, ``image = 2``), relative to
 ``base_dir``, so it validates again on its own; the arrays and bytes decoded
 are in the :class:`~compare.scene.textures.Resources` returned with it.
+
+A glTF scene's ``extras.lightgap`` (glTF's place for an application's own
+data; other extras are ignored) may give the scene's ``description`` and its
+``[render]`` table, as a TOML scene does: ``{"description": "...", "render":
+{"spp": 32}}`` (the scenes of ``tools/make_gltf_scenes.py``).
 """
 
 from __future__ import annotations
@@ -280,10 +285,15 @@ def convert(path: str | os.PathLike[str], options: GltfOptions | None = None, *,
     camera = _camera(b, placed, bounds)
     if not lights:
         lights = _no_lights(b, camera, bounds)
-    data = {"name": scene_name(g.path), "description": f"{g.path.name} (glTF 2.0, scene "
-                                                       f"{_scene_index(g, options)}), imported by lightgap",
+    index = _scene_index(g, options)
+    ours = g.doc["scenes"][index].get("extras", {})
+    ours = ours.get("lightgap", {}) if isinstance(ours, dict) else {}
+    data = {"name": scene_name(g.path),
+            "description": ours.get("description", f"{g.path.name} (glTF 2.0, scene {index}), imported by lightgap"),
             "camera": camera, "materials": {name: table for name, table, _ in b.materials.values()},
             "objects": objects, "lights": lights}
+    if "render" in ours:
+        data["render"] = ours["render"]
     return Converted(data, Resources(b.meshes, b.images, g.geometry_sha256()), b.warnings)
 
 

@@ -111,6 +111,8 @@ KINDS: dict[str, dict[str, Any]] = {
                     "zfar": ("num", 0.0, None), "required": ("yfov", "znear")},
     "orthographic": {"xmag": ("num", None, None), "ymag": ("num", None, None), "znear": ("num", 0.0, None),
                      "zfar": ("num", 0.0, None)},
+    # a scene's extras.lightgap (the only extras read; module notes of .convert): every key known
+    "lightgap_extras": {"description": "str", "render": ("obj", "any")},
 }
 
 
@@ -191,6 +193,15 @@ def check_document(file: str, doc: Any) -> list[SceneIssue]:
     if not isinstance(doc, dict):
         return [SceneIssue(file, "", f"the glTF JSON is not an object but {describe(doc)}")]
     _check(issues, file, doc, doc, ("obj", "root"), "")
+    scenes = doc.get("scenes")
+    for i, scene in enumerate(scenes if isinstance(scenes, list) else []):
+        extras = scene.get("extras") if isinstance(scene, dict) else None
+        if isinstance(extras, dict) and "lightgap" in extras:  # other applications' extras are theirs
+            ptr = pointer("scenes", i, "extras", "lightgap")
+            if _check(issues, file, doc, extras["lightgap"], ("obj", "lightgap_extras"), ptr):
+                known = KINDS["lightgap_extras"]
+                issues += [SceneIssue(file, ptr + pointer(k), f"unknown key {k!r}; known: {', '.join(known)}")
+                           for k in extras["lightgap"] if k not in known]
     version = doc.get("asset", {}).get("version") if isinstance(doc.get("asset"), dict) else None
     if isinstance(version, str) and not version.startswith("2."):
         issues.append(SceneIssue(file, "/asset/version", f"glTF {version!r} is not glTF 2.x"))

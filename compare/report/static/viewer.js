@@ -60,24 +60,25 @@
     return A.logRange;
   }
   // the picture (an image-sized canvas) of a layer, an error view or the false colour of a layer: one slot per
-  // thing shown, whose canvas and pixel buffer are reused when only the display settings change
-  function picture(kind, a, b) {
+  // thing shown, whose canvas and pixel buffer are reused when only the display settings change; only the columns
+  // [x0, x1) that are shown are drawn (cols; default all: each side of a wipe draws its own part)
+  function picture(kind, a, b, cols) {
     var pt = state.point, slotKey, key, make;
     if (kind === "layer") {
       slotKey = "L|" + a; key = layerKey(a);
-      make = function (out) { return P.layer(pt.loaded[a], settings(), out); };
+      make = function (out, part) { return P.layer(pt.loaded[a], settings(), out, part); };
     } else if (kind === "false") {
       var r = falseRange(pt.loaded[a]);
       slotKey = key = "F|" + a;
-      make = function (out) { return P.scalar(halvesOf(pt.meta.stem + "|Y|" + a, D.scalar(pt.loaded[a])), P.logLut(r[0], r[1]), out); };
+      make = function (out, part) { return P.scalar(halvesOf(pt.meta.stem + "|Y|" + a, D.scalar(pt.loaded[a])), P.logLut(r[0], r[1]), out, part); };
     } else {
       var A = pt.loaded[a], B = pt.loaded[b], rg = viewRange(kind, A, B);
       slotKey = "V|" + kind + "|" + a + "|" + b; key = slotKey + "|" + state.scale;
-      make = function (out) {
+      make = function (out, part) {
         var ek = pt.meta.stem + "|E|" + kind + "|" + a + "|" + b;
         var values = cached(ek, function () { return LG.draw.errorMap(kind, A, B, META.epsilon); }).values;
         var lut = kind === "diff" ? P.signedLut(rg[1]) : P.rangeLut(rg[0], rg[1], false);
-        return P.scalar(halvesOf(ek, values), lut, out);
+        return P.scalar(halvesOf(ek, values), lut, out, part);
       };
     }
     slotKey = pt.meta.stem + "|" + slotKey;
@@ -90,11 +91,16 @@
       state.order.push(slotKey);
       while (state.order.length > 8) delete state.slots[state.order.shift()];
     }
-    if (slot.key !== key) {
-      make(slot.rgba);
-      slot.ctx.putImageData(slot.image, 0, 0);
-      slot.key = key;
+    var w = pt.meta.width, need = cols || [0, w], have = slot.key === key ? slot.have : null;
+    var run = function (x0, x1) {  // draw the columns [x0, x1) and upload them
+      if (x1 > x0) { make(slot.rgba, [x0, x1, w]); slot.ctx.putImageData(slot.image, 0, 0, x0, 0, x1 - x0, pt.meta.height); }
+    };
+    if (!have) { run(need[0], need[1]); slot.have = need.slice(); }
+    else if (need[0] < have[0] || need[1] > have[1]) {  // the columns missing next to those drawn
+      run(Math.min(need[0], have[0]), have[0]); run(have[1], Math.max(need[1], have[1]));
+      slot.have = [Math.min(need[0], have[0]), Math.max(need[1], have[1])];
     }
+    slot.key = key;
     return slot;
   }
   function halvesOf(key, values) {
@@ -113,8 +119,8 @@
   function settings() {
     return {exposure: state.exposure, tonemap: state.tonemap, scale: state.scale, display: state.meta.display};
   }
-  function pictureOf(c, side) {  // the picture a panel's content draws (side: "left"/"right" of a wipe)
-    if (c.type === "wipe") return picture("layer", side === "right" ? c.right : c.left);
+  function pictureOf(c, side, cols) {  // the picture a panel's content draws (side: "left"/"right" of a wipe)
+    if (c.type === "wipe") return picture("layer", side === "right" ? c.right : c.left, null, cols);
     if (c.type === "view") return picture(c.mode, c.a, c.b);
     if (c.type === "false") return picture("false", c.layer);
     return picture("layer", c.layer);
@@ -185,12 +191,13 @@
     ctx.fillRect(0, 0, p.w, p.h);
     ctx.imageSmoothingEnabled = false;  // every screen pixel one image pixel's colour, also when the image is reduced
     if (c.type === "wipe") {
-      var split = t.ox + Math.round(state.wipe * w) * t.s;
-      ctx.drawImage(pictureOf(c, "left").canvas, t.ox, t.oy, w * t.s, h * t.s);
-      ctx.save();
-      ctx.beginPath(); ctx.rect(split, 0, p.w - split, p.h); ctx.clip();
-      ctx.drawImage(pictureOf(c, "right").canvas, t.ox, t.oy, w * t.s, h * t.s);
-      ctx.restore();
+      var col = Math.round(state.wipe * w), split = t.ox + col * t.s;
+      [["left", [0, col], 0, split], ["right", [col, w], split, p.w]].forEach(function (side) {  // each its own columns
+        ctx.save();
+        ctx.beginPath(); ctx.rect(side[2], 0, side[3] - side[2], p.h); ctx.clip();
+        ctx.drawImage(pictureOf(c, side[0], side[1]).canvas, t.ox, t.oy, w * t.s, h * t.s);
+        ctx.restore();
+      });
       ctx.fillStyle = "rgba(255,255,255,0.9)";
       ctx.fillRect(split - 0.75, Math.max(0, t.oy), 1.5, Math.min(p.h, h * t.s));
       ctx.beginPath(); ctx.arc(split, Math.min(p.h - 12, Math.max(12, t.oy + h * t.s / 2)), 7, 0, 2 * Math.PI); ctx.fill();

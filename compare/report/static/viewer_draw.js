@@ -96,18 +96,24 @@
     return colourLut("log|" + lo + "|" + hi, this.magma, function (v) { return v > 0 ? (Math.log(v) - a) / b : 0; });
   };
 
-  function radiance(hb, lut, out) {  // one lookup per channel, the RGBA bytes of a pixel written as one int32
-    for (var i = 0, j = 0, n = out.length; i < n; i++, j += 3) {
-      out[i] = -16777216 | (lut[hb[j + 2]] << 16) | (lut[hb[j + 1]] << 8) | lut[hb[j]];
-    }
+  // the pixel runs [start, end) to draw: every pixel, or the columns [x0, x1) of each row (cols = [x0, x1, width])
+  function runs(n, cols, each) {
+    if (!cols || (cols[0] <= 0 && cols[1] >= cols[2])) { each(0, n); return; }
+    for (var row = 0; row < n; row += cols[2]) each(row + cols[0], row + cols[1]);
+  }
+  function radiance(hb, lut, out, cols) {  // one lookup per channel, the RGBA bytes of a pixel written as one int32
+    runs(out.length, cols, function (i, end) {
+      for (var j = 3 * i; i < end; i++, j += 3) out[i] = -16777216 | (lut[hb[j + 2]] << 16) | (lut[hb[j + 1]] << 8) | lut[hb[j]];
+    });
     return out;
   }
-  // the picture of one layer as the viewer shows it: packed RGBA, one int32 per pixel (into ``out`` if given)
-  Painter.prototype.layer = function (layer, s, out) {
+  // the picture of one layer as the viewer shows it: packed RGBA, one int32 per pixel (into ``out`` if given; of
+  // radiance and scalar layers only the columns ``cols`` = [x0, x1, width] when given, of the others every pixel)
+  Painter.prototype.layer = function (layer, s, out, cols) {
     var n = layer.values.length / layer.channels, k = layer.kind, i;
     out = out || new Int32Array(n);
     if (k === "radiance") {
-      return radiance(layer.halves || (layer.halves = D.halves(layer.values)), radianceLut(Math.pow(2, s.exposure), s.tonemap), out);
+      return radiance(layer.halves || (layer.halves = D.halves(layer.values)), radianceLut(Math.pow(2, s.exposure), s.tonemap), out, cols);
     }
     if (k === "id") {
       var p = this.palette, m = p.length - 1, v = layer.values;
@@ -127,11 +133,11 @@
       for (i = 0; i < n; i++) out[i] = sv[i] > 0 ? cl[2] : (sv[i] < 0 ? cl[0] : cl[1]);
       return out;
     }
-    return this.scalar(layer.scalarHalves || (layer.scalarHalves = D.halves(D.scalar(layer))), this.lutFor(layer, s), out);
+    return this.scalar(layer.scalarHalves || (layer.scalarHalves = D.halves(D.scalar(layer))), this.lutFor(layer, s), out, cols);
   };
-  Painter.prototype.scalar = function (hb, lut, out) {
+  Painter.prototype.scalar = function (hb, lut, out, cols) {
     out = out || new Int32Array(hb.length);
-    for (var i = 0, n = hb.length; i < n; i++) out[i] = lut[hb[i]];
+    runs(hb.length, cols, function (i, end) { for (; i < end; i++) out[i] = lut[hb[i]]; });
     return out;
   };
   Painter.prototype.lutFor = function (layer, s) {  // the colour table of a scalar layer kind

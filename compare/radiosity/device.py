@@ -42,8 +42,13 @@ class Emitter:
 
 
 def rng(mi: ModuleType, seed: int, stream: int, lane: Any) -> Any:
-    """A PCG32 generator per lane: the lane's own sequence of stream ``stream`` of ``seed``."""
-    v0, v1 = mi.sample_tea_32(mi.UInt32(seed & 0xFFFFFFFF), lane)
+    """A PCG32 generator per lane: the lane's own sequence of stream ``stream`` of ``seed``.
+
+    The seed reaches the kernel as an opaque value: a new seed does not compile a new kernel.
+    """
+    import drjit as dr
+
+    v0, v1 = mi.sample_tea_32(dr.opaque(mi.UInt32, seed & 0xFFFFFFFF), lane)
     gen = mi.PCG32()
     gen.seed(mi.UInt64(v0), mi.UInt64(v1) * 64 + stream)
     return gen

@@ -124,10 +124,12 @@ def render_display(display: Display, scene: Scene, samples: Samples, seed: int) 
     else:
         first, pass_spp = 0, spp
 
+    first_u, pass_spp_u = dr.opaque(mi.UInt32, first), dr.opaque(mi.UInt32, pass_spp)  # one kernel for every share
+
     def body(j: Any, gouraud: Any, gather: Any, emission: Any) -> tuple[Any, ...]:
         index = pixel * spp + j
         ray, _ = device.raycaster.rays(samples, index)
-        gen = rng(mi, seed, STREAM_GATHER, pixel * pass_spp + first + j)
+        gen = rng(mi, seed, STREAM_GATHER, pixel * pass_spp_u + first_u + j)
         g, h, e = _sample(display, ray, gen)
         return j + 1, gouraud + g, gather + h, emission + e
 

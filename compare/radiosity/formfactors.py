@@ -71,6 +71,8 @@ __all__ = ["FormFactors", "RayCounts", "pairing", "reciprocal", "trace_form_fact
 CHUNK_RAYS = 1 << 23
 #: Streams of the per-lane random generators.
 STREAM_FORM_FACTORS = 1
+#: Stream of each element's random shift of the stratum pairing.
+STREAM_PAIRING = 4
 #: What a ray reached besides an element, as offsets from the element count E in a ray's target.
 SKY, BACK, BURIED = 0, 1, 2
 
@@ -196,7 +198,10 @@ def _trace_chunk(device: DeviceScene, e0: int, e1: int, rays: int, light_samples
     back_side = dr.gather(mi.UInt32, device.element_side, e) == 1
     n_face = dr.gather(mi.Vector3f, device.face_normal, dr.gather(mi.UInt32, device.patch_face, patch))
     n = dr.select(back_side, -n_face, n_face)
-    kp = (k * g) % rays  # the area stratum paired with direction stratum k
+    # the area stratum paired with direction stratum k, shifted at random per element: over the shifts every
+    # (area, direction) pair of strata is equally likely, so the estimate is unbiased (a fixed pairing is not)
+    shift = rng(mi, seed, STREAM_PAIRING, e).next_uint32() % rays
+    kp = (k * g + shift) % rays
     up = mi.Point2f((mi.Float(kp % m) + gen.next_float32()) / m, (mi.Float(kp // m) + gen.next_float32()) / m)
     ud = mi.Point2f((mi.Float(k % m) + gen.next_float32()) / m, (mi.Float(k // m) + gen.next_float32()) / m)
     p = device.point_in(device.corners, patch, mi.warp.square_to_uniform_triangle(up))

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import spsolve_triangular
+from scipy.sparse.linalg import splu
 
 from .options import SOLVERS, RadiosityError
 
@@ -137,7 +137,11 @@ def _gauss_seidel(matrix: sp.csr_array, rho: np.ndarray, b: np.ndarray, area: np
     groups: dict[bytes, list[int]] = {}
     for c in range(3):
         groups.setdefault(rho[:, c].tobytes(), []).append(c)
-    systems = [(cs, sp.csr_array(eye - sp.diags_array(rho[:, cs[0]]) @ lower)) for cs in groups.values()]
+    # each sweep's triangular solve, factored once: an LU in the natural order without pivoting leaves a
+    # triangular matrix as it is (no fill), and each solve is then one pass over its non-zeros
+    systems = [(cs, splu(sp.csc_matrix(eye - sp.diags_array(rho[:, cs[0]]) @ lower), permc_spec="NATURAL",
+                         diag_pivot_thresh=0.0, options={"SymmetricMode": True}))
+               for cs in groups.values()]
     radiosity = b.copy()
     unshot = area @ np.abs(residual(matrix, rho, b, radiosity))
     it = 0
@@ -145,7 +149,7 @@ def _gauss_seidel(matrix: sp.csr_array, rho: np.ndarray, b: np.ndarray, area: np
         it += 1
         rhs = b + rho * (upper @ radiosity)
         for cs, system in systems:
-            radiosity[:, cs] = spsolve_triangular(system, rhs[:, cs], lower=True).reshape(n, len(cs))
+            radiosity[:, cs] = system.solve(np.ascontiguousarray(rhs[:, cs])).reshape(n, len(cs))
         unshot = area @ np.abs(residual(matrix, rho, b, radiosity))
     return radiosity, it, unshot
 
@@ -183,7 +187,7 @@ def _progressive(matrix: sp.csr_array, rho: np.ndarray, b: np.ndarray, area: np.
 class EnergyBalance:
     """Where the power of the first shot goes, per RGB channel [W].
 
-    ``incident`` = ``absorbed`` + ``escaped`` + ``absorbed_by_backs`` − Σ A_i r_i,
+    ``incident`` = ``absorbed`` + ``escaped`` + ``absorbed_by_backs`` + Σ A_i r_i,
     exactly (r the solution's residual; module notes).
 
     Attributes

@@ -14,7 +14,9 @@ layer of the EXR file, is the smallest exact form:
     float32, as :func:`compare.comparison.measure.gap_layers` and the viewer do):
     no data, checked here for every pixel before it is left out.
 ``chunk``
-    the values themselves: float32 (``f32``), or a narrower integer type that
+    the values themselves (or, with ``xor``, their bits XOR those of an earlier
+    float32 chunk of the same shape, where that packs smaller: the layers with
+    shadow rays differ from those without only in the shadows): float32 (``f32``), or a narrower integer type that
     holds every value exactly (``i8`` for the significance maps' −1/0/+1,
     ``u8``/``u16``/``u32`` for object ids); little-endian, the bytes regrouped
     by position within a value (the sign/exponent bytes of neighbouring pixels
@@ -164,7 +166,7 @@ def layer_entries(stem: str, layers: Mapping[str, np.ndarray]) -> tuple[list[dic
     entries : list of dict
         In report order: ``name``, ``kind``, ``channels``, ``form`` (``chunk``,
         ``derived`` with ``terms``, ``alias`` with ``of``), ``dtype`` and
-        ``file``/``bytes`` for a chunk, ``stderr``.
+        ``file``/``bytes`` for a chunk (``xor``: the layer its bits are XOR-ed with), ``stderr``.
     files : dict of str to bytes
         Relative path → the data file's bytes.
     """
@@ -172,20 +174,45 @@ def layer_entries(stem: str, layers: Mapping[str, np.ndarray]) -> tuple[list[dic
     entries: dict[str, dict] = {}
     files: dict[str, bytes] = {}
     seen: dict[tuple, str] = {}
+    plain: dict[str, np.ndarray] = {}
     stderr = [n for n in names if n.startswith("stderr_")]
     # the test and the reference first: should another layer equal them, it is the alias
     main = sorted((n for n in names if n not in stderr), key=lambda n: n not in ("local", "global"))
     for name in main:
-        entries[name] = _entry(stem, name, layers, seen, files)
+        entries[name] = _entry(stem, name, layers, seen, files, plain)
     # then the standard errors, those of the originals first (stderr_direct, not stderr_bounce1, is kept)
     for name in sorted(stderr, key=lambda n: entries.get(n[len("stderr_"):], {}).get("form") == "alias"):
-        entries[name] = _entry(stem, name, layers, seen, files)
+        entries[name] = _entry(stem, name, layers, seen, files, plain)
     return [entries[n] for n in names], files
 
 
+#: Layers never stored against another (the viewer's first view loads them alone).
+FIRST_VIEW = ("local", "global")
+#: A chunk is stored against another layer only when that packs it to this fraction of its own size or less.
+XOR_GAIN = 0.9
+
+
+def _xor_base(name: str, a: np.ndarray, plain: Mapping[str, np.ndarray]) -> str | None:
+    """The earlier plain float32 chunk whose bits XOR ``a``'s pack smallest (ranked on every 8th row), or None."""
+    if a.dtype != np.float32 or name in FIRST_VIEW or a.ndim < 2:
+        return None
+    rows = np.ascontiguousarray(a[::8]).view(np.uint32)
+    alone = _packed_size(rows)
+    scores = {other: _packed_size(rows ^ np.ascontiguousarray(b[::8]).view(np.uint32))
+              for other, b in plain.items() if b.shape == a.shape}
+    best = min(scores, key=lambda k: scores[k], default=None)
+    return best if best is not None and scores[best] <= XOR_GAIN * alone else None
+
+
+def _packed_size(values: np.ndarray) -> int:
+    planes = values.view(np.uint8).reshape(-1, values.dtype.itemsize).T
+    return len(zlib.compress(np.ascontiguousarray(planes).tobytes(), 1))
+
+
 def _entry(stem: str, name: str, layers: Mapping[str, np.ndarray], seen: dict[tuple, str],
-           files: dict[str, bytes]) -> dict:
-    """One layer's entry: an alias of a layer in ``seen``, derived, or a chunk added to ``files``."""
+           files: dict[str, bytes], plain: dict[str, np.ndarray]) -> dict:
+    """One layer's entry: an alias of a layer in ``seen``, derived, or a chunk added to ``files`` (plain float32
+    chunks added to ``plain``, against which a later chunk may be stored)."""
     a = np.asarray(layers[name])
     entry: dict[str, Any] = {"name": name, "kind": layer_kind(name), "channels": 1 if a.ndim == 2 else int(a.shape[2]),
                              "stderr": stderr_layer_of(name, layers)}
@@ -197,7 +224,17 @@ def _entry(stem: str, name: str, layers: Mapping[str, np.ndarray], seen: dict[tu
         entry.update(form="derived", terms=terms)
     else:
         values, dtype = _narrow(a)
+        base = _xor_base(name, values, plain) if dtype == "f32" else None
         text, nbytes = pack(values)
+        if base is not None:
+            xored, xbytes = pack(np.ascontiguousarray(values).view(np.uint32) ^ plain[base].view(np.uint32))
+            if xbytes < nbytes:
+                text, nbytes = xored, xbytes
+                entry["xor"] = base
+            else:
+                base = None
+        if base is None and dtype == "f32" and name not in plain:
+            plain[name] = np.ascontiguousarray(values)
         rel = chunk_name(stem, name)
         files[rel] = chunk_script(stem, name, text)
         entry.update(form="chunk", dtype=dtype, file=rel, bytes=nbytes, codec=CODEC)

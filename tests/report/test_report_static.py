@@ -104,6 +104,24 @@ def test_chunks_are_ascii_scripts_and_each_layer_takes_its_smallest_exact_form()
     assert chunk_script("a", "b", b"x").endswith(b'] = "x";\n')
 
 
+def test_a_layer_that_differs_from_another_in_a_few_pixels_is_stored_against_it_and_comes_back_exactly():
+    rng = np.random.default_rng(3)
+    local = rng.uniform(0, 1, (40, 30, 3)).astype(np.float32)
+    shadowed = local.copy()
+    shadowed[10:14, 5:9] *= np.float32(0.25)  # a shadow
+    noise = rng.uniform(0, 1, (40, 30, 3)).astype(np.float32)  # like nothing stored before it
+    layers = {"local": local, "global": noise, "local_shadowed": shadowed, "local_gouraud": noise[::-1].copy()}
+    entries, files = layer_entries("s", layers)
+    by = {e["name"]: e for e in entries}
+    assert by["local_shadowed"]["xor"] == "local" and "xor" not in by["local_gouraud"]
+    assert "xor" not in by["local"] and "xor" not in by["global"]  # the first view loads them alone
+    alone = len(zlib.compress(np.ascontiguousarray(shadowed.view(np.uint8).reshape(-1, 4).T).tobytes(), 6))
+    assert by["local_shadowed"]["bytes"] < alone / 4
+    e = by["local_shadowed"]
+    bits = unpack(_payload(files[e["file"]].decode("ascii")), e["bytes"], "f32", shadowed.shape).view(np.uint32)
+    assert np.array_equal(bits ^ local.view(np.uint32), shadowed.view(np.uint32))
+
+
 # --------------------------------------------------------------------------- words and numbers
 
 
@@ -210,6 +228,9 @@ def test_every_layer_has_exact_viewer_data_and_the_index_its_thumbnails(report_d
         if e["form"] == "chunk":
             text = _script_text(report_dir / "plain" / e["file"])
             back = unpack(_payload(text), e["bytes"], e["dtype"], layers[name].shape).astype(layers[name].dtype)
+            if e.get("xor"):  # its bits XOR those of a plain float32 chunk
+                assert by[e["xor"]]["form"] == "chunk" and not by[e["xor"]].get("xor"), name
+                back = back.view(np.uint32) ^ layers[e["xor"]].view(np.uint32)
             assert np.array_equal(back.view(np.uint8), layers[name].view(np.uint8)), name
         elif e["form"] == "alias":
             assert np.array_equal(layers[name].view(np.uint8), layers[e["of"]].view(np.uint8)), name

@@ -1,8 +1,9 @@
 // lightgap viewer, data: a sweep point's layers, loaded when needed and decoded exactly (compare.report.payload).
 // Under file:// a fetch of local files fails, so each layer arrives as data/STEM.LAYER.js through a <script> tag: ASCII
 // text, two characters of 93 per 13 bits, of a zlib stream of the little-endian values, their bytes grouped by position.
-// "alias" layers share another layer's values; "derived" ones are recomputed from their terms exactly as the
-// pipeline computed them (float64, left to right, rounded once to float32), which the writer checked bit for bit.
+// "alias" layers share another layer's values, a chunk with "xor" holds its bits XOR another's; "derived" ones are
+// recomputed from their terms exactly as the pipeline computed them (float64, left to right, rounded once to
+// float32), which the writer checked bit for bit.
 (function (LG) {
   "use strict";
   var INDEX = new Int16Array(128);  // character code → its place in the 93 characters (printable ASCII but " and \)
@@ -76,6 +77,11 @@
     for (var i = 0; i < n; i++) out[i] = halfToFloat(h[i]);
     return out;
   }
+  function xor(values, base) {  // a chunk stored as its bits XOR those of another float32 layer: its own bits
+    var u = new Uint32Array(values.buffer, values.byteOffset, values.length), b = new Uint32Array(base.buffer, base.byteOffset, base.length);
+    for (var i = 0; i < u.length; i++) u[i] ^= b[i];
+    return values;
+  }
   // Σ c_i·x_i in doubles, left to right (±1: an addition or subtraction), rounded once to float32 (the store)
   function combine(terms, sources, n) {
     var out = new Float32Array(n), x0 = sources[0], c0 = terms[0][1], k = terms.length;
@@ -145,7 +151,8 @@
       values = loadChunk(e.file, this.meta.stem + "/" + name).then(function (text) {
         return inflate(unpack(text, e.bytes));
       }).then(function (planes) {
-        return typed(e.dtype, unshuffle(planes, SIZES[e.dtype]), self.n * e.channels);
+        var v = typed(e.dtype, unshuffle(planes, SIZES[e.dtype]), self.n * e.channels);
+        return e.xor ? self.get(e.xor).then(function (base) { return xor(v, base.values); }) : v;
       });
     }
     this.promises[name] = values.then(function (v) {

@@ -154,7 +154,8 @@ def sizes(report: Path) -> dict[str, int]:
 
 def _stats(xs: list[float]) -> str:
     q = sorted(xs)
-    return f"median {statistics.median(q):6.1f} ms  p90 {q[int(0.9 * (len(q) - 1))]:6.1f} ms  (n = {len(q)})"
+    return (f"median {statistics.median(q):6.1f} ms  p90 {q[int(0.9 * (len(q) - 1))]:6.1f} ms  min {q[0]:6.1f} ms  "
+            f"(n = {len(q)})")
 
 
 def main() -> None:

@@ -32,9 +32,15 @@
     var stream = new Blob([bytes]).stream().pipeThrough(new DecompressionStream("deflate"));
     return new Response(stream).arrayBuffer().then(function (b) { return new Uint8Array(b); });
   }
-  function unshuffle(planes, size) {
+  function unshuffle(planes, size) {  // the bytes regrouped by value again (little-endian, as typed arrays here are)
     if (size === 1) return planes;
     var n = planes.length / size, out = new Uint8Array(planes.length);
+    if (size === 4 && n === Math.floor(n)) {  // four bytes a value: one 32-bit store each
+      var w = new Uint32Array(out.buffer), p0 = planes.subarray(0, n), p1 = planes.subarray(n, 2 * n),
+        p2 = planes.subarray(2 * n, 3 * n), p3 = planes.subarray(3 * n, 4 * n);
+      for (var j = 0; j < n; j++) w[j] = (p0[j] | (p1[j] << 8) | (p2[j] << 16) | (p3[j] << 24)) >>> 0;
+      return out;
+    }
     for (var k = 0; k < size; k++) {
       var base = k * n;
       for (var i = 0; i < n; i++) out[i * size + k] = planes[base + i];

@@ -210,7 +210,8 @@ class ClusterPool:
                 self.client = Client(self.spec.address, timeout=timeout, direct_to_workers=direct,
                                      set_as_default=False)
         except (OSError, TimeoutError, ValueError, RuntimeError) as e:
-            raise ClusterError(f"cannot reach {self.spec.where}: {_text(e)}") from None
+            raise ClusterError(f"cannot {'start' if self.spec.local else 'reach'} {self.spec.where}: "
+                               f"{_text(e)}") from None
 
     def _local_cluster(self) -> Any:
         from distributed import LocalCluster
@@ -375,9 +376,11 @@ class ClusterPool:
             return Done(Status.FAILED, reply.seconds, f"cannot write its results: {e}")
         commit = time.perf_counter() - t
         turnaround = time.perf_counter() - flight.submitted
-        worker_seconds = sum(reply.timings.values())
+        # what the distributed path adds to a point over one machine's worker (which renders and writes it too):
+        # the submit and scheduling, the scene rebuilt, the files read back, the transfer, the checks and writes here
+        made = reply.timings.get("render", 0.0) + reply.timings.get("write", 0.0)
         detail = {"worker": reply.worker, "variant": reply.variant, "bytes": reply.size, "fetch": fetch,
-                  "commit": commit, "overhead": max(0.0, turnaround - worker_seconds) + reply.timings.get("pack", 0.0),
+                  "commit": commit, "turnaround": turnaround, "overhead": max(0.0, turnaround - made),
                   **{f"worker_{k}": v for k, v in reply.timings.items()}}
         return Done(Status.RENDERED, reply.seconds, key=expected, detail=detail)
 

@@ -348,7 +348,8 @@ def _render(state: WorkerState, task: PointTask, address: str) -> PointReply:
     entry = dataclasses.replace(task.entry, key=rendered.key)
     root = Path(state.job.staging if state.shared else tempfile.mkdtemp(dir=state.scratch))
     try:
-        write_result(root, entry, rendered.result)
+        write_result(root, entry, rendered.result)  # what one machine's worker does too (the EXR encoded)
+        t2 = time.perf_counter()
         if state.shared:
             reply.staged = str(root)
         else:
@@ -361,7 +362,9 @@ def _render(state: WorkerState, task: PointTask, address: str) -> PointReply:
         if not state.shared:
             shutil.rmtree(root, ignore_errors=True)
     reply.status = Status.RENDERED
-    reply.timings = {"scene": t_scene - t0, "render": t1 - t_scene, "pack": time.perf_counter() - t1}
+    t3 = time.perf_counter()
+    reply.timings = {"scene": t_scene - t0, "render": t1 - t_scene, "write": t2 - t1, "read": t3 - t2,
+                     "pack": t3 - t1}
     return reply
 
 

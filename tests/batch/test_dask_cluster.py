@@ -10,6 +10,7 @@ timeouts, and killed (its whole process group) when the test ends.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import os
 import shutil
@@ -25,8 +26,12 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from batch_helpers import (ROOT, assert_same_results, fake_env, last_run, results, run, run_argv,  # noqa: E402
                            scene_dir, temporaries)
+from fake_backend import FakeBackend  # noqa: E402
+
+from compare.errors import VariantError  # noqa: E402
 
 pytest.importorskip("distributed")
+pytestmark = pytest.mark.slow  # real scheduler and worker processes: minutes, not seconds
 
 HOST = "127.0.0.1"
 DELAY = 0.8  # seconds per fake reference render on the workers
@@ -114,6 +119,19 @@ def _count(log: Path) -> int:
     return len(log.read_text().splitlines()) if log.exists() else 0
 
 
+@contextlib.contextmanager
+def _client(scenes: Path, out: Path, address: str):
+    """``lightgap run --scheduler ADDRESS`` started in the background (its stderr piped); killed if still running."""
+    proc = subprocess.Popen(run_argv(scenes, out, "--scheduler", address, "--no-report"), cwd=ROOT, env=fake_env(),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+
+
 @pytest.fixture(scope="module")
 def cluster(tmp_path_factory):
     """A scheduler and two workers whose fake renders take DELAY seconds each and are logged."""
@@ -146,6 +164,10 @@ def test_a_batch_on_a_scheduler_completes_bit_identical_to_one_job(tmp_path, clu
     assert r.returncode == 0, r.stderr
     assert "Traceback" not in r.stderr
     assert f"the Dask scheduler at {cluster.address}: 2 worker(s) ready (fake ×2)" in r.stderr
+    # the progress of one machine, from the futures: each point's start (a worker's event) and its end
+    for n in expected:
+        assert f"lightgap: rendering {n} (" in r.stderr, r.stderr
+    assert [f"[{i}/6]" in r.stderr for i in range(1, 7)] == [True] * 6, r.stderr
     assert_same_results(results(out), expected)
     assert len({d["worker"] for d in last_run(out)["entry_seconds"].values()}) == 2
 
@@ -154,17 +176,11 @@ def test_a_worker_killed_mid_point_is_replaced_and_the_batch_completes(tmp_path,
     scenes, expected = clean
     out = tmp_path / "out"
     since = _count(cluster.log)
-    proc = subprocess.Popen(run_argv(scenes, out, "--scheduler", cluster.address, "--no-report"), cwd=ROOT,
-                            env=fake_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    try:
+    with _client(scenes, out, cluster.address) as proc:
         pid, victim = _wait_until(lambda: next(iter(_renders(cluster.log, since)), None), 60, "a first render")
         time.sleep(DELAY / 3)  # mid-point
         os.kill(pid, signal.SIGKILL)  # the worker process (its nanny starts a new one)
         _, err = proc.communicate(timeout=180)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
     assert proc.returncode == 0, err
     assert "Traceback" not in err
     assert sorted(last_run(out)["rendered"]) == sorted(f"{n}/{n}" for n in expected)
@@ -177,16 +193,10 @@ def test_a_worker_killed_mid_point_is_replaced_and_the_batch_completes(tmp_path,
 def test_the_client_killed_keeps_every_written_point_and_the_rerun_renders_only_the_rest(tmp_path, cluster, clean):
     scenes, expected = clean
     out = tmp_path / "out"
-    proc = subprocess.Popen(run_argv(scenes, out, "--scheduler", cluster.address, "--no-report"), cwd=ROOT,
-                            env=fake_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
+    with _client(scenes, out, cluster.address) as proc:
         _wait_until(lambda: len(list(out.glob("*/*.json"))) >= 2, 90, "two finished points")
         proc.kill()
-        proc.wait(30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+        proc.communicate(timeout=30)
     cluster.wait_until_quiet()
     finished = results(out)  # every written point is whole: its EXR matches its JSON's key and hash
     assert 2 <= len(finished) < len(expected)
@@ -225,16 +235,10 @@ def test_a_scheduler_lost_mid_run_fails_the_rest_with_its_address_and_keeps_the_
     try:
         c.worker("w1", fake_env(LIGHTGAP_FAKE_DELAY=1.0))
         c.wait_for_workers(1)
-        proc = subprocess.Popen(run_argv(scenes, out, "--scheduler", c.address, "--no-report"), cwd=ROOT,
-                                env=fake_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        try:
+        with _client(scenes, out, c.address) as proc:
             _wait_until(lambda: list(out.glob("*/*.json")), 90, "a first finished point")
             os.killpg(c.scheduler.pid, signal.SIGKILL)
             _, err = proc.communicate(timeout=90)
-        finally:
-            if proc.poll() is None:
-                proc.kill()
-                proc.wait()
     finally:
         c.close()
     assert proc.returncode == 1, err
@@ -275,5 +279,90 @@ def test_a_worker_with_other_lightgap_code_is_refused(tmp_path, clean):
         assert "is refused: its lightgap code" in r.stderr
         assert len({d["worker"] for d in last_run(out)["entry_seconds"].values()}) == 1
         assert_same_results(results(out), expected)
+    finally:
+        c.close()
+
+
+def test_ctrl_c_cancels_the_outstanding_points_and_keeps_the_finished(tmp_path, cluster, clean):
+    scenes, expected = clean
+    out = tmp_path / "out"
+    since = _count(cluster.log)
+    with _client(scenes, out, cluster.address) as proc:
+        _wait_until(lambda: len(list(out.glob("*/*.json"))) >= 2, 90, "two finished points")
+        time.sleep(DELAY / 3)  # inside the next points' renders
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "interrupted: the finished scene points are kept" in err
+    assert last_run(out)["interrupted"] is True
+    finished = results(out)
+    assert 2 <= len(finished) < len(expected)
+    assert_same_results(finished, {k: expected[k] for k in finished})
+    cluster.wait_until_quiet()  # the client's tasks are gone from the scheduler
+    time.sleep(2 * DELAY)       # and no worker starts another of them
+    rendered = [name for _, name in _renders(cluster.log, since)]
+    assert len(rendered) < len(expected), rendered  # the points not yet started were never rendered
+    assert set(finished) <= set(rendered)
+
+    since = _count(cluster.log)
+    r = run(scenes, out, "--scheduler", cluster.address, "--no-report", timeout=180)
+    assert r.returncode == 0, r.stderr
+    missing = sorted(set(expected) - set(finished))
+    assert sorted(name for _, name in _renders(cluster.log, since)) == missing
+    assert_same_results(results(out), expected)
+
+
+class VariantBackend(FakeBackend):
+    """The fake renderers with Mitsuba's variant choice: ``LIGHTGAP_TEST_VARIANTS`` are those this worker can run
+    (the first is ``auto``'s; without libLLVM a worker has only ``scalar_rgb``); the variant is the point's."""
+
+    variant = ""
+
+    def activate(self, variant: str) -> dict[str, str]:
+        can = os.environ.get("LIGHTGAP_TEST_VARIANTS", "llvm_ad_rgb,scalar_rgb").split(",")
+        chosen = can[0] if variant == "auto" else variant
+        if chosen not in can:
+            raise VariantError(f"the variant {chosen} does not work on this machine")
+        self.variant = chosen
+        return {**super().activate(variant), "variant": chosen}
+
+    def render_reference(self, scene, *, target_error=None):
+        return dataclasses.replace(super().render_reference(scene, target_error=target_error), variant=self.variant)
+
+
+def test_each_worker_renders_with_its_own_variant_and_variant_applies_to_every_worker(tmp_path, clean):
+    scenes, expected = clean
+    backend = "test_dask_cluster:VariantBackend"
+    c = Cluster(tmp_path)
+    try:
+        c.worker("llvm", fake_env(LIGHTGAP_FAKE_DELAY=0.3))
+        c.worker("scalar", fake_env(LIGHTGAP_FAKE_DELAY=0.3, LIGHTGAP_TEST_VARIANTS="scalar_rgb"))  # no libLLVM
+        c.wait_for_workers(2)
+        out = tmp_path / "auto"
+        r = run(scenes, out, "--scheduler", c.address, "--no-report", "--backend", backend, timeout=120)
+        assert r.returncode == 0, r.stderr
+        assert "2 worker(s) ready (" in r.stderr and "llvm_ad_rgb ×1" in r.stderr and "scalar_rgb ×1" in r.stderr
+        assert "renders with Mitsuba's scalar_rgb variant (much slower)" in r.stderr
+        details = last_run(out)["entry_seconds"]
+        by_worker: dict[str, set] = {}
+        for eid, d in details.items():
+            name, _, stem = eid.partition("/")
+            meta = json.loads((out / name / f"{stem}.json").read_text())["metadata"]
+            assert meta["variant"] == d["variant"]  # each point says which variant made it
+            by_worker.setdefault(d["worker"], set()).add(d["variant"])
+        assert sorted(map(sorted, by_worker.values())) == [["llvm_ad_rgb"], ["scalar_rgb"]]  # one per worker
+        # both variants' keys are this run's cache: a rerun renders nothing
+        r = run(scenes, out, "--scheduler", c.address, "--no-report", "--backend", backend, timeout=120)
+        assert r.returncode == 0 and last_run(out)["rendered"] == [], r.stderr
+
+        # --variant applies cluster-wide: the worker that cannot run it is refused, the other renders everything
+        out = tmp_path / "llvm"
+        r = run(scenes, out, "--scheduler", c.address, "--no-report", "--backend", backend,
+                "--variant", "llvm_ad_rgb", timeout=120)
+        assert r.returncode == 0, r.stderr
+        assert "is refused: it cannot render: VariantError: the variant llvm_ad_rgb does not work" in r.stderr
+        details = last_run(out)["entry_seconds"]
+        assert len(details) == len(expected) and {d["variant"] for d in details.values()} == {"llvm_ad_rgb"}
+        assert len({d["worker"] for d in details.values()}) == 1
     finally:
         c.close()

@@ -7,7 +7,9 @@ crashing point failing alone, Ctrl-C keeping every finished point; and nothing o
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import shutil
 import signal
 import subprocess
 import sys
@@ -17,10 +19,13 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from batch_helpers import (ROOT, assert_same_results, fake_env, last_run, results, run, run_argv,  # noqa: E402
-                           scene_dir, temporaries, tiny_scene, write_scene)
+from batch_helpers import (FAKE, ROOT, assert_same_results, fake_env, last_run, results, run,  # noqa: E402
+                           run_argv, scene_dir, temporaries, tiny_scene, write_scene)
 
 pytest.importorskip("distributed")
+
+from compare.batch.cluster import SchedulerSpec, parse_scheduler  # noqa: E402
+from compare.presets import RenderOptions  # noqa: E402
 
 NAMES = ("a", "b", "c", "d")
 CRASH = "crash_backend:CrashBackend"
@@ -38,14 +43,27 @@ def _scenes(tmp: Path) -> Path:
     return folder
 
 
+#: ``lightgap run`` (``compare.cli``'s main) in a process that then says which modules of Dask it imported
+_CLI_NAMING_DASK = ("import sys; from compare.cli import main; code = main(sys.argv[1:]); "
+                    "print('dask modules:', sorted(m for m in sys.modules if m.split('.')[0] in ('dask', 'distributed')));"
+                    " sys.exit(code)")
+
+
 @pytest.fixture(scope="module")
-def clean(tmp_path_factory):
-    """The batch with --jobs 1: what every distributed run must reproduce bit for bit."""
+def one_job(tmp_path_factory):
+    """The batch with --jobs 1: its scenes, its results and what the process printed (the Dask modules it loaded)."""
     tmp = tmp_path_factory.mktemp("clean")
     scenes = _scenes(tmp)
-    r = run(scenes, tmp / "out", "--no-report")
+    argv = [sys.executable, "-c", _CLI_NAMING_DASK, *run_argv(scenes, tmp / "out", "--no-report")[3:]]
+    r = subprocess.run(argv, cwd=ROOT, env=fake_env(), capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
-    return scenes, results(tmp / "out")
+    return scenes, results(tmp / "out"), r.stdout
+
+
+@pytest.fixture(scope="module")
+def clean(one_job):
+    """The batch with --jobs 1: what every distributed run must reproduce bit for bit."""
+    return one_job[:2]
 
 
 def test_local_cluster_results_are_bit_identical_to_one_job_and_share_its_cache(tmp_path, clean):
@@ -63,15 +81,11 @@ def test_local_cluster_results_are_bit_identical_to_one_job_and_share_its_cache(
                for d in details)
     assert len({d["worker"] for d in details}) == 2, "both workers rendered"
     assert temporaries(out) == [] and not (out / ".lightgap-staging").exists()
-    # the cache is the single machine's: a rerun on one machine renders nothing, nor does one on the cluster
-    r = run(scenes, out, "--no-report")
-    assert r.returncode == 0 and last_run(out)["rendered"] == [], r.stderr
-    r = run(scenes, out, "--scheduler", "local:1", "--no-report")
-    assert r.returncode == 0 and last_run(out)["rendered"] == [], r.stderr
-    assert "0 rendered, 6 cached, 0 failed" in r.stderr
+    # the cache is the single machine's both ways: see the next test
 
 
-def test_shared_file_system_staging_gives_the_same_files(tmp_path, clean):
+@pytest.mark.slow
+def test_shared_file_system_staging_gives_the_same_files_and_the_cache_is_shared_both_ways(tmp_path, clean):
     scenes, expected = clean
     out = tmp_path / "out"
     r = run(scenes, out, "--scheduler", "local:2", "--shared-fs", "--no-report")
@@ -79,8 +93,20 @@ def test_shared_file_system_staging_gives_the_same_files(tmp_path, clean):
     assert_same_results(results(out), expected)
     assert all(d["bytes"] == 0 for d in last_run(out)["entry_seconds"].values()), "only names travelled"
     assert not (out / ".lightgap-staging").exists() and temporaries(out) == []
+    # a rerun on one machine, of a folder that the cluster wrote: nothing to render
+    r = run(scenes, out, "--no-report")
+    assert r.returncode == 0 and last_run(out)["rendered"] == [], r.stderr
+    assert "0 rendered, 6 cached, 0 failed" in r.stderr
+    # a rerun on the cluster, of a folder that one machine wrote: nothing to render
+    one = tmp_path / "one"
+    r = run(scenes, one, "--no-report")
+    assert r.returncode == 0 and len(last_run(one)["rendered"]) == 6, r.stderr
+    r = run(scenes, one, "--scheduler", "local:1", "--no-report")
+    assert r.returncode == 0 and last_run(one)["rendered"] == [], r.stderr
+    assert "0 rendered, 6 cached, 0 failed" in r.stderr
 
 
+@pytest.mark.slow
 def test_a_point_that_kills_its_workers_fails_alone_after_the_allowed_tries(tmp_path):
     scenes = scene_dir(tmp_path, ("a", "b", "c"))
     out = tmp_path / "out"
@@ -97,6 +123,7 @@ def test_a_point_that_kills_its_workers_fails_alone_after_the_allowed_tries(tmp_
     assert "the Dask workers died while rendering it (2 tries" in run1["failed"]["b/b"]
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_the_local_cluster_and_keeps_the_finished_points(tmp_path):
     scenes = scene_dir(tmp_path, NAMES)
     out = tmp_path / "out"
@@ -139,31 +166,100 @@ def test_ctrl_c_stops_the_local_cluster_and_keeps_the_finished_points(tmp_path):
     assert len(last_run(out)["rendered"]) == 4 - len(finished)
 
 
-def test_without_scheduler_dask_is_not_imported(tmp_path):
-    scenes = scene_dir(tmp_path, ("a",))
-    code = ("import sys; from compare.batch import run_batch; "
-            f"s = run_batch([{str(scenes)!r}], out={str(tmp_path / 'out')!r}, backend='fake_backend:FakeBackend', "
-            "report=False); assert s.ok, s; "
-            "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('dask', 'distributed')); "
-            "assert not bad, bad; print('no dask')")
-    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=fake_env(), capture_output=True, text=True,
-                       timeout=120)
-    assert r.returncode == 0 and "no dask" in r.stdout, r.stderr
+def test_without_scheduler_dask_is_not_imported(one_job):
+    scenes, expected, printed = one_job  # lightgap run rendered every point (--jobs 1) and loaded no module of Dask
+    assert len(expected) == 6 and "dask modules: []" in printed, printed
+
+
+@pytest.mark.parametrize("text, spec", [
+    ("local:3", SchedulerSpec(local=3)),
+    (" local:1 ", SchedulerSpec(local=1)),
+    ("tcp://127.0.0.1:8786", SchedulerSpec(address="tcp://127.0.0.1:8786")),
+    ("127.0.0.1:8786", SchedulerSpec(address="tcp://127.0.0.1:8786")),
+    ("tls://node-7.lab:9000", SchedulerSpec(address="tls://node-7.lab:9000")),
+    ("tcp://[::1]:8786", SchedulerSpec(address="tcp://[::1]:8786")),
+])
+def test_scheduler_values_parse(text, spec):
+    assert parse_scheduler(text) == spec
+    assert str(spec) == (f"local:{spec.local}" if spec.local else spec.address)
 
 
 @pytest.mark.parametrize("more, says", [
     (("--scheduler", "local:0"), "--scheduler: 'local:0'"),
+    (("--scheduler", "local:x"), "local:N needs a worker count N from 1 to 1024"),
     (("--scheduler", "nowhere"), "neither local:N nor a scheduler address"),
+    (("--scheduler", "http://127.0.0.1:8786"), "neither local:N nor a scheduler address"),
+    (("--scheduler", "tcp://127.0.0.1"), "neither local:N nor a scheduler address"),
     (("--scheduler", "local:2", "--jobs", "2"), "--jobs: not with --scheduler"),
     (("--shared-fs",), "--shared-fs: needs --scheduler"),
 ])
-def test_bad_cluster_options_are_usage_errors(tmp_path, more, says):
-    r = run(scene_dir(tmp_path, ("a",)), tmp_path / "out", *more)
-    assert r.returncode == 2, r.stderr
-    assert says in r.stderr and "Traceback" not in r.stderr
+def test_bad_cluster_options_are_usage_errors(tmp_path, capsys, more, says):
+    from compare.batch.command import EXIT_USAGE, main
+
+    code = main([str(scene_dir(tmp_path, ("a",))), "--out", str(tmp_path / "out"), "--backend", FAKE, *more])
+    err = capsys.readouterr().err
+    assert code == EXIT_USAGE, err
+    assert says in err and "Traceback" not in err
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize("field, value, says", [
+    ("mitsuba", "0.0.1", "its Mitsuba version {mine} here, 0.0.1 on the client"),
+    ("drjit", "0.0.2", "its Dr.Jit version {mine} here, 0.0.2 on the client"),
+    ("lightgap", "0.0.3", "its lightgap version {mine} here, 0.0.3 on the client"),
+    ("protocol", 0, "its batch protocol {mine} here, 0 on the client"),
+    ("code", "f" * 64, "its lightgap code (the cache keys' fingerprint) {mine:.12}… here, ffffffffffff… on the client"),
+])
+def test_a_worker_whose_versions_differ_from_the_clients_is_refused_with_the_reason(tmp_path, field, value, says):
+    from compare.batch.remote import Identity, Job, prepare_worker
+
+    here = Identity.here()
+    state = prepare_worker(Job("t1", dataclasses.replace(here, **{field: value}), FAKE, RenderOptions()),
+                           gpu=False, local_directory=str(tmp_path))
+    assert state.refused.startswith(says.format(mine=getattr(here, field))), state.refused
+    assert "must not enter the cache" in state.refused
+    assert state.renderer is None and not state.scratch  # it renders nothing
+
+    same = prepare_worker(Job("t2", here, FAKE, RenderOptions()), gpu=False, local_directory=str(tmp_path))
+    try:
+        assert same.refused == "" and same.variant == "fake" and same.renderer is not None
+    finally:
+        shutil.rmtree(same.scratch, ignore_errors=True)
+
+
+class _Probe:
+    """A renderer that can activate the ``can`` variants, and records what it was asked."""
+
+    def __init__(self, *can: str) -> None:
+        self.can, self.asked = can, []
+
+    def activate(self, variant: str) -> dict[str, str]:
+        from compare.errors import VariantError
+
+        self.asked.append(variant)
+        chosen = self.can[0] if variant == "auto" else variant
+        if chosen not in self.can:
+            raise VariantError(f"{variant} does not work here")
+        return {"variant": chosen}
+
+
+@pytest.mark.parametrize("requested, gpu, can, asked, variant", [
+    # a GPU in the machine, but the worker was not started with a GPU resource: not CUDA
+    ("auto", False, ("cuda_ad_rgb", "llvm_ad_rgb", "scalar_rgb"), ["llvm_ad_rgb"], "llvm_ad_rgb"),
+    ("auto", False, ("cuda_ad_rgb", "scalar_rgb"), ["llvm_ad_rgb", "scalar_rgb"], "scalar_rgb"),  # no libLLVM
+    ("auto", True, ("cuda_ad_rgb", "llvm_ad_rgb"), ["auto"], "cuda_ad_rgb"),  # --resources GPU=1
+    ("cuda_ad_rgb", False, ("cuda_ad_rgb",), ["cuda_ad_rgb"], "cuda_ad_rgb"),  # --variant applies as given
+])
+def test_a_worker_takes_the_gpu_only_with_a_gpu_resource(monkeypatch, requested, gpu, can, asked, variant):
+    from compare.batch import remote
+
+    monkeypatch.setattr(remote, "_machine_has_gpu", lambda: True)
+    probe = _Probe(*can)
+    assert remote._activate(probe, requested, gpu)["variant"] == variant  # type: ignore[arg-type]
+    assert probe.asked == asked
+
+
+@pytest.mark.slow
 def test_real_renderers_on_a_local_cluster_are_bit_identical_to_one_job(tmp_path, mi):
     """The one test with the real renderers: each worker probes its variant once and renders what --jobs 1 does."""
     scenes = scene_dir(tmp_path, ("a", "b"))

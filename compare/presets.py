@@ -19,6 +19,7 @@ PREVIEW = {
     "passes": 4,           # independent passes (>= 3: jackknife intervals)
     "bounces": 3,          # per-bounce images
     "local_spp": 16,       # sub-pixel samples of the local renderer (edges of bright emitters need them)
+    "radiosity_patches": 1024,  # the radiosity rung's patch count (a scene's own patch_size is kept)
 }
 
 @dataclass(frozen=True)
@@ -95,7 +96,7 @@ def prepare_scene(scene: Scene, options: RenderOptions, *, fixed_keys: tuple[str
         if long_side > PREVIEW["max_long_side"] and "camera.resolution" not in fixed and "camera" not in fixed:
             s = PREVIEW["max_long_side"] / long_side
             changes["camera.resolution"] = [max(1, round(cam.width * s)), max(1, round(cam.height * s))]
-        for key in ("spp", "passes", "bounces", "local_spp"):
+        for key in ("spp", "passes", "bounces", "local_spp", "radiosity_patches"):
             if f"render.{key}" not in fixed and "render" not in fixed and getattr(r, key) > PREVIEW[key]:
                 changes[f"render.{key}"] = PREVIEW[key]
     if options.spp is not None and options.spp != r.spp:

@@ -137,6 +137,22 @@ LAYERS: tuple[LayerSpec, ...] = (
               "+1 / −1 where the light-shape component differs from 0 beyond the noise"),
     LayerSpec("significance_gap_indirect", "significance", "gaps", "where G − D is significant",
               "+1 / −1 where the indirect component differs from 0 beyond the noise"),
+    LayerSpec("radiosity", "radiance", "rungs", "radiosity (Gouraud)", "radiosity on the scene's patches, the "
+              "per-vertex radiosity interpolated across each patch (the classic look, with its artefacts), plus "
+              "the lights' specular term with shadow rays; linear radiance [W·m⁻²·sr⁻¹]"),
+    LayerSpec("radiosity_gather", "radiance", "rungs", "radiosity (gathered)", "R: radiosity with one bounce "
+              "gathered per sample from the solution (direct light exact, discretisation only in later bounces), "
+              "plus the lights' specular term; linear radiance [W·m⁻²·sr⁻¹]", stderr="stderr_radiosity_gather"),
+    LayerSpec("gap_radiosity_recovers", "signed", "gaps", "what radiosity recovers", "R − Lv: the diffuse "
+              "interreflection radiosity adds to local illumination with shadow rays; signed radiance "
+              "[W·m⁻²·sr⁻¹]", stderr="stderr_gap_radiosity_recovers"),
+    LayerSpec("gap_radiosity_misses", "signed", "gaps", "what radiosity misses", "G − R: glossy and specular "
+              "transport and discretisation, what radiosity misses against path tracing; signed radiance "
+              "[W·m⁻²·sr⁻¹]", stderr="stderr_gap_radiosity_misses"),
+    LayerSpec("significance_gap_radiosity_recovers", "significance", "gaps", "where R − Lv is significant",
+              "+1 / −1 where what radiosity recovers differs from 0 beyond the noise"),
+    LayerSpec("significance_gap_radiosity_misses", "significance", "gaps", "where G − R is significant",
+              "+1 / −1 where what radiosity misses differs from 0 beyond the noise"),
     LayerSpec("gap_{layer}", "signed", "gaps", "gap {layer}", "a component of the gap: a signed difference "
               "of radiances [W·m⁻²·sr⁻¹]"),
     LayerSpec("significance_{layer}", "significance", "gaps", "where {layer} is significant",

@@ -533,6 +533,18 @@ def _builtin() -> list[ComponentSpec]:
                       "Σ Y(G − L − c·ρa) / Σ Y(G): what the best constant ambient term still misses "
                       f"[fraction of the reference energy]; {further}",
                       "#228833", fit="ambient_reflectance"),
+        ComponentSpec("gap.radiosity_recovers", (("radiosity", 1.0), ("local_shadowed", -1.0)),
+                      "what radiosity recovers", "R − Lv",
+                      "Σ Y(R − Lv) / Σ Y(G): the diffuse interreflection (and area-light and sky shape) that radiosity "
+                      "on the scene's patches adds to local illumination with shadow rays [fraction of the "
+                      "reference energy, only where the radiosity rung was rendered]; larger is more recovered",
+                      "#44aa99", layer="gap_radiosity_recovers"),
+        ComponentSpec("gap.radiosity_misses", (("global", 1.0), ("radiosity", -1.0)),
+                      "what radiosity misses", "G − R",
+                      "Σ Y(G − R) / Σ Y(G): what radiosity still misses against path tracing: glossy and specular "
+                      "transport, and the patches' discretisation [fraction of the reference energy, only where "
+                      f"the radiosity rung was rendered]; {further}",
+                      "#882255", layer="gap_radiosity_misses"),
     ]
 
 

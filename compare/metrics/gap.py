@@ -128,8 +128,8 @@ def _check_shapes(given: Mapping[str, ArrayLike | None], bounce_passes: ArrayLik
     for spec in IMAGES.values():
         value = G_in if spec.name == "global" else given.get(spec.argument)
         if value is None:
-            if spec.default is None:
-                raise ImageValueError(f"{spec.argument} must be given")
+            if spec.default is None and spec.rung is None:  # a rung's image without a default: its components
+                raise ImageValueError(f"{spec.argument} must be given")  # exist only where it was rendered
             continue
         arr = np.asarray(value)
         as_passes = spec.passes or arr.ndim == len(shape) + 1

@@ -81,6 +81,9 @@ IMAGES: Mapping[str, ImageSpec] = MappingProxyType({s.name: s for s in (
     ImageSpec("global", "G", True, "global_passes", "Mitsuba's global illumination, the reference"),
     # the ladder's other rungs (docs/design.md §6), given in decompose's ``rungs`` by name; their entries
     # are added here by the rung that renders them (compare/rungs.py)
+    ImageSpec("radiosity", "R", False, "radiosity",
+              "radiosity (compare.radiosity): the solution gathered per sample, one bounce from the patches, plus "
+              "the lights' specular term with shadow rays", rung="radiosity"),
 )})
 
 #: The images given in :func:`~compare.metrics.decompose`'s ``rungs`` mapping (the others have their own

@@ -83,7 +83,24 @@ RENDER_LIMITS: Mapping[str, SettingRange] = MappingProxyType({
     "bounces": SettingRange(4, 1, 64, "per-bounce images G_1..G_K, each a stack of passes in memory"),
     "local_spp": SettingRange(16, 1, 1024, "a perfect square: stratified n × n sub-pixel samples"),
     "seed": SettingRange(0, 0, (1 << 31) - 1, "the first pass's seed; later passes derive theirs from it"),
+    "radiosity_patches": SettingRange(4096, 1, 4 << 20, "radiosity: at least this many patches, the largest patch "
+                                      "size that gives them (render.patch_size, in metres, sets the size itself); "
+                                      "compare.radiosity.patches.MAX_PATCHES at most"),
 })
+
+#: ``render.patch_size``: the radiosity rung's longest patch edge [m] (compare.radiosity), a positive finite
+#: number of metres at most a coordinate's bound; absent, ``radiosity_patches`` decides.
+PATCH_SIZE_MAX = COORDINATE_LIMIT
+
+
+def check_patch_size(value: Any) -> str | None:
+    """Check ``render.patch_size``: None if valid, else what is wrong (as :func:`check_render_setting`)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        return f"expected a number of metres, found {describe(value)}"
+    v = float(value)
+    if not math.isfinite(v) or not 0.0 < v <= PATCH_SIZE_MAX:
+        return f"{value!r} is out of range; expected a patch size in metres in (0, {PATCH_SIZE_MAX:g}]"
+    return None
 
 
 def check_render_setting(key: str, value: Any) -> str | None:

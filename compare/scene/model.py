@@ -248,6 +248,11 @@ class RenderSettings:
         Sub-pixel samples of the local renderer (a perfect square, stratified).
     seed : int
         Seed of the first pass.
+    radiosity_patches : int
+        The radiosity rung's patch count: at least this many (compare.radiosity).
+    patch_size : float or None
+        The radiosity rung's longest patch edge [m]; None: the largest that gives
+        ``radiosity_patches``.
     """
 
     spp: int = RENDER_LIMITS["spp"].default
@@ -256,6 +261,8 @@ class RenderSettings:
     bounces: int = RENDER_LIMITS["bounces"].default
     local_spp: int = RENDER_LIMITS["local_spp"].default
     seed: int = RENDER_LIMITS["seed"].default
+    radiosity_patches: int = RENDER_LIMITS["radiosity_patches"].default
+    patch_size: float | None = None
 
 
 @dataclass(frozen=True)

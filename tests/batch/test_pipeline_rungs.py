@@ -70,14 +70,14 @@ def test_a_rung_that_applies_is_rendered_with_the_frames_and_its_layer_kept(rung
     result = render_scene(_scene(), backend=RungBackend())
     assert rung.calls == 1
     np.testing.assert_array_equal(result.layers["test_half"], 0.5 * result.layers["local_shadowed"])
-    assert result.metadata["rungs"] == {"test_half": {"iterations": 3}}
+    assert result.metadata["rungs"]["test_half"] == {"iterations": 3}  # beside the built-in rungs' own
     assert "rung.test_half" in result.metadata["timings"]
 
 
 @pytest.mark.parametrize("rung", [{"applies": False}], indirect=True)
 def test_a_rung_that_does_not_apply_is_not_rendered(rung):
     result = render_scene(_scene(), backend=RungBackend())
-    assert rung.calls == 0 and "test_half" not in result.layers and result.metadata["rungs"] == {}
+    assert rung.calls == 0 and "test_half" not in result.layers and "test_half" not in result.metadata["rungs"]
 
 
 @pytest.mark.parametrize("rung", [{"fail": True}], indirect=True)

@@ -43,14 +43,15 @@ def _mean_images(scene) -> dict:
 def test_the_registry_holds_the_components_in_report_order():
     assert list(metrics.COMPONENTS) == ["gap.total", "gap.shadowing", "gap.ambient", "gap.sky_occlusion",
                                         "gap.light_shape", "gap.indirect", "gap.bounce", "gap.bounces_beyond",
-                                        "ambient_fit.residual"]
+                                        "ambient_fit.residual", "gap.radiosity_recovers", "gap.radiosity_misses"]
     spec = metrics.COMPONENTS
     assert spec["gap.total"].coefficients == {"global": 1.0, "local": -1.0}
     assert spec["gap.indirect"].coefficients == {"global": 1.0, "direct": -1.0}
     assert spec["gap.bounce"].coefficients == {"global_k": 1.0, "global_k-1": -1.0}
     assert {n: s.layer for n, s in spec.items() if s.layer} == {
         "gap.total": "gap_total", "gap.shadowing": "gap_shadowing", "gap.ambient": "gap_ambient",
-        "gap.sky_occlusion": "gap_sky_occlusion", "gap.light_shape": "gap_light_shape", "gap.indirect": "gap_indirect"}
+        "gap.sky_occlusion": "gap_sky_occlusion", "gap.light_shape": "gap_light_shape", "gap.indirect": "gap_indirect",
+        "gap.radiosity_recovers": "gap_radiosity_recovers", "gap.radiosity_misses": "gap_radiosity_misses"}
     # the report's colours (compare/report/charts.py) and the total's black tick
     assert {n: spec[n].colour for n in ("gap.shadowing", "gap.light_shape", "gap.indirect", "gap.total")} == {
         "gap.shadowing": "#4477aa", "gap.light_shape": "#ccbb44", "gap.indirect": "#ee6677", "gap.total": "#000"}
@@ -88,9 +89,10 @@ def test_components_of_a_decomposition_with_K_bounces(K):
     expected = [("gap.total", None), ("gap.shadowing", None), ("gap.ambient", None), ("gap.sky_occlusion", None),
                 ("gap.light_shape", None), ("gap.indirect", None)]
     expected += [("gap.bounce", k) for k in range(2, K + 1)] + ([("gap.bounces_beyond", None)] if K else [])
-    assert names == expected
+    rungs = [("gap.radiosity_recovers", None), ("gap.radiosity_misses", None)]  # every image given: the rungs' too
+    assert names == expected + rungs
     fitted = metrics.components_for(K, ambient_fit=True)
-    assert [(c.name, c.bounce) for c in fitted] == expected + [("ambient_fit.residual", None)]
+    assert [(c.name, c.bounce) for c in fitted] == expected + [("ambient_fit.residual", None)] + rungs
     for c in plain:
         if c.name == "gap.bounce":
             assert c.coefficients == {comp.bounce_image(c.bounce): 1.0, comp.bounce_image(c.bounce - 1): -1.0}

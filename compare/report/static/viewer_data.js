@@ -11,18 +11,23 @@
   var SIZES = {f32: 4, f16: 2, u32: 4, u16: 2, u8: 1, i8: 1};
   var W709 = [0.2126, 0.7152, 0.0722];
 
+  var PAIR = new Uint16Array(128 * 128);  // two characters (first + 128·second) → the 13 bits they hold
+  (function () { for (var a = 0; a < 128; a++) for (var b = 0; b < 128; b++) PAIR[a + 128 * b] = INDEX[a] + 93 * INDEX[b]; })();
   function unpack(text, nbytes) {  // 13 bits per pair of characters, least significant first
     var out = new Uint8Array(nbytes), n = text.length, blocks = Math.min(Math.floor(n / 16), Math.floor(nbytes / 13));
-    var o = 0, i = 0, acc = 0, nb = 0, C = function (k) { return INDEX[text.charCodeAt(k)] + 93 * INDEX[text.charCodeAt(k + 1)]; };
+    var o = 0, i = 0, acc = 0, nb = 0, t = text, g0, g1, g2, g3, g4, g5, g6, g7;
     for (var b = 0; b < blocks; b++, i += 16, o += 13) {  // 16 characters: 8 groups of 13 bits, 13 bytes
-      var g0 = C(i), g1 = C(i + 2), g2 = C(i + 4), g3 = C(i + 6), g4 = C(i + 8), g5 = C(i + 10), g6 = C(i + 12), g7 = C(i + 14);
+      g0 = PAIR[t.charCodeAt(i) | (t.charCodeAt(i + 1) << 7)]; g1 = PAIR[t.charCodeAt(i + 2) | (t.charCodeAt(i + 3) << 7)];
+      g2 = PAIR[t.charCodeAt(i + 4) | (t.charCodeAt(i + 5) << 7)]; g3 = PAIR[t.charCodeAt(i + 6) | (t.charCodeAt(i + 7) << 7)];
+      g4 = PAIR[t.charCodeAt(i + 8) | (t.charCodeAt(i + 9) << 7)]; g5 = PAIR[t.charCodeAt(i + 10) | (t.charCodeAt(i + 11) << 7)];
+      g6 = PAIR[t.charCodeAt(i + 12) | (t.charCodeAt(i + 13) << 7)]; g7 = PAIR[t.charCodeAt(i + 14) | (t.charCodeAt(i + 15) << 7)];
       out[o] = g0; out[o + 1] = (g0 >> 8) | (g1 << 5); out[o + 2] = g1 >> 3; out[o + 3] = (g1 >> 11) | (g2 << 2);
       out[o + 4] = (g2 >> 6) | (g3 << 7); out[o + 5] = g3 >> 1; out[o + 6] = (g3 >> 9) | (g4 << 4); out[o + 7] = g4 >> 4;
       out[o + 8] = (g4 >> 12) | (g5 << 1); out[o + 9] = (g5 >> 7) | (g6 << 6); out[o + 10] = g6 >> 2;
       out[o + 11] = (g6 >> 10) | (g7 << 3); out[o + 12] = g7 >> 5;
     }
     for (; i + 1 < n && o < nbytes; i += 2) {  // the rest, a pair at a time
-      acc |= C(i) << nb;
+      acc |= PAIR[t.charCodeAt(i) | (t.charCodeAt(i + 1) << 7)] << nb;
       nb += 13;
       while (nb >= 8 && o < nbytes) { out[o++] = acc & 255; acc >>>= 8; nb -= 8; }
     }

@@ -391,6 +391,10 @@ LOCAL_SHARE = 64
 #: Local images kept pass by pass, paired with the reference's (compare.comparison.PAIRED_MODES, and the
 #: exact-sky Lx and Ls of the shadowed Phong frame).
 LOCAL_PAIRED_STACKS = 6
+#: Images of the ladder's rungs kept pass by pass next to them (compare.radiosity.rung: R, float32), and their
+#: layers (radiosity, radiosity_gather and its stderr, two gaps and their stderr: RGB; two significance maps).
+#: The radiosity solution itself is checked against the limit when its patches are cut (compare.radiosity.patches).
+RUNG_PAIRED_STACKS, RUNG_RGB_LAYERS, RUNG_MAPS = 1, 7, 2
 
 
 def render_memory_parts(width: int, height: int, *, passes: int, bounces: int, local_spp: int,
@@ -409,14 +413,14 @@ def render_memory_parts(width: int, height: int, *, passes: int, bounces: int, l
         local = px * (local_frames * LOCAL_FRAME_BYTES_PER_PIXEL + LOCAL_BUFFER_BYTES_PER_PIXEL
                       + samples * (LOCAL_BYTES_PER_SAMPLE + shadow_lights * LOCAL_BYTES_PER_SAMPLE_AND_LIGHT)
                       + local_frames * 4 * 8 * 3)  # each mode's float64 sums (mean, pass, ρ_a, sky)
-        paired = passes * LOCAL_PAIRED_STACKS * px * RGB32
+        paired = passes * (LOCAL_PAIRED_STACKS + RUNG_PAIRED_STACKS) * px * RGB32
     # the local frames render after the reference, next to its passes; their paired passes stay
     kept = px * (local_frames * RGB32 + RGB32 + 12) + paired if local_frames else 0
     parts = {"the reference passes": reference, "local rendering": stacks + local + paired}
     if measure:
         # layers: local frames, local sky, direct, direct sky, global, 3 stderr, 2 per bounce, 6 gaps and their
         # stderr (RGB); depth, object id, 5 metric maps, 6 significance maps (one float32 channel)
-        layers = px * ((local_frames + 17 + 2 * bounces) * RGB32 + 13 * 4)
+        layers = px * ((local_frames + 17 + RUNG_RGB_LAYERS + 2 * bounces) * RGB32 + (13 + RUNG_MAPS) * 4)
         # assembling the layers: the bounce stacks as float64 (K·P) and float64 differences, copies and
         # variance temporaries of one stack (4·P), next to everything above
         parts["the assembly of the layers"] = kept + stacks + layers + passes * (bounces + 4) * px * 2 * RGB32

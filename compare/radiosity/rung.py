@@ -93,8 +93,8 @@ class RadiosityRung:
         solved = time.perf_counter() - start
         passes = [PassSamples(sampler_seed(seed, reference.base_seed), reference.spp) for seed in reference.seeds]
         h, w = scene.camera.height, scene.camera.width
-        gouraud = np.zeros((len(passes), h, w, 3))
-        gather = np.zeros((len(passes), h, w, 3))
+        gouraud = np.zeros((h, w, 3))  # the Gouraud image's mean; R pass by pass, float32 (compare.limits)
+        gather = np.zeros((len(passes), h, w, 3), np.float32)
         # the lights' specular term, from one local renderer that follows every share (its kernels reused)
         local_renderer = None
         if renderer.add_specular:
@@ -102,20 +102,20 @@ class RadiosityRung:
 
             local_renderer = LocalRenderer(scene, mi=mi, samples=passes[0].split(SHARE)[0])
         for p, whole in enumerate(passes):
+            this = np.zeros((h, w, 3))
             for part in whole.split(SHARE):
                 specular = None
                 if local_renderer is not None:
                     local_renderer.use_samples(part)
                     specular = local_renderer.render(shading="phong", shadows=True).specular
                 frame = renderer.render(part, specular=specular)
-                gouraud[p] += frame.radiosity * (part.count / whole.spp)
-                gather[p] += frame.radiosity_gather * (part.count / whole.spp)
-        gather32 = gather.astype(np.float32)
-        mean = gather.mean(axis=0).astype(np.float32)
-        stderr = (gather.std(axis=0, ddof=1) / np.sqrt(len(passes))).astype(np.float32)  # of the mean of the passes
-        layers = {"radiosity": gouraud.mean(axis=0).astype(np.float32), "radiosity_gather": mean,
-                  "stderr_radiosity_gather": stderr}
-        return RungRender(layers=layers, images={"radiosity": gather32},
+                gouraud += frame.radiosity * (part.count / (whole.spp * len(passes)))
+                this += frame.radiosity_gather * (part.count / whole.spp)
+            gather[p] = this
+        mean = gather.mean(axis=0, dtype=np.float64).astype(np.float32)
+        stderr = (gather.std(axis=0, ddof=1, dtype=np.float64) / np.sqrt(len(passes))).astype(np.float32)
+        layers = {"radiosity": gouraud.astype(np.float32), "radiosity_gather": mean, "stderr_radiosity_gather": stderr}
+        return RungRender(layers=layers, images={"radiosity": gather},
                           metadata=_metadata(renderer, solved, time.perf_counter() - start - solved))
 
 

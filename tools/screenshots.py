@@ -18,10 +18,11 @@ def main(report: Path, scene: str, out: Path) -> None:
         browser = p.chromium.launch(executable_path="/usr/bin/chromium", args=ARGS)
         page = browser.new_page(viewport={"width": 1400, "height": 1000}, device_scale_factor=1)
         page.goto((report / "index.html").resolve().as_uri())
-        page.wait_for_timeout(500)
+        page.wait_for_load_state("load")  # the thumbnails too
         page.screenshot(path=str(out / "report-index.png"), full_page=False)
         page.goto((report / scene / "index.html").resolve().as_uri())
-        page.wait_for_timeout(1500)
+        page.wait_for_selector("body[data-ready]", timeout=60000)  # the viewer's first picture drawn
+        page.wait_for_timeout(200)
         page.screenshot(path=str(out / "report-scene.png"), full_page=False)
         browser.close()
 

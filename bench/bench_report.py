@@ -66,7 +66,8 @@ def synthetic_result(size: int, passes: int = 4, seed: int = 0):
     layers = {"local": local, "local_gouraud": local * np.float32(0.98), "local_flat": local * np.float32(0.95),
               "local_shadowed": local_shadowed, "direct": direct, "global": glob, "bounce1": direct.copy(),
               "bounce2": (glob - direct).astype(np.float32), "stderr_direct": se_direct, "stderr_global": se_global,
-              "stderr_bounce1": se_direct.copy(), "stderr_bounce2": se_global.copy(), "stderr_gap_indirect": se_global.copy()}
+              "stderr_bounce1": se_direct.copy(), "stderr_bounce2": se_global.copy(),
+              "stderr_gap_indirect": se_global.copy()}
     for spec in COMPONENTS.values():
         if spec.layer and all(n in layers for n, _ in spec.terms):
             values = {n: layers[n].astype(np.float64) for n, _ in spec.terms}
@@ -188,10 +189,12 @@ def main() -> None:
             page.wait_for_selector("body[data-ready]", timeout=60000)
             n = max(20, args.moves)
             m = 2 * n  # two new values per move: one for the redraw, one for the latency
-            cases = [("exposure, global alone", "#exposure", [f"{-8 + 0.1 * i:.1f}" for i in range(m)], "global", "single"),
-                     ("exposure, wipe local | global", "#exposure", [f"{-8 + 0.1 * i:.1f}" for i in range(m)], "local", "wipe"),
+            exposures = [f"{-8 + 0.1 * i:.1f}" for i in range(m)]
+            cases = [("exposure, global alone", "#exposure", exposures, "global", "single"),
+                     ("exposure, wipe local | global", "#exposure", exposures, "local", "wipe"),
                      ("wipe slider", "#wipe", [str(10 + 12 * i) for i in range(m)], "local", "wipe"),
-                     ("scale, total gap", "#scale", [str(-8 + 0.5 * (i % 32)) for i in range(m)], "gap_total", "single")]
+                     ("scale, total gap", "#scale", [str(-8 + 0.5 * (i % 32)) for i in range(m)], "gap_total",
+                      "single")]
             for name, sel, values, layer, mode in cases:
                 page.evaluate(MOVE, [sel, "0", "0.05", layer, mode])  # warm up: layers loaded, code compiled
                 cpu0 = _thread_ms(cdp)

@@ -149,3 +149,26 @@ def test_a_two_object_scene_recovers_interreflection(mi):
     result = render_scene(scene_from_dict(d), backend=MitsubaBackend())
     m = result.metrics["gap.radiosity_recovers"]
     assert m["ci_low"] > 0
+
+
+@pytest.mark.slow
+def test_on_a_glossy_ball_what_radiosity_misses_shows_on_the_ball(mi):
+    """Radiosity carries only the diffuse part: the glossy reflection of the lit floor in the ball is missing
+    (G − R > 0 beyond its interval there), and it is a larger share of the ball's light than of the floor's."""
+    d = {"name": "glossy-ball",
+         "camera": {"origin": [0.0, 1.2, 4.0], "target": [0.0, 0.5, 0.0], "up": [0.0, 1.0, 0.0], "fov": 35.0,
+                    "resolution": [32, 32]},
+         "materials": {"floor": {"k_diffuse": 0.8, "color_diffuse": [1.0, 1.0, 1.0]},
+                       "ball": {"model": "blinn-phong", "k_diffuse": 0.3, "color_diffuse": [0.9, 0.3, 0.2],
+                                "k_specular": 0.6, "exponent": 12.0}},
+         "objects": [{"name": "floor", "shape": "rectangle", "material": "floor",
+                      "transform": {"scale": 3.0, "rotate": {"axis": [1, 0, 0], "angle": -90}}},
+                     {"name": "ball", "shape": "sphere", "material": "ball", "segments": 32, "rings": 16,
+                      "transform": {"scale": 0.6, "translate": [0.0, 0.6, 0.0]}}],
+         "lights": [{"type": "point", "position": [1.0, 3.0, 1.5], "intensity": [20.0, 20.0, 20.0]}],
+         "render": {"spp": 64, "passes": 4, "bounces": 1, "radiosity_patches": 2000}}
+    result = render_scene(load(d), backend=MitsubaBackend())
+    per_object = {o["name"]: o for o in result.objects}
+    ball, floor = per_object["ball"]["gap.radiosity_misses"], per_object["floor"]["gap.radiosity_misses"]
+    assert ball["ci_low"] > 0, ball
+    assert ball["ci_low"] > floor["ci_high"], (ball, floor)

@@ -38,11 +38,13 @@ sys.path.insert(0, str(ROOT))
 
 
 def _best(fn, repeat: int) -> tuple[float, object]:
+    """The fastest of ``repeat`` calls of ``fn``, and what that call returned."""
     best, out = math.inf, None
     for _ in range(repeat):
         t = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t)
+        result = fn()
+        if (seconds := time.perf_counter() - t) < best:
+            best, out = seconds, result
     return best, out
 
 

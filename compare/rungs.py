@@ -65,7 +65,7 @@ class Rung(Protocol):
 
 
 #: The rungs of the ladder, by name → ``"module:attribute"`` of their :class:`Rung`, in the ladder's order.
-BUILTIN: Mapping[str, str] = {"radiosity": "compare.radiosity.rung:RUNG"}
+BUILTIN: Mapping[str, str] = {"whitted": "compare.whitted.rung:RUNG", "radiosity": "compare.radiosity.rung:RUNG"}
 
 _REGISTERED: dict[str, Rung] = {}
 

@@ -122,8 +122,13 @@ LAYERS: tuple[LayerSpec, ...] = (
     LayerSpec("gap_light_shape", "signed", "gaps", "light shape", "(D − Ds) − (Lx − Ls): soft shadows and "
               "area-light shape (D − Lv without a sky); signed radiance [W·m⁻²·sr⁻¹], 0 for point, spot and "
               "directional lights", stderr="stderr_gap_light_shape"),
-    LayerSpec("gap_indirect", "signed", "gaps", "indirect", "G − D: interreflection, colour bleeding, "
-              "indirect specular; signed radiance [W·m⁻²·sr⁻¹], ≥ 0", stderr="stderr_gap_indirect"),
+    LayerSpec("gap_reflection", "signed", "gaps", "reflection/refraction", "W − Lv − We: what Whitted ray "
+              "tracing's recursive mirror and glass rays add to local illumination with shadow rays (We: the "
+              "emitters seen after one mirror or glass vertex, already in D); signed radiance [W·m⁻²·sr⁻¹], 0 "
+              "without mirrors or glass", stderr="stderr_gap_reflection"),
+    LayerSpec("gap_indirect", "signed", "gaps", "indirect", "G − D − (W − Lv − We): interreflection, colour bleeding, "
+              "indirect specular, caustics, beyond Whitted's mirror and glass rays (G − D without mirrors or glass); "
+              "signed radiance [W·m⁻²·sr⁻¹], ≥ 0", stderr="stderr_gap_indirect"),
     LayerSpec("significance_gap_total", "significance", "gaps", "where G − L is significant",
               "+1 where local is significantly too dark, −1 too bright, 0 elsewhere (Benjamini–Hochberg, "
               "false discovery rate 5 %)"),
@@ -135,8 +140,13 @@ LAYERS: tuple[LayerSpec, ...] = (
               "+1 / −1 where sky occlusion differs from 0 beyond the noise"),
     LayerSpec("significance_gap_light_shape", "significance", "gaps", "where the light shape is significant",
               "+1 / −1 where the light-shape component differs from 0 beyond the noise"),
-    LayerSpec("significance_gap_indirect", "significance", "gaps", "where G − D is significant",
+    LayerSpec("significance_gap_reflection", "significance", "gaps", "where W − Lv − We is significant",
+              "+1 / −1 where the reflection/refraction component differs from 0 beyond the noise"),
+    LayerSpec("significance_gap_indirect", "significance", "gaps", "where G − D − (W − Lv − We) is significant",
               "+1 / −1 where the indirect component differs from 0 beyond the noise"),
+    LayerSpec("whitted", "radiance", "rungs", "Whitted ray tracing", "W: the local model with shadow rays at every "
+              "non-specular hit, plus recursive Fresnel-weighted mirror and glass rays (to 8 specular vertices), at "
+              "the reference passes' samples (scenes with a mirror or glass only); linear radiance [W·m⁻²·sr⁻¹]"),
     LayerSpec("radiosity", "radiance", "rungs", "radiosity (Gouraud)", "radiosity on the scene's patches, the "
               "per-vertex radiosity interpolated across each patch (the classic look, with its artefacts), plus "
               "the lights' specular term with shadow rays; linear radiance [W·m⁻²·sr⁻¹]"),

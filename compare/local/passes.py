@@ -35,7 +35,7 @@ from .lights import ambient_radiance
 from .options import LocalRenderError
 from .render import LocalImage, LocalRenderer
 
-__all__ = ["LOCAL_SHARE", "PassFrames", "exact_sky_images", "render_local_passes"]
+__all__ = ["LOCAL_SHARE", "PassFrames", "check_passes", "exact_sky_images", "render_local_passes"]
 
 #: The most samples per pixel one local frame takes at once (a pass of more is rendered in shares).
 LOCAL_SHARE = 64
@@ -147,6 +147,24 @@ class _Mode:
                           depth=self.depth, object_id=self.object_id, spp=passes * spp)
 
 
+def check_passes(passes: Sequence[PassSamples], share: int, who: str) -> int:
+    """The samples per pixel of reference passes a renderer follows in shares of at most ``share``.
+
+    Raises
+    ------
+    LocalRenderError
+        No passes (``who`` needs one), passes not whole or of different sample counts, or a share below 1.
+    """
+    if not passes:
+        raise LocalRenderError(f"{who} needs at least one reference pass")
+    spp = passes[0].spp
+    if any(p.spp != spp or p.first != 0 or p.count != p.spp for p in passes):
+        raise LocalRenderError("every reference pass must be whole and take the same samples per pixel")
+    if share < 1:
+        raise LocalRenderError(f"share must be at least 1 sample per pixel, got {share}")
+    return spp
+
+
 def render_local_passes(scene: Scene, passes: Sequence[PassSamples], modes: Mapping[str, tuple[str, bool]], *,
                         paired: Collection[str] = (), exact_sky: Collection[str] = (), share: int = LOCAL_SHARE,
                         mi: ModuleType | None = None) -> dict[str, PassFrames]:
@@ -180,13 +198,7 @@ def render_local_passes(scene: Scene, passes: Sequence[PassSamples], modes: Mapp
     LocalRenderError
         No passes, passes of different sample counts, or a scalar variant.
     """
-    if not passes:
-        raise LocalRenderError("render_local_passes needs at least one reference pass")
-    spp = passes[0].spp
-    if any(p.spp != spp or p.first != 0 or p.count != p.spp for p in passes):
-        raise LocalRenderError("every reference pass must be whole and take the same samples per pixel")
-    if share < 1:
-        raise LocalRenderError(f"share must be at least 1 sample per pixel, got {share}")
+    spp = check_passes(passes, share, "render_local_passes")
     shares = [part for p in passes for part in p.split(share)]
     renderer = LocalRenderer(scene, mi=mi, samples=shares[0])
     sky_radiance = ambient_radiance(scene)

@@ -224,7 +224,8 @@ class Shader:
         self._sky_lit = bool((self.ambient_radiance > 0).any()) and units == "physical"
         self._textures = _TextureArrays(xp, materials) if materials.textured else None
 
-    def shade(self, p: Array, n: Array, material: Array, active: Array, *, per_light: bool) -> Shaded:
+    def shade(self, p: Array, n: Array, material: Array, active: Array, *, per_light: bool,
+              view: Array | None = None) -> Shaded:
         """Evaluate the reflection model at camera-space points.
 
         Parameters
@@ -240,9 +241,12 @@ class Shader:
         per_light : bool
             Keep the diffuse and specular terms of each light apart (to
             multiply them by a shadow test later).
+        view : vectors of ``xp``, optional
+            Unit directions toward the viewer, camera space; by default toward the eye, −p/|p| (a ray
+            tracer's secondary hits give the reversed ray direction, :mod:`compare.whitted`).
         """
         xp = self.xp
-        v = xp.normalize(-p)  # toward the eye, camera space
+        v = xp.normalize(-p) if view is None else view  # toward the eye (or the ray's origin), camera space
         cos_v = xp.dot(n, v)
         front = cos_v > 0
         if self._any_two_sided:

@@ -21,7 +21,9 @@ gap.ambient              Lx − Lv                 local_exact_sky +1, local_sha
 gap.sky_occlusion        Ds − Ls                 sky_direct +1, local_sky −1
 gap.light_shape          (D − Ds) − (Lx − Ls)    direct +1, sky_direct −1, local_exact_sky −1,
                                                  local_sky +1
-gap.indirect             G − D                   global +1, direct −1
+gap.reflection           W − Lv − We             whitted +1, local_shadowed −1, whitted_emitted −1
+gap.indirect             G − D − (W − Lv − We)   global +1, direct −1, whitted −1, local_shadowed +1,
+                                                 whitted_emitted +1
 gap.bounce (k = 2 … K)   G_k − G_{k−1}           global_k +1, global_k-1 −1
 gap.bounces_beyond       G − G_K                 global +1, global_K −1
 ambient_fit.residual     G − (L + c·ρa)          global +1, local −1, minus the fitted c·ρa
@@ -516,9 +518,19 @@ def _builtin() -> list[ComponentSpec]:
                       "than the sky against their local model with shadow rays [fraction of the reference "
                       f"energy, 0 for point, spot and directional lights]; {further}",
                       "#ccbb44", layer="gap_light_shape", additive=True, key_rank=30),
-        ComponentSpec("gap.indirect", (("global", 1.0), ("direct", -1.0)), "indirect", "G − D",
-                      "Σ Y(G − D) / Σ Y(G): interreflection, colour bleeding, indirect specular "
-                      "[fraction of the reference energy, ≥ 0]; larger is worse",
+        ComponentSpec("gap.reflection", (("whitted", 1.0), ("local_shadowed", -1.0), ("whitted_emitted", -1.0)),
+                      "reflection/refraction", "W − Lv − We",
+                      "Σ Y(W − Lv − We) / Σ Y(G): what Whitted ray tracing's recursive mirror and glass rays "
+                      "(Fresnel, to a depth) add to local illumination with shadow rays, but for the emitters seen "
+                      "after one mirror or glass vertex, which D already holds [fraction of the reference energy, "
+                      "≥ 0, 0 without mirrors or glass]; larger is worse",
+                      "#009988", layer="gap_reflection", additive=True, key_rank=35),
+        ComponentSpec("gap.indirect", (("global", 1.0), ("direct", -1.0), ("whitted", -1.0), ("local_shadowed", 1.0),
+                                       ("whitted_emitted", 1.0)),
+                      "indirect", "G − D − (W − Lv − We)",
+                      "Σ Y(G − D − (W − Lv − We)) / Σ Y(G): interreflection, colour bleeding, indirect specular, "
+                      "caustics: the indirect light beyond what Whitted ray tracing's mirror and glass rays bring "
+                      "(G − D without mirrors or glass) [fraction of the reference energy, ≥ 0]; larger is worse",
                       "#ee6677", layer="gap_indirect", additive=True, key_rank=40),
         ComponentSpec("gap.bounce", (("global_k", 1.0), ("global_k-1", -1.0)), "bounce", "G_k − G_{k−1}",
                       "Σ Y(G_k − G_{k−1}) / Σ Y(G): the light bounce k adds "

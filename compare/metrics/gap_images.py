@@ -81,6 +81,13 @@ IMAGES: Mapping[str, ImageSpec] = MappingProxyType({s.name: s for s in (
     ImageSpec("global", "G", True, "global_passes", "Mitsuba's global illumination, the reference"),
     # the ladder's other rungs (docs/design.md §6), given in decompose's ``rungs`` by name; their entries
     # are added here by the rung that renders them (compare/rungs.py)
+    ImageSpec("whitted", "W", False, "whitted",
+              "Whitted ray tracing (compare.whitted): the local model with shadow rays, plus recursive "
+              "Fresnel-weighted mirror and glass rays; Lv where there is no mirror or glass", default="local_shadowed",
+              rung="whitted"),
+    ImageSpec("whitted_emitted", "We", False, "whitted_emitted",
+              "the part of W that is emission (an emitter's, or the sky's) met after exactly one mirror or glass "
+              "vertex: what Mitsuba's direct illumination D also holds there", default=ZERO, rung="whitted"),
     ImageSpec("radiosity", "R", False, "radiosity",
               "radiosity (compare.radiosity): the solution gathered per sample, one bounce from the patches, plus "
               "the lights' specular term with shadow rays", rung="radiosity"),

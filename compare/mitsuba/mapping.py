@@ -15,6 +15,10 @@ spot light                      I times the spot falloff        ``spot`` (axis =
 directional light lightDir      irradiance E [W/m²]             ``directional``, ``irradiance``
 ambient light                   uniform sky radiance L_a        ``constant``, ``radiance``
 area light / emission           radiance L_e of the front side  ``area`` on the same shape
+``mirror``, reflectance R       perfect specular reflector      ``conductor`` (``none``: F = 1)
+                                                                × R, ``twosided`` if two-sided
+``dielectric``, ior, T          smooth interface, unpolarised   ``dielectric`` (int_ior, ext_ior
+                                Fresnel, T at each crossing     1, specular_transmittance T)
 ==============================  ==============================  =============================
 
 A textured colour (docs/design.md §8) maps to a :mod:`compare.mitsuba.textures`
@@ -39,7 +43,7 @@ from .. import geometry
 from ..scene import AmbientLight, AreaLight, DirectionalLight, Light, Material, PointLight, SpotLight
 from ..textures import Texture
 
-__all__ = ["PLUGIN_NAME", "area_emitter_dict", "bsdf_dict", "emitter_dict", "rgb"]
+__all__ = ["PLUGIN_NAME", "area_emitter_dict", "bsdf_dict", "delta_bsdf_dict", "emitter_dict", "rgb"]
 
 #: Name under which :mod:`compare.mitsuba.bsdf` registers the Phong/Blinn-Phong BSDF.
 PLUGIN_NAME = "lightgap_phong"
@@ -60,8 +64,11 @@ def bsdf_dict(material: Material, *, force_plugin: bool = False) -> dict[str, An
     (n), ``lobe`` (``"phong"`` | ``"blinn-phong"``) and ``two_sided``. A
     textured ρ_d or ρ_s is a :func:`compare.mitsuba.textures.mitsuba_texture`
     of ``k_diffuse·texture`` (``k_specular·texture``) for Mitsuba's current
-    variant, always through the plugin.
+    variant, always through the plugin. A ``mirror`` or ``dielectric`` maps to Mitsuba's own delta BSDFs
+    whatever ``force_plugin`` says (:func:`delta_bsdf_dict`).
     """
+    if material.is_delta:
+        return delta_bsdf_dict(material)
     if material.has_specular or force_plugin or material.is_textured:
         return {
             "type": PLUGIN_NAME,
@@ -73,6 +80,25 @@ def bsdf_dict(material: Material, *, force_plugin: bool = False) -> dict[str, An
         }
     d = {"type": "diffuse", "reflectance": rgb(material.rho_d)}
     return {"type": "twosided", "bsdf": d} if material.two_sided else d
+
+
+def delta_bsdf_dict(material: Material) -> dict[str, Any]:
+    """Mitsuba's exact counterpart of a ``mirror`` or ``dielectric`` material.
+
+    A mirror is a ``conductor`` of material ``none`` (Fresnel factor exactly 1) times its reflectance R,
+    one-sided as Mitsuba's conductor (black from behind) unless ``two_sided``; a dielectric is Mitsuba's
+    ``dielectric`` with ``int_ior`` = ior, ``ext_ior`` = 1 (the scene is vacuum) and
+    ``specular_transmittance`` T: exact unpolarised Fresnel, both sides.
+    """
+    if material.model == "mirror":
+        assert material.reflectance is not None  # read with the mirror
+        d: dict[str, Any] = {"type": "conductor", "material": "none",
+                             "specular_reflectance": rgb(material.reflectance)}
+        return {"type": "twosided", "bsdf": d} if material.two_sided else d
+    if material.model == "dielectric":
+        return {"type": "dielectric", "int_ior": float(material.ior), "ext_ior": 1.0,
+                "specular_transmittance": rgb(material.transmittance)}
+    raise ValueError(f"material {material.name!r} ({material.model}) has no delta lobes")
 
 
 def _reflectance(texture: Texture | None, k: float, constant: np.ndarray) -> Any:

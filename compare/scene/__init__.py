@@ -84,6 +84,7 @@ from .model import (
     NAME_RE,
     RGB,
     SHAPES,
+    SPECULAR_MODELS,
     AmbientLight,
     AreaLight,
     Camera,
@@ -105,7 +106,7 @@ __all__ = [
     # the dataclasses (model)
     "Scene", "Camera", "Material", "Object", "Light", "PointLight", "SpotLight", "DirectionalLight",
     "AmbientLight", "AreaLight", "RenderSettings", "Sweep", "Vec3", "RGB",
-    "NAME_RE", "IDENT_RE", "SHAPES", "MODELS", "LIGHT_TYPES",
+    "NAME_RE", "IDENT_RE", "SHAPES", "MODELS", "SPECULAR_MODELS", "LIGHT_TYPES",
     # files and validation (files, validate)
     "load_scene", "read_scene_file", "scene_from_dict", "scene_files", "expand_scene_paths",
     # key paths and sweeps (sweeps, validate)

@@ -7,7 +7,7 @@ from typing import Any
 
 from .energy import energy_problem
 from .messages import describe, join_path, quote
-from .model import IDENT_RE, MODELS, Material
+from .model import IDENT_RE, MODELS, SPECULAR_MODELS, Material
 from .reading import Checker, Table
 from .textures import Resources, read_colour_or_texture
 
@@ -23,6 +23,8 @@ def _read_material(c: Checker, name: str, data: Any, base_dir: Path,  # long: on
         c.error(path, f"{quote(name)} is not a valid material name (letters, digits, '_', '-')")
     t = Table(c, data, path)
     model = t.string("model", default="blinn-phong", choices=MODELS)
+    if model in SPECULAR_MODELS:
+        return _read_delta_material(c, t, name, model)
     k_a = t.number("k_ambient", default=None, lo=0.0, hi=1.0) if t.has("k_ambient") else None
     if isinstance(t.data.get("color_ambient"), dict):
         t.raw("color_ambient")
@@ -51,6 +53,49 @@ def _read_material(c: Checker, name: str, data: Any, base_dir: Path,  # long: on
         c.error(join_path(path, problem[0]), problem[1])
         return None
     return m
+
+
+#: The Phong terms' keys, which a mirror or dielectric does not take.
+_PHONG_KEYS = ("k_ambient", "color_ambient", "k_diffuse", "color_diffuse", "k_specular", "color_specular",
+               "exponent")
+#: Refractive indices a dielectric may have (vacuum outside; 1 is an invisible interface).
+IOR_RANGE = (1.0, 10.0)
+
+
+def _read_delta_material(c: Checker, t: Table, name: str, model: str) -> Material | None:
+    """A ``mirror`` (``reflectance``) or ``dielectric`` (``ior``, ``transmittance``) table: delta lobes only.
+
+    Both take ``emission`` and ``two_sided`` as the Phong models do (a one-sided mirror is black from behind,
+    as Mitsuba's ``conductor``; a dielectric is an interface, seen from both sides); the Phong terms' keys are
+    refused by name.
+    """
+    for key in _PHONG_KEYS:
+        if t.has(key):
+            t.raw(key)
+            c.error(join_path(t.path, key), f"a {model} material has no Phong terms (the local model shows it "
+                                            f"black); its keys are: {_delta_keys(model)}")
+    reflectance = transmittance = None
+    ior = 1.5
+    if model == "mirror":
+        reflectance = t.color("reflectance", default=1.0, hi=1.0, what="reflectance")
+        ok = reflectance is not None
+    else:
+        number = t.number("ior", default=1.5, lo=IOR_RANGE[0], hi=IOR_RANGE[1])
+        transmittance = t.color("transmittance", default=1.0, hi=1.0, what="transmittance")
+        ok = number is not None and transmittance is not None
+        ior = 1.5 if number is None else number
+    emission = t.color("emission", what="radiance") if t.has("emission") else None
+    two_sided = t.boolean("two_sided", default=False)
+    t.finish(tuple(sorted(("model", "emission", "two_sided") + (("reflectance",) if model == "mirror"
+                                                                 else ("ior", "transmittance")))))
+    if not ok or two_sided is None or (t.has("emission") and emission is None) or any(map(t.has, _PHONG_KEYS)):
+        return None
+    return Material(name, model, None, None, 0.0, (0.0, 0.0, 0.0), 0.0, (0.0, 0.0, 0.0), 1.0, emission, two_sided,
+                    reflectance=reflectance, ior=ior, transmittance=transmittance or (1.0, 1.0, 1.0))
+
+
+def _delta_keys(model: str) -> str:
+    return "reflectance, emission, two_sided" if model == "mirror" else "ior, transmittance, emission, two_sided"
 
 
 def read_materials(c: Checker, top: Table, base_dir: Path,

@@ -26,7 +26,9 @@ RGB = tuple[float, float, float]
 NAME_RE = re.compile(r"^[a-z0-9]+(-[a-z0-9]+)*$")
 IDENT_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_-]*$")
 SHAPES = ("sphere", "rectangle", "cube", "disk", "mesh")
-MODELS = ("blinn-phong", "phong")
+MODELS = ("blinn-phong", "phong", "mirror", "dielectric")
+#: The models of perfectly specular (delta) surfaces: no Phong terms, followed by Whitted's rays (docs/design.md §6).
+SPECULAR_MODELS = ("mirror", "dielectric")
 LIGHT_TYPES = ("point", "spot", "directional", "ambient", "area")
 
 
@@ -81,6 +83,11 @@ class Material:
     largest (what the energy check uses). A textured ρ_a follows the textures
     (ρ_d(uv) + ρ_s(uv), or k_ambient·color_diffuse(uv) with ``k_ambient``
     alone).
+
+    A ``mirror`` (reflectance R) or ``dielectric`` (smooth glass: ``ior``,
+    ``transmittance``) has no Phong terms (ρ_d = ρ_s = ρ_a = 0): the local
+    model leaves it black (but for its emission); Whitted ray tracing and the
+    reference follow its delta lobes (:attr:`is_delta`).
     """
 
     name: str
@@ -96,6 +103,17 @@ class Material:
     two_sided: bool = False
     diffuse_texture: Texture | None = None
     specular_texture: Texture | None = None
+    #: ``mirror``: the reflectance R (RGB) of the perfect specular reflector; None for the other models.
+    reflectance: RGB | None = None
+    #: ``dielectric``: the index of refraction inside (outside is vacuum, 1) and the transmittance applied
+    #: at each crossing of the surface (Mitsuba's ``specular_transmittance``); exact unpolarised Fresnel.
+    ior: float = 1.5
+    transmittance: RGB = (1.0, 1.0, 1.0)
+
+    @property
+    def is_delta(self) -> bool:
+        """A mirror or smooth dielectric (:data:`SPECULAR_MODELS`): no Phong terms, only delta lobes."""
+        return self.model in SPECULAR_MODELS
 
     @property
     def rho_d(self) -> np.ndarray:

@@ -59,7 +59,7 @@ def test_real_batch_writes_consistent_layers_and_reruns_identically(tmp_path, mi
     assert attrs["lightgap.variant"] == mi.variant()
     doc = json.loads((out / "metrics.json").read_text())
     m = doc["scenes"][0]["metrics"]
-    parts = ("gap.shadowing", "gap.ambient", "gap.sky_occlusion", "gap.light_shape", "gap.indirect")
+    parts = ("gap.shadowing", "gap.ambient", "gap.sky_occlusion", "gap.light_shape", "gap.reflection", "gap.indirect")
     for k in ("gap.total", *parts, "ambient_fit"):
         assert {"value", "ci_low", "ci_high"} <= set(m[k]) and m[k]["ci_low"] <= m[k]["value"] <= m[k]["ci_high"], k
     assert isinstance(m["gap.bounces"], list)

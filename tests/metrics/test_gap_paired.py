@@ -87,7 +87,8 @@ def _true_fractions(t: dict[str, np.ndarray]) -> dict[str, float]:
               "direct": D, "global": G}
     total = luminance(G).sum()
     return {c.name: float(luminance(c.evaluate(images)).sum() / total)
-            for c in metrics.components_for(0) if c.spec.additive or c.name == comp.TOTAL}
+            for c in metrics.components_for(0, images=images)
+            if (c.spec.additive or c.name == comp.TOTAL) and c.terms}  # W − Lv is 0 without Whitted's image
 
 
 def test_every_component_is_what_its_name_says_when_the_sides_share_their_samples():
@@ -197,7 +198,8 @@ def test_share_replicates_with_paired_local_passes_equal_brute_force(resampling)
     t = _truth()
     given = _passes(t, np.random.default_rng(9), 5)
     d = metrics.decompose(**given, resampling=resampling, resamples=40, rng_seed=2)
-    parts = [c for c in metrics.components_for(0) if c.terms and c.fit is None]
+    names = [spec.name for spec in comp.IMAGES.values() if spec.argument in given]
+    parts = [c for c in metrics.components_for(0, images=names) if c.terms and c.fit is None]
     counts = Resampling(resampling, 0.95, 40, 2).counts(5)
     reps = _brute_force(given, parts, counts)
     full = _brute_force(given, parts, np.ones((1, 5)))[0]

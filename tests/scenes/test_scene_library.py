@@ -45,7 +45,8 @@ def _value(result, key):
     return result.metrics[key]["value"]
 
 
-COMPONENTS = ("gap.shadowing", "gap.ambient", "gap.sky_occlusion", "gap.light_shape", "gap.indirect")
+COMPONENTS = ("gap.shadowing", "gap.ambient", "gap.sky_occlusion", "gap.light_shape", "gap.reflection",
+              "gap.indirect")
 
 
 def _largest(result) -> str:

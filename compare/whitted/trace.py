@@ -124,7 +124,9 @@ class WhittedRenderer:
         with loc._running():
             samples = self._trace(units, h * w * spp)
 
-        def pixels(x: np.ndarray) -> np.ndarray:
+        def pixels(x: np.ndarray) -> np.ndarray:  # the box filter (one sample: the sample itself)
+            if spp == 1:
+                return x.reshape(h, w, 3)
             return x.reshape(h * w, spp, 3).astype(np.float64).mean(axis=1).astype(np.float32).reshape(h, w, 3)
 
         return pixels(samples[0]), pixels(samples[1])
@@ -185,7 +187,7 @@ class WhittedRenderer:
             frag = geometry.fragments(face, lam=[1.0 - u - v, u, v])
             view = -to_camera(direction)
         dr.eval(acc, emitted)
-        return tuple(np.asarray(dr.ravel(x).numpy(), dtype=np.float32).reshape(n, 3)  # type: ignore[return-value]
+        return tuple(np.asarray(dr.ravel(x).numpy()).reshape(n, 3)  # type: ignore[return-value]  # float32
                      for x in (acc, emitted))
 
     def _local_terms(self, shader: Any, frag: dict[str, Any], valid: Any, lit: Any, view: Any) -> tuple[Any, Any]:

@@ -50,22 +50,16 @@ _CLI_NAMING_DASK = ("import sys; from compare.cli import main; code = main(sys.a
 
 
 @pytest.fixture(scope="module")
-def one_job(tmp_path_factory):
-    """The batch with --jobs 1: its scenes, its results and what the process printed (the Dask modules it loaded)."""
+def clean(tmp_path_factory):
+    """The batch with --jobs 1: what every distributed run must reproduce bit for bit."""
     tmp = tmp_path_factory.mktemp("clean")
     scenes = _scenes(tmp)
-    argv = [sys.executable, "-c", _CLI_NAMING_DASK, *run_argv(scenes, tmp / "out", "--no-report")[3:]]
-    r = subprocess.run(argv, cwd=ROOT, env=fake_env(), capture_output=True, text=True, timeout=300)
+    r = run(scenes, tmp / "out", "--no-report", timeout=300)
     assert r.returncode == 0, r.stderr
-    return scenes, results(tmp / "out"), r.stdout
+    return scenes, results(tmp / "out")
 
 
-@pytest.fixture(scope="module")
-def clean(one_job):
-    """The batch with --jobs 1: what every distributed run must reproduce bit for bit."""
-    return one_job[:2]
-
-
+@pytest.mark.slow  # a cluster's start and two batches: over the default suite's budget on a shared 2-core machine
 def test_local_cluster_results_are_bit_identical_to_one_job_and_share_its_cache(tmp_path, clean):
     scenes, expected = clean
     out = tmp_path / "out"
@@ -166,9 +160,12 @@ def test_ctrl_c_stops_the_local_cluster_and_keeps_the_finished_points(tmp_path):
     assert len(last_run(out)["rendered"]) == 4 - len(finished)
 
 
-def test_without_scheduler_dask_is_not_imported(one_job):
-    scenes, expected, printed = one_job  # lightgap run rendered every point (--jobs 1) and loaded no module of Dask
-    assert len(expected) == 6 and "dask modules: []" in printed, printed
+def test_without_scheduler_dask_is_not_imported(tmp_path):
+    scenes = scene_dir(tmp_path, ("a",))
+    argv = [sys.executable, "-c", _CLI_NAMING_DASK, *run_argv(scenes, tmp_path / "out", "--no-report")[3:]]
+    r = subprocess.run(argv, cwd=ROOT, env=fake_env(), capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr  # lightgap run rendered its point, and loaded no module of Dask
+    assert last_run(tmp_path / "out")["rendered"] == ["a/a"] and "dask modules: []" in r.stdout, r.stdout
 
 
 @pytest.mark.parametrize("text, spec", [

@@ -133,15 +133,25 @@ SKY_LAYERS = {
     **{f"significance_gap_{g}": ("significance", 1) for g in ("ambient", "sky_occlusion")},
 }
 
+#: Where the radiosity rung rendered (compare/radiosity/rung.py: JIT variants, some diffuse light to carry): its two
+#: images, the standard error of the gathered one, and its two components with theirs.
+RADIOSITY_LAYERS = {
+    "radiosity": ("radiance", 3), "radiosity_gather": ("radiance", 3), "stderr_radiosity_gather": ("error", 3),
+    **{f"gap_radiosity_{g}": ("signed", 3) for g in ("recovers", "misses")},
+    **{f"stderr_gap_radiosity_{g}": ("error", 3) for g in ("recovers", "misses")},
+    **{f"significance_gap_radiosity_{g}": ("significance", 1) for g in ("recovers", "misses")},
+}
+
 #: The documented ranges of the metric maps' values (SSIM ≤ 1, FLIP in [0, 1], colour differences ≥ 0).
 METRIC_MAP_VALUES = {"map_ssim": (-1.0, 1.0), "map_flip_hdr": (0.0, 1.0), "map_flip_ldr": (0.0, 1.0),
                      "map_delta_e_2000": (0.0, np.inf), "map_delta_e_itp": (0.0, np.inf)}
 
 
-def documented_layers(bounces: int, *, paired: bool = False, sky: bool = False) -> dict:
-    """:data:`DOCUMENTED_LAYERS` with bounce1 … bounceK and their standard errors (and the paired and sky
-    layers, :data:`PAIRED_LAYERS`, :data:`SKY_LAYERS`)."""
-    out = {**DOCUMENTED_LAYERS, **(PAIRED_LAYERS if paired else {}), **(SKY_LAYERS if sky else {})}
+def documented_layers(bounces: int, *, paired: bool = False, sky: bool = False, radiosity: bool = False) -> dict:
+    """:data:`DOCUMENTED_LAYERS` with bounce1 … bounceK and their standard errors (and the paired, sky and
+    radiosity layers, :data:`PAIRED_LAYERS`, :data:`SKY_LAYERS`, :data:`RADIOSITY_LAYERS`)."""
+    out = {**DOCUMENTED_LAYERS, **(PAIRED_LAYERS if paired else {}), **(SKY_LAYERS if sky else {}),
+           **(RADIOSITY_LAYERS if radiosity else {})}
     for k in range(1, bounces + 1):
         out[f"bounce{k}"] = ("radiance", 3)
         out[f"stderr_bounce{k}"] = ("error", 3)
@@ -157,7 +167,8 @@ def assert_documented_layers(layers: dict, height: int, width: int, *, bounces: 
     and depths ≥ 0; significance in {−1, 0, +1}; ids in [0, objects]; normals of unit length or 0."""
     from compare.comparison import layer_kind
 
-    expected = documented_layers(bounces, paired=paired, sky=sky)
+    # the radiosity rung renders where it applies and a JIT variant runs it: all of its layers, or none
+    expected = documented_layers(bounces, paired=paired, sky=sky, radiosity="radiosity_gather" in layers)
     missing = sorted(set(expected) - set(layers))
     assert not missing, f"layers missing: {missing}"
     extra = sorted(set(layers) - set(expected))

@@ -24,9 +24,12 @@ def _run(scenes: Path, out: Path, *more: str, timeout: float = 120, **env) -> su
 
 
 @pytest.mark.parametrize("how, says, jobs", [
-    ("abort", "killed by SIGABRT", 1), ("abort", "killed by SIGABRT", 2),  # a C++ terminate()
-    ("kill", "killed by SIGKILL", 1), ("kill", "killed by SIGKILL", 2),    # the out-of-memory killer
-    ("exit", "exited with status 255", 2),                                 # a library's exit(-1)
+    # each signal once in the default suite, with --jobs 1 and 2 between them; the other pairs are slow
+    ("abort", "killed by SIGABRT", 1),                                     # a C++ terminate()
+    pytest.param("abort", "killed by SIGABRT", 2, marks=pytest.mark.slow),
+    pytest.param("kill", "killed by SIGKILL", 1, marks=pytest.mark.slow),
+    ("kill", "killed by SIGKILL", 2),                                      # the out-of-memory killer
+    pytest.param("exit", "exited with status 255", 2, marks=pytest.mark.slow),  # a library's exit(-1)
     ("raise", "RuntimeError", 1),                                          # a Python exception
 ])
 def test_a_crashing_point_fails_alone_and_the_batch_goes_on(tmp_path, jobs, how, says):

@@ -109,7 +109,8 @@ def test_a_full_disk_fails_the_points_it_cannot_write_and_keeps_the_finished_one
         assert not list(out.rglob("*.tmp"))
 
 
-@pytest.mark.parametrize("damage", ["truncate", "flip", "remove"])
+@pytest.mark.parametrize("damage", ["truncate", pytest.param("flip", marks=pytest.mark.slow),
+                                    pytest.param("remove", marks=pytest.mark.slow)])  # one in the default suite
 def test_a_corrupt_cached_exr_is_rendered_again(tmp_path, damage):
     scenes = scene_dir(tmp_path, ("a", "b"))
     out = tmp_path / "out"

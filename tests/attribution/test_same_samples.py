@@ -119,6 +119,11 @@ def test_the_local_images_stay_anti_aliased_local_renders(renders):
         img = local[name]
         passes = img.passes if img.passes is not None else None
         if passes is not None:
-            np.testing.assert_allclose(img.total, passes.mean(axis=0, dtype=np.float64), rtol=4e-7, atol=1e-7)
+            # the mean of P non-negative float32 passes, summed in float32 at worst and rounded once to float32:
+            # within γ_P + u of the exact mean, relative (u the float32 unit roundoff, Higham §3.1)
+            u = float(np.finfo(np.float32).eps) / 2
+            p = passes.shape[0]
+            rtol = p * u / (1 - p * u) + u
+            np.testing.assert_allclose(img.total, passes.mean(axis=0, dtype=np.float64), rtol=rtol, atol=0)
     alpha_like = luminance(local["local"].total)
     assert len(np.unique(np.round(alpha_like, 4))) > 500  # smooth gradations, not a few hard levels

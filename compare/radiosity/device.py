@@ -200,3 +200,20 @@ def _emitters(scene: Scene, patches: Patches) -> list[Emitter]:
             continue
         out.append(Emitter(k, int(offsets[k]), int(offsets[k + 1]), area, np.asarray(radiance, dtype=np.float64)))
     return out
+
+
+def element_lanes(device: DeviceScene, e0: int, e1: int, per: int, seed: int, stream: int) -> tuple[Any, ...]:
+    """One lane per (element, sample k) of elements e0..e1 − 1, ``per`` samples each: (e, k, its generator,
+    its patch, the element's outward normal — the face normal, flipped for a back-side element — and the face
+    normal itself)."""
+    mi, dr = device.mi, device.dr
+    lane = dr.arange(mi.UInt32, (e1 - e0) * per)
+    local_e = lane // per
+    k = lane - local_e * per
+    e = local_e + e0
+    gen = rng(mi, seed, stream, e * per + k)
+    patch = dr.gather(mi.UInt32, device.element_patch, e)
+    back_side = dr.gather(mi.UInt32, device.element_side, e) == 1
+    n_face = dr.gather(mi.Vector3f, device.face_normal, dr.gather(mi.UInt32, device.patch_face, patch))
+    return e, k, gen, patch, dr.select(back_side, -n_face, n_face), n_face
+

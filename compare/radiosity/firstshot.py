@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from ..local.lights import LocalLight, incident
-from .device import DeviceScene, rng
+from .device import DeviceScene, element_lanes
 
 __all__ = ["emitter_sample", "light_irradiance", "light_sample", "sky_irradiance", "world_light"]
 
@@ -80,15 +80,7 @@ def _chunk(device: DeviceScene, lights: tuple[LocalLight, ...], e0: int, e1: int
     """The mean irradiance over the ``m_count`` points of elements e0..e1 − 1."""
     mi, dr, xp = device.mi, device.dr, device.xp
     m = math.isqrt(m_count)
-    lane = dr.arange(mi.UInt32, (e1 - e0) * m_count)
-    local_e = lane // m_count
-    k = lane - local_e * m_count
-    e = local_e + e0
-    gen = rng(mi, seed, STREAM_FIRST_SHOT, e * m_count + k)
-    patch = dr.gather(mi.UInt32, device.element_patch, e)
-    back_side = dr.gather(mi.UInt32, device.element_side, e) == 1
-    n_face = dr.gather(mi.Vector3f, device.face_normal, dr.gather(mi.UInt32, device.patch_face, patch))
-    n = dr.select(back_side, -n_face, n_face)
+    e, k, gen, patch, n, n_face = element_lanes(device, e0, e1, m_count, seed, STREAM_FIRST_SHOT)
     up = mi.Point2f((mi.Float(k % m) + gen.next_float32()) / m, (mi.Float(k // m) + gen.next_float32()) / m)
     x = device.point_in(device.corners, patch, mi.warp.square_to_uniform_triangle(up))
     total = xp.zero_colour()

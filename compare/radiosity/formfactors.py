@@ -63,7 +63,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from .device import NO_FACE, DeviceScene, rng
+from .device import NO_FACE, DeviceScene, element_lanes, rng
 
 __all__ = ["FormFactors", "RayCounts", "pairing", "reciprocal", "trace_form_factors"]
 
@@ -189,15 +189,7 @@ def _trace_chunk(device: DeviceScene, e0: int, e1: int, rays: int, light_samples
     e_count = device.element_count
     m = math.isqrt(rays)
     g = pairing(rays)
-    lane = dr.arange(mi.UInt32, (e1 - e0) * rays)
-    local_e = lane // rays
-    k = lane - local_e * rays
-    e = local_e + e0
-    gen = rng(mi, seed, STREAM_FORM_FACTORS, e * rays + k)
-    patch = dr.gather(mi.UInt32, device.element_patch, e)
-    back_side = dr.gather(mi.UInt32, device.element_side, e) == 1
-    n_face = dr.gather(mi.Vector3f, device.face_normal, dr.gather(mi.UInt32, device.patch_face, patch))
-    n = dr.select(back_side, -n_face, n_face)
+    e, k, gen, patch, n, n_face = element_lanes(device, e0, e1, rays, seed, STREAM_FORM_FACTORS)
     # the area stratum paired with direction stratum k, shifted at random per element: over the shifts every
     # (area, direction) pair of strata is equally likely, so the estimate is unbiased (a fixed pairing is not)
     shift = rng(mi, seed, STREAM_PAIRING, e).next_uint32() % rays

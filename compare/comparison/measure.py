@@ -21,7 +21,7 @@ import numpy as np
 from ..backends import LocalRender, ReferenceRender
 from ..errors import PipelineError
 from ..jsonable import plain
-from ..reference.statistics import mean_and_stderr
+from ..reference.statistics import mean_and_stderr, stored_stderr
 from ..scene import AreaLight, Scene
 from .layers import LOCAL_MODES
 
@@ -129,6 +129,10 @@ def assemble_layers(scene: Scene, local: Mapping[str, LocalRender], ref: Referen
         layers["object_id"] = np.asarray(object_id).reshape(h, w).astype(np.uint32)
     if normal is not None:
         layers["normal"] = np.nan_to_num(np.asarray(normal, dtype=np.float32).reshape(h, w, 3))
+    # every standard error as stored: to the precision its own sampling spread warrants, rounded up
+    passes = int(np.shape(ref.global_passes)[0])
+    for name in [n for n in layers if n.startswith("stderr_")]:
+        layers[name] = stored_stderr(layers[name], passes)
     for name, a in layers.items():
         if a.shape[:2] != (h, w):
             raise PipelineError(f"layer {name!r} has shape {a.shape}, expected ({h}, {w}, ...)")

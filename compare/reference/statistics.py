@@ -14,7 +14,8 @@ import math
 
 import numpy as np
 
-__all__ = ["ERROR_MEASURES", "RunningError", "image_mean_rse", "mean_and_stderr", "pass_seed", "pixel_rms_rse"]
+__all__ = ["ERROR_MEASURES", "STDERR_RESOLUTION", "RunningError", "image_mean_rse", "mean_and_stderr", "pass_seed",
+           "pixel_rms_rse", "stderr_bits", "stored_stderr"]
 
 #: Names of the built-in convergence measures (see :func:`image_mean_rse`, :func:`pixel_rms_rse`).
 ERROR_MEASURES = ("image-mean", "pixel-rms")
@@ -35,6 +36,47 @@ def mean_and_stderr(passes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     mean = passes.mean(axis=0, dtype=np.float64)
     std = passes.std(axis=0, ddof=1, dtype=np.float64)
     return mean.astype(np.float32), (std / math.sqrt(p)).astype(np.float32)
+
+
+#: How finely a stored standard error resolves its own uncertainty: rounding it for storage moves it by less
+#: than this fraction of the standard error's own sampling spread (:func:`stored_stderr`).
+STDERR_RESOLUTION = 0.01
+
+
+def stderr_bits(passes: int) -> int:
+    """The mantissa bits a standard error over ``passes`` passes keeps in storage (at most float32's 23).
+
+    The standard error s of P passes is itself an estimate: its relative
+    spread is about 1/√(2(P − 1)) (for normal pass means; 41 % for 4 passes,
+    9 % for 64).  Its digits below that are sampling noise.  Kept to m
+    mantissa bits, s moves by less than 2⁻ᵐ of itself; m is the fewest bits
+    with 2⁻ᵐ ≤ :data:`STDERR_RESOLUTION`/√(2(P − 1)): 8 bits for 4 passes,
+    11 for 64.
+    """
+    spread = 1.0 / math.sqrt(2.0 * (max(int(passes), 2) - 1))
+    return min(23, math.ceil(math.log2(1.0 / (STDERR_RESOLUTION * spread))))
+
+
+def stored_stderr(stderr: np.ndarray, passes: int) -> np.ndarray:
+    """A standard-error image as it is stored: float32, each value rounded *up* to :func:`stderr_bits` bits.
+
+    Rounding up keeps every interval and significance test at least as wide
+    as computed (never below the rounding floor of
+    :func:`compare.comparison.measure.rounding_floor`), and the zeroed low
+    bits pack to nothing: the standard errors, two fifths of the report's
+    data, take about half the bytes (docs/design.md §5).  Zero, non-finite
+    and subnormal values (below 2⁻¹²⁶: fewer bits than that to start with)
+    and values that would round to infinity are kept as they are.
+    """
+    a = np.array(stderr, dtype=np.float32)
+    drop = 23 - stderr_bits(passes)
+    if drop <= 0 or a.size == 0:
+        return a
+    bits = a.view(np.uint32)
+    mask = np.uint32((1 << drop) - 1)
+    up = ((bits.astype(np.uint64) + int(mask)) & ~np.uint64(mask)).astype(np.uint32)  # positive floats: bits order
+    keep = ~np.isfinite(a) | (a <= 0) | (bits < np.uint32(1 << 23)) | ~np.isfinite(up.view(np.float32))
+    return np.where(keep, bits, up).view(np.float32)
 
 
 def image_mean_rse(passes: np.ndarray) -> float:

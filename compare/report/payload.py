@@ -120,19 +120,33 @@ def combine_like_the_viewer(terms: Sequence[tuple[str, float]], layers: Mapping[
     return acc.astype(np.float32)
 
 
+#: The layer that holds a decomposition image's mean where its name is not the image's
+#: (:data:`compare.metrics.gap_images.IMAGES`); every other image is held by the layer of its own name.
+IMAGE_LAYERS = {"sky_direct": "direct_sky", "radiosity": "radiosity_gather"}
+
+
 def _derivation(name: str, layers: Mapping[str, np.ndarray]) -> list[list[Any]] | None:
-    """The terms over stored layers that reproduce ``name`` bit for bit, or None."""
+    """The terms over stored layers that reproduce ``name`` bit for bit, or None.
+
+    The component's terms are resolved over the images the file holds as the
+    decomposition resolves them (an image it lacks is its default: W is Lv
+    without mirrors or glass, Lx is Lv without a sky), then checked pixel by
+    pixel: an image the file does not hold (the exact sky Lx) makes the check
+    fail, and the layer is stored.
+    """
     from ..metrics.components import COMPONENTS
+    from ..metrics.gap_images import IMAGES
 
     spec = next((s for s in COMPONENTS.values() if s.layer == name), None)
-    if spec is None or spec.fit is not None:
+    if spec is None or spec.fit is not None or spec.per_bounce:
         return None
-    terms = []
-    for image, c in spec.terms:
-        source = image if image in layers else ("local" if image == "local_shadowed" else None)
-        if source is None or source == name or layer_kind(source) != "radiance":
-            return None
-        terms.append((source, c))
+    held = {image: IMAGE_LAYERS.get(image, image) for image in IMAGES}
+    available = [image for image, layer in held.items()
+                 if layer in layers and layer != name and layer_kind(layer) == "radiance"]
+    instances = spec.instances(available, 0)
+    if len(instances) != 1 or not instances[0].terms:
+        return None
+    terms = [(held[image], c) for image, c in instances[0].terms]
     target = np.asarray(layers[name])
     if target.dtype != np.float32 or any(np.shape(layers[s]) != target.shape for s, _ in terms):
         return None

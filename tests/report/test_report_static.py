@@ -12,7 +12,7 @@ import pytest
 
 from compare.report import encode_png, gap_chart, line_plot, script_json
 from compare.report.labels import fmt, layer_label, metric_label, pct, pct_interval
-from compare.report.payload import chunk_script, layer_entries, pack, unpack
+from compare.report.payload import chunk_script, combine_like_the_viewer, layer_entries, pack, unpack
 
 XSS = "<script>alert(1)</script>"
 
@@ -102,6 +102,31 @@ def test_chunks_are_ascii_scripts_and_each_layer_takes_its_smallest_exact_form()
         back = unpack(_payload(text), e["bytes"], e["dtype"], layers[e["name"]].shape)
         assert np.array_equal(back.astype(layers[e["name"]].dtype), layers[e["name"]]), e["name"]
     assert chunk_script("a", "b", b"x").endswith(b'] = "x";\n')
+
+
+def test_gap_layers_are_derived_over_the_layers_that_hold_their_images_and_the_defaults_of_the_others():
+    """R is the gathered radiosity (not the Gouraud layer ``radiosity``), W is Lv without a mirror, Lx is Lv
+    without a sky: each gap is derived over what the file holds, exactly as the pipeline resolved it."""
+    rng = np.random.default_rng(5)
+    img = {n: rng.uniform(0, 1, (4, 6, 3)).astype(np.float32)
+           for n in ("local", "local_shadowed", "direct", "global", "radiosity", "radiosity_gather")}
+
+    def diff(*terms):
+        return combine_like_the_viewer(terms, img)
+
+    layers = {**img,
+              "gap_radiosity_recovers": diff(("radiosity_gather", 1.0), ("local_shadowed", -1.0)),
+              "gap_light_shape": diff(("direct", 1.0), ("local_shadowed", -1.0)),  # no sky: D − Lv
+              "gap_indirect": diff(("global", 1.0), ("direct", -1.0)),  # no mirror: W − Lv − We vanishes
+              "gap_shadowing": diff(("local_shadowed", 1.0), ("local", -1.0))}
+    by = {e["name"]: e for e in layer_entries("s", layers)[0]}
+    assert by["gap_radiosity_recovers"]["terms"] == [["radiosity_gather", 1.0], ["local_shadowed", -1.0]]
+    assert by["gap_light_shape"]["terms"] == [["direct", 1.0], ["local_shadowed", -1.0]]
+    assert by["gap_indirect"]["terms"] == [["global", 1.0], ["direct", -1.0]]
+    assert by["gap_shadowing"]["form"] == "derived"
+    # a gap of the Gouraud layer is not R − Lv: the check fails and the gap is stored
+    wrong = {**layers, "gap_radiosity_recovers": diff(("radiosity", 1.0), ("local_shadowed", -1.0))}
+    assert {e["name"]: e for e in layer_entries("s", wrong)[0]}["gap_radiosity_recovers"]["form"] == "chunk"
 
 
 def test_a_layer_that_differs_from_another_in_a_few_pixels_is_stored_against_it_and_comes_back_exactly():

@@ -9,7 +9,7 @@ step                        formula
 ==========================  ======================================================
 exposure                    x = 2^exposure · L            (L: radiance, Mitsuba units)
 tone mapping                d = T(x) ∈ [0, 1]             (display-linear, relative)
-encoding                    e = sRGB_OETF⁻¹(d) ∈ [0, 1]   (``colour.cctf_encoding``)
+encoding                    e = sRGB_OETF⁻¹(d) ∈ [0, 1]   (:func:`srgb_encode`)
 absolute luminance          d · paper_white  [cd/m²]      (for ICtCp / ΔE ITP)
 ==========================  ======================================================
 
@@ -21,17 +21,14 @@ ICtCp (ITU-R BT.2100, PQ) from BT.2020 RGB in cd/m² with ``colour.RGB_to_ICtCp`
 
 from __future__ import annotations
 
+import functools
 import warnings
 from collections.abc import Collection
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-
-with warnings.catch_warnings():
-    # colour-science warns at import time about optional plotting support.
-    warnings.simplefilter("ignore")
-    import colour
 
 from ._checks import check_choice
 
@@ -45,22 +42,6 @@ ENCODINGS = ("sRGB",)
 LUMINANCE_WEIGHTS = np.array([0.2126, 0.7152, 0.0722])
 LUMINANCE_WEIGHTS.setflags(write=False)
 
-_SRGB = colour.RGB_COLOURSPACES["sRGB"]
-_BT2020 = colour.RGB_COLOURSPACES["ITU-R BT.2020"]
-#: Linear BT.709 RGB → linear BT.2020 RGB (both D65: no chromatic adaptation).
-_MATRIX_709_TO_2020 = np.asarray(colour.matrix_RGB_to_RGB(_SRGB, _BT2020, None), dtype=np.float64)
-_MATRIX_709_TO_2020.setflags(write=False)
-#: Linear BT.709 RGB → ICtCp's LMS (BT.2100: BT.2020 RGB → LMS after BT.709 → BT.2020), colour-science's matrices.
-_MATRIX_709_TO_ICTCP_LMS = np.asarray(colour.models.rgb.ictcp.MATRIX_ICTCP_RGB_TO_LMS, dtype=np.float64) \
-    @ _MATRIX_709_TO_2020
-_MATRIX_709_TO_ICTCP_LMS.setflags(write=False)
-#: PQ-encoded L'M'S' → ICtCp (ITU-R BT.2100-2), colour-science's matrix.
-_MATRIX_ICTCP_LMS_P_TO_ICTCP = np.asarray(colour.models.rgb.ictcp.MATRIX_ICTCP_LMS_P_TO_ICTCP, dtype=np.float64)
-_MATRIX_ICTCP_LMS_P_TO_ICTCP.setflags(write=False)
-#: Linear sRGB → CIE XYZ (IEC 61966-2-1, D65), colour-science's matrix.
-_MATRIX_SRGB_TO_XYZ = np.asarray(_SRGB.matrix_RGB_to_XYZ, dtype=np.float64)
-_MATRIX_SRGB_TO_XYZ.setflags(write=False)
-
 
 def _for_rows(matrix: np.ndarray) -> np.ndarray:
     """Mᵀ, C-contiguous and read-only: ``values @ _for_rows(M)`` applies M to every RGB row of (n, 3)
@@ -70,9 +51,48 @@ def _for_rows(matrix: np.ndarray) -> np.ndarray:
     return out
 
 
-_ROWS_SRGB_TO_XYZ = _for_rows(_MATRIX_SRGB_TO_XYZ)
-_ROWS_709_TO_ICTCP_LMS = _for_rows(_MATRIX_709_TO_ICTCP_LMS)
-_ROWS_ICTCP_LMS_P_TO_ICTCP = _for_rows(_MATRIX_ICTCP_LMS_P_TO_ICTCP)
+def srgb_encode(d: ArrayLike) -> np.ndarray:
+    """The sRGB encoding of display-linear values d ≥ 0 (IEC 61966-2-1): 12.92·d up to 0.0031308, else
+    1.055·d^(1/2.4) − 0.055; float64.
+
+    colour-science's ``cctf_encoding(d, function="sRGB")`` in the same operations (its result bit for bit,
+    tests/metrics), without its import: the report's pictures are encoded in a process that computes no
+    colour difference.
+    """
+    x = np.asarray(d, dtype=np.float64)
+    return np.where(x <= 0.0031308, x * 12.92, 1.055 * np.power(np.abs(x), 1 / 2.4) * np.sign(x) - 0.055)
+
+
+@dataclass(frozen=True)
+class _Colour:
+    """colour-science and the matrices taken from it, imported when a display quantity is first computed
+    (its import, 1.3 s with SciPy, is not paid by every process that only renders: each batch worker)."""
+
+    colour: Any
+    srgb: Any
+    #: Linear sRGB → CIE XYZ (IEC 61966-2-1, D65), colour-science's matrix, for rows.
+    rows_srgb_to_xyz: np.ndarray
+    #: Linear BT.709 RGB → ICtCp's LMS (BT.2100: BT.2020 RGB → LMS after BT.709 → BT.2020), for rows.
+    rows_709_to_ictcp_lms: np.ndarray
+    #: PQ-encoded L'M'S' → ICtCp (ITU-R BT.2100-2), colour-science's matrix, for rows.
+    rows_ictcp_lms_p_to_ictcp: np.ndarray
+
+
+@functools.cache
+def _colour() -> _Colour:
+    with warnings.catch_warnings():
+        # colour-science warns at import time about optional plotting support.
+        warnings.simplefilter("ignore")
+        import colour
+    srgb = colour.RGB_COLOURSPACES["sRGB"]
+    bt2020 = colour.RGB_COLOURSPACES["ITU-R BT.2020"]
+    # linear BT.709 RGB → linear BT.2020 RGB (both D65: no chromatic adaptation)
+    to_2020 = np.asarray(colour.matrix_RGB_to_RGB(srgb, bt2020, None), dtype=np.float64)
+    ictcp = colour.models.rgb.ictcp
+    return _Colour(colour, srgb,
+                   _for_rows(np.asarray(srgb.matrix_RGB_to_XYZ, dtype=np.float64)),
+                   _for_rows(np.asarray(ictcp.MATRIX_ICTCP_RGB_TO_LMS, dtype=np.float64) @ to_2020),
+                   _for_rows(np.asarray(ictcp.MATRIX_ICTCP_LMS_P_TO_ICTCP, dtype=np.float64)))
 
 
 def channel_mean(values: np.ndarray) -> np.ndarray:
@@ -137,7 +157,7 @@ class DisplayModel:
         display).
     encoding : {"sRGB"}
         Transfer function from display-linear to encoded values
-        (``colour.cctf_encoding``, IEC 61966-2-1).
+        (:func:`srgb_encode`, IEC 61966-2-1).
 
     Notes
     -----
@@ -189,8 +209,7 @@ class DisplayModel:
 
     def encode(self, radiance: ArrayLike) -> np.ndarray:
         """Encoded display values in [0, 1] (sRGB transfer function) of ``radiance``."""
-        return np.asarray(colour.cctf_encoding(self.tone_map(radiance), function=self.encoding),
-                          dtype=np.float64)
+        return srgb_encode(self.tone_map(radiance))
 
     def to_dict(self) -> dict:
         """The model as plain values, for metric parameters and reports."""
@@ -240,27 +259,30 @@ class DisplayImage:
         known = self._layers.get("display_linear")
         known = known.reshape(-1, 3) if known is not None else None
 
+        lib = _colour()
+        colour = lib.colour
+
         def convert(block: slice) -> None:
             d = known[block] if known is not None else self.model.tone_map(flat[block])
             if "display_linear" in out:
                 out["display_linear"][block] = d
             if "encoded" in out:
-                out["encoded"][block] = colour.cctf_encoding(d, function=self.model.encoding)
+                out["encoded"][block] = srgb_encode(d)
             if "xyz" in out or "lab" in out:
                 # colour.RGB_to_XYZ(d, sRGB) without chromatic adaptation is this product
                 # with colour-science's sRGB matrix; written out, it is 4× faster.
-                xyz = d @ _ROWS_SRGB_TO_XYZ
+                xyz = d @ lib.rows_srgb_to_xyz
                 if "xyz" in out:
                     out["xyz"][block] = xyz
                 if "lab" in out:
-                    out["lab"][block] = colour.XYZ_to_Lab(xyz, _SRGB.whitepoint)
+                    out["lab"][block] = colour.XYZ_to_Lab(xyz, lib.srgb.whitepoint)
             if "ictcp" in out:
                 # colour.RGB_to_ICtCp(BT.2020 RGB in cd/m², method="ITU-R BT.2100-2 PQ") is
                 # matrix → PQ (colour's ST 2084 inverse EOTF, 10000 cd/m² peak) → matrix; its matrix
                 # products run through einsum, here through BLAS (2× faster; equal to rounding).
-                lms = d @ (_ROWS_709_TO_ICTCP_LMS * self.model.paper_white)
+                lms = d @ (lib.rows_709_to_ictcp_lms * self.model.paper_white)
                 lms_p = colour.models.eotf_inverse_ST2084(lms, 10000)
-                out["ictcp"][block] = lms_p @ _ROWS_ICTCP_LMS_P_TO_ICTCP
+                out["ictcp"][block] = lms_p @ lib.rows_ictcp_lms_p_to_ictcp
 
         # colour-science's scale is process-wide: set once here, read by every worker thread.
         with colour.domain_range_scale("reference"):

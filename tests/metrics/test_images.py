@@ -9,6 +9,7 @@ import pytest
 
 from compare import metrics
 from compare.metrics import DisplayModel
+from compare.metrics.display import srgb_encode
 
 with warnings.catch_warnings():
     warnings.simplefilter("ignore")
@@ -186,6 +187,15 @@ def test_display_encoding_is_srgb_of_colour_science():
     encoded = DisplayModel(tone_mapper="clip").encode(np.stack([x] * 3, axis=-1))[:, 0]
     expected = np.where(x <= 0.0031308, 12.92 * x, 1.055 * x ** (1 / 2.4) - 0.055)
     np.testing.assert_allclose(encoded, expected, rtol=1e-6)
+    # and colour-science's own sRGB encoding, bit for bit, over [0, 1] and across the knee
+    import colour
+
+    x = np.concatenate([np.linspace(0.0, 1.0, 20001), np.random.default_rng(3).uniform(0, 1, 20000),
+                        np.nextafter(0.0031308, [0.0, 1.0])])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        theirs = np.asarray(colour.cctf_encoding(x, function="sRGB"), dtype=np.float64)
+    np.testing.assert_array_equal(srgb_encode(x).view(np.uint64), theirs.view(np.uint64))
 
 
 def test_flip_options_are_validated_before_flip_runs(pair):

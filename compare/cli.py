@@ -9,8 +9,9 @@ code  meaning
 ====  ==================================================================
 0     success
 1     a failure: an unwritable output, a renderer or an unexpected error
-2     invalid input: a scene file, a command-line value, an environment
-      setting (``LIGHTGAP_MEMORY_LIMIT``)
+2     invalid input: a scene file, a command-line value (a glTF flag with
+      no glTF file, a ``--camera`` the file lacks), an environment setting
+      (``LIGHTGAP_MEMORY_LIMIT``)
 130   interrupted (Ctrl-C)
 ====  ==================================================================
 
@@ -38,6 +39,7 @@ from .text import terminal_safe
 
 if TYPE_CHECKING:
     from .scene import Scene
+    from .scene.gltf import GltfOptions
 
 EXIT_OK, EXIT_FAIL, EXIT_INVALID = 0, 1, 2
 EXIT_INTERRUPTED = 130
@@ -70,6 +72,9 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     from .scene import expand_scene_paths, load_scene
 
     files, issues = expand_scene_paths(args.files)
+    options = _gltf_options(args, files or None)
+    if options is None:
+        return EXIT_INVALID
     for issue in issues:
         _say(issue)
     if not files and not issues:
@@ -79,7 +84,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     failed = False
     for f in files:
         try:
-            scene = load_scene(f)
+            scene = load_scene(f, gltf=options)
         except SceneError as e:
             bad.add(str(f))
             for issue in e.issues:
@@ -101,6 +106,22 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     if bad:
         _err(f"{len(bad)} of {len(files) + len(set(i.file for i in issues))} scene files are invalid")
     return EXIT_FAIL if failed else EXIT_INVALID if bad else EXIT_OK
+
+
+# --------------------------------------------------------------------------- glTF options
+
+
+def _gltf_options(args: argparse.Namespace, files: list[Path] | list[str] | None, *, width: int | None = None,
+                  height: int | None = None) -> GltfOptions | None:
+    """The glTF options of ``args`` (:func:`compare.scene.gltf.arguments.gltf_options`), or None once the
+    reason they are refused is said."""
+    from .scene.gltf.arguments import gltf_options
+
+    try:
+        return gltf_options(args, files, width=width, height=height)
+    except ValueError as e:
+        _err(f"lightgap {args.command}: {e}")
+        return None
 
 
 # --------------------------------------------------------------------------- render
@@ -161,10 +182,11 @@ def _cmd_render(args: argparse.Namespace) -> int:
     problems = _flag_problems(args)
     for p in problems:
         _err(f"lightgap render: {p}")
-    if problems:
+    options = _gltf_options(args, [args.file])
+    if problems or options is None:
         return EXIT_INVALID
     try:
-        scene = load_scene(args.file)
+        scene = load_scene(args.file, gltf=options)
     except SceneError as e:
         for issue in e.issues:
             _err(issue)
@@ -204,7 +226,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
 
 
 def _cmd_import(args: argparse.Namespace) -> int:
-    from .scene.gltf import GltfOptions, import_gltf, is_gltf
+    from .scene.gltf import import_gltf, is_gltf
 
     if not is_gltf(args.file):
         _err(f"lightgap import: {args.file}: expected a glTF 2.0 file (.gltf or .glb)")
@@ -213,14 +235,10 @@ def _cmd_import(args: argparse.Namespace) -> int:
         if value is not None and not 1 <= value <= 16384:
             _err(f"lightgap import: {flag}: {value} is out of range; expected [1, 16384]")
             return EXIT_INVALID
-    for flag, value in (("--light-scale", args.light_scale), ("--emission-scale", args.emission_scale)):
-        if not (value >= 0 and value < 1e15):
-            _err(f"lightgap import: {flag}: {value} is out of range; expected a number >= 0")
-            return EXIT_INVALID
+    options = _gltf_options(args, None, width=args.width, height=args.height)
+    if options is None:
+        return EXIT_INVALID
     out = Path(args.out) if args.out else Path(args.file).with_suffix(".toml")
-    options = GltfOptions(scene=args.gltf_scene, camera=args.camera, width=args.width or 320, height=args.height,
-                          light_scale=args.light_scale, emission_scale=args.emission_scale,
-                          default_light=args.default_light)
     scene, written = import_gltf(args.file, out, options)
     for warning in scene.warnings:
         _say(f"{warning.file}: {warning.path}: warning: {warning.message}" if warning.path
@@ -248,6 +266,8 @@ def _cmd_variant(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from .scene.gltf.arguments import add_gltf_arguments
+
     p = argparse.ArgumentParser(prog="lightgap",
                                 description="What local illumination misses, measured against Mitsuba 3.")
     p.add_argument("--version", action="version", version=f"lightgap {__version__}")
@@ -256,8 +276,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
 
     v = sub.add_parser("validate", help="check scene files; one line per problem (FILE: key.path: message)")
-    v.add_argument("files", nargs="+", help="scene files or directories of them")
+    v.add_argument("files", nargs="+", help="scene files (TOML, glTF 2.0 .gltf/.glb) or directories of them")
     v.add_argument("-v", "--verbose", action="store_true", help="also report the valid files")
+    add_gltf_arguments(v)
     v.set_defaults(func=_cmd_validate)
 
     r = sub.add_parser("render", help="render a scene with Mitsuba (path tracing) to an EXR file")
@@ -267,23 +288,16 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, default=None, help="seed (default: the scene's render.seed)")
     r.add_argument("--out", default=None, help="output .exr (default reports/SCENE.exr)")
     r.add_argument("--variant", default="auto", help="Mitsuba variant (default: auto)")
+    add_gltf_arguments(r)
     r.set_defaults(func=_cmd_render)
-
-    from .scene.gltf import PHOTOMETRIC_SCALE
 
     im = sub.add_parser("import", help="write a glTF 2.0 file (.gltf, .glb) as an editable TOML scene")
     im.add_argument("file")
     im.add_argument("--out", default=None, help="the TOML file to write (default: FILE with .toml); its meshes "
                                                 "and embedded images are written beside it")
-    im.add_argument("--gltf-scene", type=int, default=None, help="the glTF scene (default: the file's own)")
-    im.add_argument("--camera", default=None, help="the camera, by its node's or its own name")
     im.add_argument("--width", type=int, default=None, help="image width (default 320)")
     im.add_argument("--height", type=int, default=None, help="image height (default: from the aspect ratio)")
-    im.add_argument("--light-scale", type=float, default=PHOTOMETRIC_SCALE,
-                    help="watts per lumen for the lights (candela, lux; default 1/683)")
-    im.add_argument("--emission-scale", type=float, default=PHOTOMETRIC_SCALE,
-                    help="watts per lumen for emissive materials (nits; default 1/683)")
-    im.add_argument("--default-light", action="store_true", help="add a point light when the file has none")
+    add_gltf_arguments(im)
     im.set_defaults(func=_cmd_import)
 
     va = sub.add_parser("variant", help="show which Mitsuba variant is used and every version")

@@ -10,6 +10,8 @@ from pathlib import Path
 from typing import TextIO
 
 from ..presets import RenderOptions
+from ..scene.gltf import GltfOptions, is_gltf, option_problem
+from ..scene.gltf.arguments import add_gltf_arguments, gltf_options
 from ..text import terminal_safe
 from .cluster import parse_scheduler
 from .outcomes import BatchError, ClusterError, OutputError
@@ -27,7 +29,8 @@ EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the options of ``lightgap run`` to ``parser``."""
     parser.add_argument("files", nargs="*", metavar="FILE",
-                        help=f"scene files or directories of them (default: every scene in {DEFAULT_SCENES}/)")
+                        help="scene files (TOML, glTF 2.0 .gltf/.glb) or directories of them "
+                             f"(default: every scene in {DEFAULT_SCENES}/)")
     parser.add_argument("--quality", choices=("preview", "final"), default="preview",
                         help="preview: at most 160 px on the long side, few samples (default); "
                              "final: the scenes' own [render] settings")
@@ -54,6 +57,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-report", action="store_true", help="write the EXR and metrics files only")
     parser.add_argument("-q", "--quiet", action="store_true", help="only warnings and errors")
     parser.add_argument("--backend", default=None, help=argparse.SUPPRESS)  # module:factory, for tests
+    add_gltf_arguments(parser)
+
+
+def _gltf_problems(gltf: GltfOptions, found: Sequence[Path]) -> list[str]:
+    """Each glTF file of the batch that ``--gltf-scene`` or ``--camera`` does not fit (``FILE: /cameras: ...``)."""
+    problems = (option_problem(path, gltf) for path in found if is_gltf(path))
+    return [str(issue) for e in problems if e is not None for issue in e.issues]
 
 
 def _check_cluster_options(scheduler: str | None, shared_fs: bool, jobs: int) -> None:
@@ -81,8 +91,10 @@ def run_command(args: argparse.Namespace, *, stream: TextIO | None = None) -> in
     0: every scene point rendered or cached; 1: some failed (each reported
     with its reason), a file given does not exist, or the Dask cluster of
     ``--scheduler`` cannot be used (unreachable, lost, no worker able to
-    render); 2: bad arguments or no scene files at all; 130: interrupted
-    (the finished points are kept).
+    render); 2: bad arguments or no scene files at all (a glTF flag with no
+    glTF file among them, a ``--camera`` or ``--gltf-scene`` that one of its
+    glTF files lacks: nothing is rendered); 130: interrupted (the finished
+    points are kept).
     """
     stream = stream if stream is not None else sys.stderr
     handler = logging.StreamHandler(stream)
@@ -109,8 +121,17 @@ def run_command(args: argparse.Namespace, *, stream: TextIO | None = None) -> in
                 log.error("%s", issue)
             log.error("no scene files to render%s", "" if files else f" (looked in {DEFAULT_SCENES}/)")
             return EXIT_USAGE
+        try:  # the glTF flags fit every glTF file of the batch before anything renders
+            gltf = gltf_options(args, found)
+            problems = _gltf_problems(gltf, found)
+        except ValueError as e:
+            problems = [str(e)]
+        for problem in problems:
+            log.error("%s", problem)
+        if problems:
+            return EXIT_USAGE
         try:
-            summary = run_batch(files, out=args.out,
+            summary = run_batch(files, out=args.out, gltf=gltf,
                                 options=options, sweeps=sweeps, jobs=args.jobs, backend=args.backend,
                                 stream=stream, report=not args.no_report, scheduler=scheduler,
                                 shared_fs=getattr(args, "shared_fs", False))

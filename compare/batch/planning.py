@@ -18,6 +18,7 @@ from .. import __version__
 from ..errors import SceneError, SceneIssue
 from ..presets import RenderOptions
 from ..scene import Scene, sweep_value_text
+from ..scene.gltf import GltfOptions, is_gltf
 from .sweeps import SweepSpec
 
 log = logging.getLogger("compare.batch")
@@ -53,6 +54,10 @@ class Entry:
         The keys of the same point under the other variants this run renders
         with (a Dask cluster's workers may differ): a result on disk under any
         of them is current.
+    gltf : GltfOptions or None
+        How the glTF file ``source`` becomes a scene (``--camera``,
+        ``--light-scale``, ...; None for a TOML scene): the workers read the
+        file with them. Their effect is in the scene, so ``key`` covers them.
     """
 
     name: str
@@ -65,6 +70,7 @@ class Entry:
     description: str = ""
     digest: str = ""
     alt_keys: tuple[str, ...] = ()
+    gltf: GltfOptions | None = None
 
     @property
     def id(self) -> str:
@@ -108,16 +114,16 @@ def safe_stem(name: str, label: str) -> str:
     return f"{name}@{text}"
 
 
-def load_base(source: str) -> Scene:
-    """The scene of a file without its own sweep applied (and that sweep)."""
+def load_base(source: str, gltf: GltfOptions | None = None) -> Scene:
+    """The scene of a file without its own sweep applied (and that sweep); a glTF file read with ``gltf``."""
     from ..scene import load_scene
 
-    return load_scene(source)
+    return load_scene(source, gltf=gltf)
 
 
 def point_scene(source: str, assignments: Sequence[tuple[str, Any]], label: str = "", *,
-                base: Scene | None = None) -> Scene:
-    """The scene of ``source`` (or the already loaded ``base``) at a sweep point.
+                base: Scene | None = None, gltf: GltfOptions | None = None) -> Scene:
+    """The scene of ``source`` (or the already loaded ``base``; a glTF file read with ``gltf``) at a sweep point.
 
     Raises
     ------
@@ -126,7 +132,7 @@ def point_scene(source: str, assignments: Sequence[tuple[str, Any]], label: str 
     """
     from ..scene import with_value
 
-    scene = base if base is not None else load_base(source)
+    scene = base if base is not None else load_base(source, gltf)
     for key, value in assignments:
         try:
             scene = with_value(scene, key, value)
@@ -178,11 +184,13 @@ def expand_files(files: Sequence[str | Path]) -> tuple[list[Path], list[SceneIss
 
 
 def plan(files: Sequence[str | Path], options: RenderOptions, *, sweeps: Sequence[SweepSpec] = (),
-         variant: str = "", backend: str = "mitsuba", variants: Sequence[str] = ()) -> list[Entry]:
+         variant: str = "", backend: str = "mitsuba", variants: Sequence[str] = (),
+         gltf: GltfOptions | None = None) -> list[Entry]:
     """Every entry (scene × sweep point) of a batch, with its cache key or its error.
 
     ``variant`` names the key; ``variants``, other variants this run renders
-    with, its ``alt_keys``. Invalid files and invalid sweep points become
+    with, its ``alt_keys``; ``gltf``, how its glTF files are read (its TOML
+    files are not affected). Invalid files and invalid sweep points become
     entries with ``error`` set; they do not stop the others.
     """
     others = [v for v in dict.fromkeys(variants) if v != variant]
@@ -194,10 +202,11 @@ def plan(files: Sequence[str | Path], options: RenderOptions, *, sweeps: Sequenc
                              error=str(issue)))
     for path in paths:
         source = str(path)
+        read_with = (gltf or GltfOptions()) if is_gltf(path) else None
         try:
-            base = load_base(source)
+            base = load_base(source, read_with)
         except SceneError as e:
-            entries.append(Entry(name=path.stem, source=source, stem=path.stem, error=str(e)))
+            entries.append(Entry(name=path.stem, source=source, stem=path.stem, error=str(e), gltf=read_with))
             continue
         if base.name in names and names[base.name] != source:
             entries.append(Entry(name=base.name, source=source, stem=base.name,
@@ -225,12 +234,13 @@ def plan(files: Sequence[str | Path], options: RenderOptions, *, sweeps: Sequenc
                 scene = point_scene(source, assignments, label, base=base) if assignments else base
             except SceneError as e:
                 entries.append(Entry(base.name, source, label, stem, assignments, error=str(e),
-                                     description=base.description))
+                                     description=base.description, gltf=read_with))
                 continue
             # the quality preset is applied (and the result validated) when the point is rendered:
             # it is a function of the point's scene and the options, which the key covers
             entries.append(Entry(base.name, source, label, stem, assignments,
                                  key=cache_key(scene, options, label, variant, backend),
                                  description=base.description, digest=scene.digest,
-                                 alt_keys=tuple(cache_key(scene, options, label, v, backend) for v in others)))
+                                 alt_keys=tuple(cache_key(scene, options, label, v, backend) for v in others),
+                                 gltf=read_with))
     return entries

@@ -39,8 +39,13 @@ class Rendered:
 
 
 def entry_scene(entry: Entry) -> Scene:
-    """The scene of ``entry``, read from its file (its sweep point applied). Raises SceneError."""
-    return point_scene(entry.source, entry.assignments, entry.label) if entry.assignments else load_base(entry.source)
+    """The scene of ``entry``, read from its file (a glTF file with ``entry.gltf``; its sweep point applied).
+
+    Raises SceneError.
+    """
+    if entry.assignments:
+        return point_scene(entry.source, entry.assignments, entry.label, gltf=entry.gltf)
+    return load_base(entry.source, entry.gltf)
 
 
 class PointRenderer:

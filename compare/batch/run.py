@@ -41,6 +41,7 @@ from .tables import build_rows, write_tables
 from .workers import WorkerInitError, WorkerPool
 
 if TYPE_CHECKING:
+    from ..scene.gltf import GltfOptions
     from .cluster import ClusterPool
 
 log = logging.getLogger("compare.batch")
@@ -150,7 +151,8 @@ def _sigterm_as_interrupt() -> Iterator[None]:
 def run_batch(files: Sequence[str | Path], *, out: str | Path = DEFAULT_OUT, options: RenderOptions | None = None,
               sweeps: Sequence[SweepSpec] = (), jobs: int = 1, backend: str | None = None,
               stream: TextIO | None = None, progress: bool | None = None, report: bool = True,
-              scheduler: str | None = None, shared_fs: bool = False) -> BatchSummary:
+              scheduler: str | None = None, shared_fs: bool = False,
+              gltf: GltfOptions | None = None) -> BatchSummary:
     """Render, measure, cache and report a batch of scenes.
 
     Parameters
@@ -181,6 +183,9 @@ def run_batch(files: Sequence[str | Path], *, out: str | Path = DEFAULT_OUT, opt
     shared_fs : bool
         With ``scheduler``: the workers see ``out`` at the same path, write each
         point into a staging folder there, and this process moves it into place.
+    gltf : GltfOptions, optional
+        How the glTF files of the batch are read (``--camera``, ``--light-scale``,
+        ...; default: the defaults); each entry carries them to its worker.
 
     Returns
     -------
@@ -215,7 +220,7 @@ def run_batch(files: Sequence[str | Path], *, out: str | Path = DEFAULT_OUT, opt
             pool.start(1)  # its set-up (imports, the Mitsuba variant) overlaps the planning
             t = time.perf_counter()
             entries = plan(files, options, sweeps=sweeps, variant=variants[0], variants=variants[1:],
-                           backend=backend_name)
+                           backend=backend_name, gltf=gltf)
             summary.phases["plan"] = time.perf_counter() - t
             warn_replaced(entries, manifest)
             todo, outcomes = _triage(out, entries, files)

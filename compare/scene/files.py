@@ -10,12 +10,16 @@ import stat
 import tomllib
 from collections.abc import Iterable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .. import limits
 from ..errors import InputFileError, SceneError, SceneIssue
 from .bounds import SCENE_FILE_MAX_BYTES
 from .model import Scene
 from .validate import scene_from_dict
+
+if TYPE_CHECKING:
+    from .gltf import GltfOptions
 
 
 def read_scene_file(path: str | Path) -> dict:
@@ -47,16 +51,16 @@ def _path_text(path: str | os.PathLike[str]) -> str:
     return os.fsdecode(path)
 
 
-def load_scene(path: str | Path) -> Scene:
+def load_scene(path: str | Path, *, gltf: GltfOptions | None = None) -> Scene:
     """Read and validate a scene file (see :func:`read_scene_file` for what a file must be).
 
-    A ``.gltf`` or ``.glb`` file is read as glTF 2.0 (:func:`compare.scene.gltf.load_gltf`,
-    with its default options).
+    A ``.gltf`` or ``.glb`` file is read as glTF 2.0 (:func:`compare.scene.gltf.load_gltf`)
+    with the options ``gltf`` (default: the defaults); a TOML file ignores them.
     """
     from .gltf import is_gltf, load_gltf
 
     if is_gltf(path):
-        return load_gltf(path)
+        return load_gltf(path, gltf)
     data = read_scene_file(path)
     path = Path(_path_text(path))
     return scene_from_dict(data, source=path, base_dir=path.parent)

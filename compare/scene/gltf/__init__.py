@@ -1,7 +1,9 @@
 """glTF 2.0 files as lightgap scenes: read directly, or imported into an editable TOML scene (docs/design.md §8).
 
 ``lightgap run scene.glb`` reads the file through :func:`load_gltf` (what
-:func:`compare.scene.load_scene` does for a ``.gltf`` or ``.glb`` file);
+:func:`compare.scene.load_scene` does for a ``.gltf`` or ``.glb`` file, with
+the options of ``--gltf-scene``, ``--camera``, ``--light-scale``,
+``--emission-scale`` and ``--default-light``: :mod:`.arguments`);
 ``lightgap import scene.glb --out scene.toml`` writes, through
 :func:`import_gltf`, the same scene as a TOML file with its meshes (binary PLY)
 and embedded images beside it: it renders identically, and its materials and
@@ -23,6 +25,7 @@ module              what it is for
 ``views``           cameras and KHR_lights_punctual lights
 ``convert``         the whole file as a scene table and its resources
 ``writing``         the TOML, PLY and image files ``lightgap import`` writes
+``arguments``       the glTF flags of ``import``, ``run``, ``render``, ``validate``
 ==================  ===========================================================
 """
 
@@ -34,11 +37,11 @@ from pathlib import Path
 
 from ..model import Scene
 from ..validate import scene_from_dict
-from .convert import SUPPORTED_EXTENSIONS, Converted, GltfOptions, convert
+from .convert import SUPPORTED_EXTENSIONS, Converted, GltfOptionError, GltfOptions, convert, option_problem
 from .views import PHOTOMETRIC_SCALE
 
-__all__ = ["GLTF_SUFFIXES", "PHOTOMETRIC_SCALE", "SUPPORTED_EXTENSIONS", "Converted", "GltfOptions", "convert",
-           "import_gltf", "is_gltf", "load_gltf"]
+__all__ = ["GLTF_SUFFIXES", "PHOTOMETRIC_SCALE", "SUPPORTED_EXTENSIONS", "Converted", "GltfOptionError",
+           "GltfOptions", "convert", "import_gltf", "is_gltf", "load_gltf", "option_problem"]
 
 #: File suffixes read as glTF 2.0.
 GLTF_SUFFIXES = (".gltf", ".glb")

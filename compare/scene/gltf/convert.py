@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from ... import limits
-from ...errors import SceneIssue
+from ...errors import SceneError, SceneIssue
 from ...geometry import TriangleMesh
 from ..model import NAME_RE
 from ..textures import Resources
@@ -41,7 +41,7 @@ from .schema import pointer
 from .sources import image_key, mesh_key
 from .views import PHOTOMETRIC_SCALE, camera_table, default_camera, light_table
 
-__all__ = ["SUPPORTED_EXTENSIONS", "Converted", "GltfOptions", "convert"]
+__all__ = ["SUPPORTED_EXTENSIONS", "Converted", "GltfOptionError", "GltfOptions", "convert", "option_problem"]
 
 #: Extensions lightgap reads; any other one in ``extensionsRequired`` is refused, in ``extensionsUsed`` warned of.
 SUPPORTED_EXTENSIONS = ("KHR_lights_punctual", "KHR_materials_emissive_strength")
@@ -74,6 +74,10 @@ class GltfOptions:
     light_scale: float = PHOTOMETRIC_SCALE
     emission_scale: float = PHOTOMETRIC_SCALE
     default_light: bool = False
+
+
+class GltfOptionError(SceneError):
+    """An option does not fit the file: ``--gltf-scene`` names no scene of it, ``--camera`` no camera of its scene."""
 
 
 @dataclass
@@ -120,7 +124,8 @@ def _scene_index(g: GltfFile, options: GltfOptions) -> int:
         raise g.error("/scenes", "the file has no scene to render (a glTF library of meshes only)")
     if options.scene is not None:
         if not 0 <= options.scene < len(scenes):
-            raise g.error("/scenes", f"--gltf-scene {options.scene}: the file has {len(scenes)} scene(s)")
+            raise GltfOptionError.single(g.file, "/scenes", f"--gltf-scene {options.scene}: the file has "
+                                                            f"{len(scenes)} scene(s)")
         return options.scene
     return int(g.doc.get("scene", 0))
 
@@ -231,13 +236,7 @@ def _camera(b: _Builder, placed: list[Placed], bounds: tuple[np.ndarray, np.ndar
     g, options = b.g, b.options
     cams = [p for p in placed if "camera" in g.doc["nodes"][p.index]]
     if options.camera is not None:
-        chosen = [p for p in cams if options.camera in (g.doc["nodes"][p.index].get("name"),
-                                                        g.doc["cameras"][g.doc["nodes"][p.index]["camera"]].get("name"))]
-        if not chosen:
-            names = [g.doc["nodes"][p.index].get("name") or f"node{p.index}" for p in cams]
-            raise g.error("/cameras", f"--camera {options.camera!r}: no camera of that name in the scene; "
-                                      f"its cameras: {', '.join(names) or 'none'}")
-        return camera_table(g, chosen[0], options.width, options.height)
+        return camera_table(g, _named_camera(g, cams, options.camera), options.width, options.height)
     perspective = [p for p in cams if g.doc["cameras"][g.doc["nodes"][p.index]["camera"]]["type"] == "perspective"]
     if perspective:
         return camera_table(g, perspective[0], options.width, options.height)
@@ -246,6 +245,40 @@ def _camera(b: _Builder, placed: list[Placed], bounds: tuple[np.ndarray, np.ndar
     b.warnings.append(SceneIssue(g.file, "/cameras", "the scene has no camera: a default camera frames its "
                                                      "bounding box from the front (+z)"))
     return default_camera(*bounds, options.width, options.height)
+
+
+def _named_camera(g: GltfFile, cams: list[Placed], name: str) -> Placed:
+    """The first of ``cams`` whose node or camera is called ``name``; GltfOptionError if none is."""
+    for p in cams:
+        node = g.doc["nodes"][p.index]
+        if name in (node.get("name"), g.doc["cameras"][node["camera"]].get("name")):
+            return p
+    names = [g.doc["nodes"][p.index].get("name") or f"node{p.index}" for p in cams]
+    raise GltfOptionError.single(g.file, "/cameras", f"--camera {name!r}: no camera of that name in the scene; "
+                                                     f"its cameras: {', '.join(names) or 'none'}")
+
+
+def option_problem(path: str | os.PathLike[str], options: GltfOptions) -> GltfOptionError | None:
+    """Why ``options`` do not fit the file (``--gltf-scene``, ``--camera``), or None.
+
+    Only the file, its JSON and its node graph are read (no mesh is decoded),
+    so a batch can refuse a camera that a file lacks before it renders
+    anything. A file that does not read is None here: its problems are
+    reported where it is loaded.
+    """
+    if options.scene is None and options.camera is None:
+        return None
+    try:
+        g = read_gltf_file(path)
+        index = _scene_index(g, options)
+        placed = placed_nodes(g, index)
+        if options.camera is not None:
+            _named_camera(g, [p for p in placed if "camera" in g.doc["nodes"][p.index]], options.camera)
+    except GltfOptionError as e:
+        return e
+    except SceneError:
+        return None
+    return None
 
 
 def convert(path: str | os.PathLike[str], options: GltfOptions | None = None, *,

@@ -29,9 +29,11 @@ from .errors import PipelineError, SceneError
 
 if TYPE_CHECKING:
     from .backends import LocalRender, ReferenceRender
+    from .mitsuba.samples import PassSamples
     from .scene import Scene
 
-__all__ = ["BUILTIN", "Rung", "RungRender", "register_rung", "render_rungs", "rungs", "unregister_rung"]
+__all__ = ["BUILTIN", "Rung", "RungRender", "reference_pass_samples", "register_rung", "render_rungs", "rungs",
+           "unregister_rung"]
 
 
 @dataclass
@@ -65,7 +67,8 @@ class Rung(Protocol):
 
 
 #: The rungs of the ladder, by name → ``"module:attribute"`` of their :class:`Rung`, in the ladder's order.
-BUILTIN: Mapping[str, str] = {"whitted": "compare.whitted.rung:RUNG", "radiosity": "compare.radiosity.rung:RUNG"}
+BUILTIN: Mapping[str, str] = {"probes": "compare.probes.rung:RUNG", "whitted": "compare.whitted.rung:RUNG",
+                              "radiosity": "compare.radiosity.rung:RUNG"}
 
 _REGISTERED: dict[str, Rung] = {}
 
@@ -96,6 +99,21 @@ def rungs() -> Iterator[Rung]:
         except (ImportError, AttributeError) as e:
             raise PipelineError(f"rung {name!r} ({target}) is not available: {e}") from e
     yield from _REGISTERED.values()
+
+
+def reference_pass_samples(reference: ReferenceRender, who: str, instead: str) -> list[PassSamples] | str:
+    """The reference passes' own samples, for a rung that follows them (JIT variants); or, where it cannot, why:
+    a sentence for its metadata (``who`` renders nothing there, the decomposition takes ``instead``)."""
+    import mitsuba as mi
+
+    variant = str(mi.variant() or "")
+    if not variant.startswith(("llvm_", "cuda_")) or not reference.seeds:
+        return (f"not rendered: {who} follows the reference passes' own samples in a JIT variant only (this is "
+                f"{variant or 'none'!r}{'' if reference.seeds else ', without reference seeds'}); the decomposition "
+                f"takes {instead}")
+    from .mitsuba.samples import PassSamples, sampler_seed
+
+    return [PassSamples(sampler_seed(seed, reference.base_seed), reference.spp) for seed in reference.seeds]
 
 
 def render_rungs(scene: Scene, reference: ReferenceRender, local: Mapping[str, LocalRender]) -> dict[str, RungRender]:

@@ -84,7 +84,7 @@ def _violations(room: str, forbidden: tuple[str, ...]) -> list[str]:
             for t in sorted(targets) if _in(t, *forbidden)]
 
 
-RENDERERS = ("compare.local", "compare.reference", "compare.radiosity", "compare.whitted")
+RENDERERS = ("compare.local", "compare.reference", "compare.radiosity", "compare.whitted", "compare.probes")
 ABOVE = ("compare.pipeline", "compare.batch", "compare.report", "compare.comparison", "compare.backends",
          "compare.presets", "compare.cli")
 
@@ -98,12 +98,16 @@ def test_the_metrics_import_no_renderer_and_nothing_above_them():
 
 
 def test_the_renderers_import_nothing_above_them():
-    assert _violations("compare.local", ("compare.reference", "compare.radiosity", "compare.metrics") + ABOVE) == []
+    assert _violations("compare.local", ("compare.reference", "compare.radiosity", "compare.whitted", "compare.probes",
+                                         "compare.metrics") + ABOVE) == []
     assert _violations("compare.reference", ("compare.local", "compare.radiosity", "compare.metrics") + ABOVE) == []
     # radiosity stands on the local renderer's helpers (cameras, lights, ray casting), never on the reference
     assert _violations("compare.radiosity", ("compare.reference", "compare.metrics") + ABOVE) == []
     # Whitted ray tracing is the local renderer carried further (its BVH, shader and samples), never the reference
     assert _violations("compare.whitted", ("compare.reference", "compare.radiosity", "compare.metrics") + ABOVE) == []
+    # reflection probes are the local renderer's frames and cube maps, with Whitted's specular vertex
+    assert _violations("compare.probes", ("compare.reference", "compare.radiosity", "compare.metrics") + ABOVE) == []
+    assert _violations("compare.whitted", ("compare.probes",)) == []
 
 
 #: Who may drive the radiosity renderer: the renderers a comparison drives, and the comparison itself.

@@ -126,6 +126,13 @@ LAYERS: tuple[LayerSpec, ...] = (
               "tracing's recursive mirror and glass rays add to local illumination with shadow rays (We: the "
               "emitters seen after one mirror or glass vertex, already in D); signed radiance [W·m⁻²·sr⁻¹], 0 "
               "without mirrors or glass", stderr="stderr_gap_reflection"),
+    LayerSpec("gap_probe_reflection", "signed", "gaps", "probe reflection", "Le − Lv − We: the part of "
+              "reflection/refraction that reflection probes capture (We, already in D, aside); signed radiance "
+              "[W·m⁻²·sr⁻¹], 0 without mirrors or glass", stderr="stderr_gap_probe_reflection"),
+    LayerSpec("gap_probe_error", "signed", "gaps", "probe error", "W − Le: what reflection probes miss against "
+              "Whitted ray tracing (parallax, self-reflection, contact, internal reflections in glass); with probe "
+              "reflection it sums to W − Lv − We; signed radiance [W·m⁻²·sr⁻¹], 0 without mirrors or glass",
+              stderr="stderr_gap_probe_error"),
     LayerSpec("gap_indirect", "signed", "gaps", "indirect", "G − D − (W − Lv − We): interreflection, colour bleeding, "
               "indirect specular, caustics, beyond Whitted's mirror and glass rays (G − D without mirrors or glass); "
               "signed radiance [W·m⁻²·sr⁻¹], ≥ 0", stderr="stderr_gap_indirect"),
@@ -142,8 +149,16 @@ LAYERS: tuple[LayerSpec, ...] = (
               "+1 / −1 where the light-shape component differs from 0 beyond the noise"),
     LayerSpec("significance_gap_reflection", "significance", "gaps", "where W − Lv − We is significant",
               "+1 / −1 where the reflection/refraction component differs from 0 beyond the noise"),
+    LayerSpec("significance_gap_probe_reflection", "significance", "gaps", "where Le − Lv − We is significant",
+              "+1 / −1 where the probe-reflection component differs from 0 beyond the noise"),
+    LayerSpec("significance_gap_probe_error", "significance", "gaps", "where W − Le is significant",
+              "+1 / −1 where the probe error differs from 0 beyond the noise"),
     LayerSpec("significance_gap_indirect", "significance", "gaps", "where G − D − (W − Lv − We) is significant",
               "+1 / −1 where the indirect component differs from 0 beyond the noise"),
+    LayerSpec("local_probe", "radiance", "rungs", "local + reflection probes", "Le: local illumination with "
+              "shadow rays, mirrors and glass shaded from a cube map (6 × 256² texels) the local renderer rendered "
+              "from each such object's centre with the object hidden, at the reference passes' samples (scenes with "
+              "a mirror or glass only); linear radiance [W·m⁻²·sr⁻¹]"),
     LayerSpec("whitted", "radiance", "rungs", "Whitted ray tracing", "W: the local model with shadow rays at every "
               "non-specular hit, plus recursive Fresnel-weighted mirror and glass rays (to 8 specular vertices), at "
               "the reference passes' samples (scenes with a mirror or glass only); linear radiance [W·m⁻²·sr⁻¹]"),

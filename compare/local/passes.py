@@ -22,7 +22,7 @@ kernels the first one compiled.
 
 from __future__ import annotations
 
-from collections.abc import Collection, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
 from types import ModuleType
 
@@ -35,7 +35,7 @@ from .lights import ambient_radiance
 from .options import LocalRenderError
 from .render import LocalImage, LocalRenderer
 
-__all__ = ["LOCAL_SHARE", "PassFrames", "check_passes", "exact_sky_images", "render_local_passes"]
+__all__ = ["LOCAL_SHARE", "PassFrames", "check_passes", "exact_sky_images", "render_local_passes", "stack_passes"]
 
 #: The most samples per pixel one local frame takes at once (a pass of more is rendered in shares).
 LOCAL_SHARE = 64
@@ -163,6 +163,29 @@ def check_passes(passes: Sequence[PassSamples], share: int, who: str) -> int:
     if share < 1:
         raise LocalRenderError(f"share must be at least 1 sample per pixel, got {share}")
     return spp
+
+
+def stack_passes(passes: Sequence[PassSamples], share: int, spp: int,
+                 frame: Callable[[PassSamples], Sequence[np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
+    """K images of a renderer that follows the reference passes (a ladder's rung), pass by pass, in shares.
+
+    ``frame(part)`` renders the K images (H, W, 3) of one share of at most ``share`` samples per pixel; a pass's
+    image is the mean of its shares weighted by their samples (``spp`` per pass, :func:`check_passes`), in
+    float64, rounded once.  Returns (means (K, H, W, 3), passes (K, P, H, W, 3)), float32: pass p at the film
+    samples of the reference's pass p, the means over the rounded passes.
+    """
+    stacks: np.ndarray | None = None
+    for p, whole in enumerate(passes):
+        current: np.ndarray | None = None
+        for part in whole.split(share):
+            images = part.count * np.stack(frame(part)).astype(np.float64)
+            current = images if current is None else current + images
+        assert current is not None  # a whole pass has at least one share
+        if stacks is None:
+            stacks = np.empty((current.shape[0], len(passes), *current.shape[1:]), dtype=np.float32)
+        stacks[:, p] = current / spp
+    assert stacks is not None  # check_passes: at least one pass
+    return stacks.astype(np.float64).mean(axis=1).astype(np.float32), stacks
 
 
 def render_local_passes(scene: Scene, passes: Sequence[PassSamples], modes: Mapping[str, tuple[str, bool]], *,

@@ -188,17 +188,20 @@ class LocalRenderer:
             self._shaders[units] = Shader(self.xp, self.materials, self.lights, self.ambient, units)
         return self._shaders[units]
 
-    def _shade_fragments(self, frag: dict[str, Any], shading: str, units: str, per_light: bool) -> dict[str, Any]:
+    def _shade_fragments(self, frag: dict[str, Any], shading: str, units: str, per_light: bool,
+                         view: Any = None) -> dict[str, Any]:
         """The radiance terms of fragments for one shading frequency.
 
         Returns a dict with ``ambient``, ``emission``, ``rho_a``, ``sky`` (colours) and
         ``diffuse``, ``specular`` (lists of colours: one per light if
-        ``per_light``, else one summed over the lights, empty without lights).
+        ``per_light``, else one summed over the lights, empty without lights).  ``view``: unit directions
+        toward the viewer, camera space (Phong shading only; default toward the eye, :meth:`Shader.shade`).
         """
         xp = self.xp
         valid = frag["valid"]
         if shading == "phong":  # the reflection model per fragment
-            shaded = self._shader(units).shade(frag["p"], frag["n"], frag["material"], valid, per_light=per_light)
+            shaded = self._shader(units).shade(frag["p"], frag["n"], frag["material"], valid, per_light=per_light,
+                                               view=view)
 
             def at(x):
                 return x
@@ -264,16 +267,17 @@ class LocalRenderer:
         return active & ((hit == NO_FACE) | ((hit >= lo) & (hit < hi)))
 
     def _sample_terms(self, frag: dict[str, Any], shading: str, units: str, shadows: bool,
-                      visible: Callable[..., Any], geometry: bool) -> dict[str, Any]:
+                      visible: Callable[..., Any], geometry: bool, view: Any = None) -> dict[str, Any]:
         """Everything samples contribute to their pixels, before the box filter.
 
         ``visible(light, frag, diffuse, specular)`` gives the shadow test of
         ``light`` at the samples (with ``shadows``); ``geometry`` adds the
-        buffers (alpha, depth, normal).
+        buffers (alpha, depth, normal); ``view`` as for :meth:`_shade_fragments` (a reflection probe's
+        texels are seen from the probe's centre, :mod:`compare.probes`).
         """
         xp = self.xp
         valid = frag["valid"]
-        terms = self._shade_fragments(frag, shading, units, per_light=shadows)
+        terms = self._shade_fragments(frag, shading, units, per_light=shadows, view=view)
         diffuse = specular = xp.zero_colour()
         if shadows:
             for light, dl, sl in zip(self.lights, terms["diffuse"], terms["specular"], strict=True):

@@ -22,12 +22,19 @@ gap.sky_occlusion        Ds − Ls                 sky_direct +1, local_sky −1
 gap.light_shape          (D − Ds) − (Lx − Ls)    direct +1, sky_direct −1, local_exact_sky −1,
                                                  local_sky +1
 gap.reflection           W − Lv − We             whitted +1, local_shadowed −1, whitted_emitted −1
+gap.probe_reflection     Le − Lv − We            local_probe +1, local_shadowed −1,
+                                                 whitted_emitted −1
+gap.probe_error          W − Le                  whitted +1, local_probe −1
 gap.indirect             G − D − (W − Lv − We)   global +1, direct −1, whitted −1, local_shadowed +1,
                                                  whitted_emitted +1
 gap.bounce (k = 2 … K)   G_k − G_{k−1}           global_k +1, global_k-1 −1
 gap.bounces_beyond       G − G_K                 global +1, global_K −1
 ambient_fit.residual     G − (L + c·ρa)          global +1, local −1, minus the fitted c·ρa
 =======================  ======================  ==============================================
+
+Le is Lv with mirrors and glass shaded from reflection probes (docs/design.md §6).  Probe reflection and
+probe error are not additive: they split reflection/refraction, which they sum to exactly (:data:`SPLITS`);
+where the probe rung was not rendered Le is Lv, so that probe error is all of W − Lv.
 
 Lx is Lv with its ambient term ρ_a·L_a replaced by the unoccluded sky
 reflected exactly, L_a·(ρ_d + ρ_s·A(θ_v)); Ls that exact sky alone (and the
@@ -68,8 +75,8 @@ if TYPE_CHECKING:
     from .registry import MetricSpec
 
 __all__ = ["ZERO", "BOUNCE_SYMBOLS", "COMPONENTS", "Component", "ComponentSpec", "FIT_IMAGES", "IMAGES", "ImageSpec",
-           "SUMMARIES", "SummarySpec", "TOTAL", "bounce_image", "combine", "components_for", "help_texts", "key_names",
-           "register_component", "titles", "unregister_component"]
+           "SPLITS", "SUMMARIES", "SummarySpec", "TOTAL", "bounce_image", "combine", "components_for", "help_texts",
+           "key_names", "register_component", "titles", "unregister_component"]
 
 #: Name of the total gap, the component the shares divide by (its T = G − L weighs every share).
 TOTAL = "gap.total"
@@ -525,6 +532,19 @@ def _builtin() -> list[ComponentSpec]:
                       "after one mirror or glass vertex, which D already holds [fraction of the reference energy, "
                       "≥ 0, 0 without mirrors or glass]; larger is worse",
                       "#009988", layer="gap_reflection", additive=True, key_rank=35),
+        ComponentSpec("gap.probe_reflection",
+                      (("local_probe", 1.0), ("local_shadowed", -1.0), ("whitted_emitted", -1.0)), "probe reflection",
+                      "Le − Lv − We",
+                      "Σ Y(Le − Lv − We) / Σ Y(G): the part of reflection/refraction that reflection probes (cube maps "
+                      "from the object's centre) capture, but for the emitters seen after one mirror or glass vertex, "
+                      "which D already holds; with probe error it sums to reflection/refraction [fraction of the "
+                      "reference energy, 0 without mirrors or glass]; larger is more captured",
+                      "#117733", layer="gap_probe_reflection"),
+        ComponentSpec("gap.probe_error", (("whitted", 1.0), ("local_probe", -1.0)), "probe error", "W − Le",
+                      "Σ Y(W − Le) / Σ Y(G): what reflection probes miss against Whitted ray tracing: parallax (the "
+                      "ray's true origin), self-reflection, contact, internal reflections in glass [fraction of the "
+                      f"reference energy, 0 without mirrors or glass]; {further}",
+                      "#bb5566", layer="gap_probe_error"),
         ComponentSpec("gap.indirect", (("global", 1.0), ("direct", -1.0), ("whitted", -1.0), ("local_shadowed", 1.0),
                                        ("whitted_emitted", 1.0)),
                       "indirect", "G − D − (W − Lv − We)",
@@ -566,6 +586,12 @@ _BUILTIN = frozenset(_COMPONENTS)
 del _spec
 if _summed(s for s in _COMPONENTS.values() if s.additive) != _summed([_COMPONENTS[TOTAL]]):
     raise RuntimeError(f"the additive components do not sum to {TOTAL}")  # pragma: no cover - a wrong table
+#: Components split into parts that sum to them exactly (their coefficients), the ladder's finer steps.
+SPLITS: Mapping[str, tuple[str, ...]] = MappingProxyType({
+    "gap.reflection": ("gap.probe_reflection", "gap.probe_error")})
+for _whole, _parts in SPLITS.items():
+    if _summed(_COMPONENTS[p] for p in _parts) != _summed([_COMPONENTS[_whole]]):
+        raise RuntimeError(f"{' + '.join(_parts)} do not sum to {_whole}")  # pragma: no cover - a wrong table
 
 
 # --------------------------------------------------------------------------- the registries read together

@@ -81,6 +81,10 @@ IMAGES: Mapping[str, ImageSpec] = MappingProxyType({s.name: s for s in (
     ImageSpec("global", "G", True, "global_passes", "Mitsuba's global illumination, the reference"),
     # the ladder's other rungs (docs/design.md §6), given in decompose's ``rungs`` by name; their entries
     # are added here by the rung that renders them (compare/rungs.py)
+    ImageSpec("local_probe", "Le", False, "local_probe",
+              "local illumination with reflection probes (compare.probes): Lv, with mirrors and glass shaded from a "
+              "cube map the local renderer rendered from the object's centre; Lv where there is no mirror or glass",
+              default="local_shadowed", rung="probes"),
     ImageSpec("whitted", "W", False, "whitted",
               "Whitted ray tracing (compare.whitted): the local model with shadow rays, plus recursive "
               "Fresnel-weighted mirror and glass rays; Lv where there is no mirror or glass", default="local_shadowed",

@@ -18,7 +18,7 @@ from types import ModuleType
 import numpy as np
 
 from ..geometry import frozen_array
-from ..local.passes import check_passes
+from ..local.passes import check_passes, stack_passes
 from ..mitsuba.samples import PassSamples
 from ..scene import Scene
 from .trace import DEPTH, WhittedRenderer
@@ -67,17 +67,15 @@ def render_whitted_passes(scene: Scene, passes: Sequence[PassSamples], *, depth:
     """
     spp = check_passes(passes, share, "render_whitted_passes")
     renderer = WhittedRenderer(scene, samples=passes[0].split(share)[0], depth=depth, mi=mi)
-    h, w = scene.camera.height, scene.camera.width
-    stacks = np.empty((2, len(passes), h, w, 3), dtype=np.float32)
     rays = 0
-    for p, whole in enumerate(passes):
-        current = np.zeros((2, h, w, 3))
-        for part in whole.split(share):
-            renderer.use_samples(part)
-            images = renderer.render_images()
-            current += part.count * np.stack(images).astype(np.float64)
-            rays += sum(renderer.rays_per_level)
-        stacks[:, p] = current / spp
-    means = stacks.astype(np.float64).mean(axis=1).astype(np.float32)
+
+    def frame(part: PassSamples) -> tuple[np.ndarray, np.ndarray]:
+        nonlocal rays
+        renderer.use_samples(part)
+        images = renderer.render_images()
+        rays += sum(renderer.rays_per_level)
+        return images
+
+    means, stacks = stack_passes(passes, share, spp, frame)
     return WhittedPasses(frozen_array(means[0]), frozen_array(stacks[0]), frozen_array(means[1]),
                          frozen_array(stacks[1]), rays, depth)

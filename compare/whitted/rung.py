@@ -15,7 +15,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import TYPE_CHECKING
 
-from ..rungs import RungRender
+from ..rungs import RungRender, reference_pass_samples
 from .trace import DEPTH
 
 if TYPE_CHECKING:
@@ -37,18 +37,11 @@ class WhittedRung:
         return any(scene.material_of(o).is_delta for o in scene.objects)
 
     def render(self, scene: Scene, reference: ReferenceRender, local: Mapping[str, LocalRender]) -> RungRender:
-        import mitsuba as mi
-
-        variant = str(mi.variant() or "")
-        if not variant.startswith(("llvm_", "cuda_")) or not reference.seeds:
-            why = (f"not rendered: Whitted ray tracing follows the reference passes' own samples in a JIT variant "
-                   f"only (this is {variant or 'none'!r}{'' if reference.seeds else ', without reference seeds'}); "
-                   "the decomposition takes W = Lv")
-            return RungRender(metadata={"skipped": why, "depth": self.depth})
-        from ..mitsuba.samples import PassSamples, sampler_seed
         from .passes import render_whitted_passes
 
-        passes = [PassSamples(sampler_seed(seed, reference.base_seed), reference.spp) for seed in reference.seeds]
+        passes = reference_pass_samples(reference, "Whitted ray tracing", "W = Lv")
+        if isinstance(passes, str):
+            return RungRender(metadata={"skipped": passes, "depth": self.depth})
         w = render_whitted_passes(scene, passes, depth=self.depth)
         return RungRender(layers={"whitted": w.total},
                           images={"whitted": w.passes, "whitted_emitted": w.emitted_passes},

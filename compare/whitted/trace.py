@@ -43,7 +43,8 @@ from ..local.render import LocalRenderer
 from ..mitsuba.samples import PassSamples
 from ..scene import Scene
 
-__all__ = ["DEPTH", "KIND_DIELECTRIC", "KIND_LOCAL", "KIND_MIRROR", "MIN_WEIGHT", "WhittedRenderer"]
+__all__ = ["DEPTH", "KIND_DIELECTRIC", "KIND_LOCAL", "KIND_MIRROR", "MIN_WEIGHT", "WhittedRenderer", "camera_frame",
+           "material_kinds", "specular_vertex"]
 
 #: The most specular (mirror or glass) vertices a Whitted path follows.
 DEPTH = 8
@@ -82,14 +83,8 @@ class WhittedRenderer:
             raise LocalRenderError(f"Whitted ray tracing runs in a JIT variant only (this is {self.local.variant!r})")
         self.scene = scene
         self.depth = int(depth)
-        names = self.local.materials.names
-        mats = [scene.materials[n] for n in names]
-        self._kind = np.array([KIND_MIRROR if m.model == "mirror" else KIND_DIELECTRIC if m.model == "dielectric"
-                               else KIND_LOCAL for m in mats], dtype=np.uint32)
-        self._reflectance = np.array([m.reflectance if m.reflectance is not None else (0.0, 0.0, 0.0)
-                                      for m in mats], dtype=np.float64).reshape(-1, 3)
-        self._transmittance = np.array([m.transmittance for m in mats], dtype=np.float64).reshape(-1, 3)
-        self._ior = np.array([m.ior for m in mats], dtype=np.float64)
+        self._kind, self._reflectance, self._transmittance, self._ior = material_kinds(
+            scene, list(self.local.materials.names))
         self._two_sided = self.local.xp.bools(self.local.materials.two_sided) if scene.objects else None
         #: rays traced per level of the last frame (level 0: the camera rays)
         self.rays_per_level: list[int] = []
@@ -141,15 +136,7 @@ class WhittedRenderer:
         shader = loc._shader(units)
         kind, refl = xp.uints(self._kind), xp.colours(self._reflectance)
         trans, ior = xp.colours(self._transmittance), xp.floats(self._ior)
-        r = [[float(x) for x in row] for row in loc.camera.world_from_camera[:3, :3]]  # camera → world rotation
-        eye = [float(x) for x in loc.camera.world_from_camera[:3, 3]]
-
-        def to_world(v: Any) -> Any:  # Python floats as coefficients: no Dr.Jit constant is shared between uses
-            return xp.vector3(*(v[0] * r[i][0] + v[1] * r[i][1] + v[2] * r[i][2] for i in range(3)))
-
-        def to_camera(v: Any) -> Any:
-            return xp.vector3(*(v[0] * r[0][j] + v[1] * r[1][j] + v[2] * r[2][j] for j in range(3)))
-
+        to_world, to_camera, eye = camera_frame(loc)
         raycaster = loc.raycaster
         assert isinstance(raycaster, Raycaster)  # a JIT variant's (checked in __init__)
         acc, emitted = dr.zeros(mi.Color3f, n), dr.zeros(mi.Color3f, n)
@@ -215,25 +202,12 @@ class WhittedRenderer:
         import drjit as dr
 
         loc = self.local
-        mi, xp = loc.mi, loc.xp
-        p = frag["p"]
-        p_w = to_world(p) + xp.point(eye)
-        n_w = to_world(frag["n"])  # interpolated shading normal, as Mitsuba's shading frame
-        ng_w = to_world(xp.gather(loc.geometry.face_normals, frag["face"], valid))
-        wi = -direction
-        cos_i = dr.dot(n_w, wi)
-        material = frag["material"]
-        mirror = valid & (k == KIND_MIRROR)
-        glass = valid & (k == KIND_DIELECTRIC)
-        two_sided = xp.gather(self._two_sided, material, mirror)
-        mirror = mirror & ((cos_i > 0) | two_sided)
-        eta = xp.gather(ior, material, glass)
-        f, cos_t, _, eta_ti = mi.fresnel(cos_i, eta)
-        reflected = n_w * (2.0 * cos_i) - wi  # mirror and glass alike (either side)
-        refracted = n_w * (cos_i * eta_ti + cos_t) - wi * eta_ti  # Mitsuba's refract(wi, n, cos_θt, η_ti)
-        w_mirror = weight * xp.gather(refl, material, mirror)
-        w_r = dr.select(mirror, w_mirror, dr.select(glass, weight * f, 0.0))
-        w_t = dr.select(glass, weight * ((1.0 - f) * dr.square(eta_ti)) * xp.gather(trans, material, glass), 0.0)
+        mi = loc.mi
+        v = specular_vertex(loc, frag, k, direction, valid, refl, trans, ior, self._two_sided, to_world, eye)
+        mirror, glass, p_w, ng_w = v["mirror"], v["glass"], v["p_w"], v["ng_w"]
+        reflected, refracted = v["reflected"], v["refracted"]
+        w_r = weight * v["w_reflected"]
+        w_t = dr.select(glass, weight * ((1.0 - v["f"]) * dr.square(v["eta_ti"])) * v["transmittance"], 0.0)
         alive_r = (mirror | glass) & (dr.max(w_r) > MIN_WEIGHT)
         alive_t = glass & (dr.max(w_t) > MIN_WEIGHT)
         n = dr.width(valid)
@@ -259,3 +233,65 @@ class WhittedRenderer:
         out = [dr.select(second, dr.gather(type(t), t, lane), dr.gather(type(r), r, lane)) for r, t in fields]
         dr.eval(lane, *out)
         return lane, out[0], out[1], out[2]
+
+
+def camera_frame(loc: LocalRenderer) -> tuple[Any, Any, list[float]]:
+    """(to_world, to_camera, eye) of the local renderer's camera: its rotation of vectors camera → world and
+    back (Dr.Jit vectors; Python floats as coefficients, so no Dr.Jit constant is shared between uses) and the
+    eye's world position."""
+    xp = loc.xp
+    r = [[float(x) for x in row] for row in loc.camera.world_from_camera[:3, :3]]  # camera → world rotation
+    eye = [float(x) for x in loc.camera.world_from_camera[:3, 3]]
+
+    def to_world(v: Any) -> Any:
+        return xp.vector3(*(v[0] * r[i][0] + v[1] * r[i][1] + v[2] * r[i][2] for i in range(3)))
+
+    def to_camera(v: Any) -> Any:
+        return xp.vector3(*(v[0] * r[0][j] + v[1] * r[1][j] + v[2] * r[2][j] for j in range(3)))
+
+    return to_world, to_camera, eye
+
+
+def material_kinds(scene: Scene, names: list[str]) -> tuple[np.ndarray, ...]:
+    """Per material row (``names``, the local renderer's material table): (kind, reflectance R (…, 3),
+    transmittance T (…, 3), ior η) of the mirror and dielectric models (zeros and ones elsewhere)."""
+    mats = [scene.materials[n] for n in names]
+    kind = np.array([KIND_MIRROR if m.model == "mirror" else KIND_DIELECTRIC if m.model == "dielectric"
+                     else KIND_LOCAL for m in mats], dtype=np.uint32)
+    reflectance = np.array([m.reflectance if m.reflectance is not None else (0.0, 0.0, 0.0)
+                            for m in mats], dtype=np.float64).reshape(-1, 3)
+    transmittance = np.array([m.transmittance for m in mats], dtype=np.float64).reshape(-1, 3)
+    return kind, reflectance, transmittance, np.array([m.ior for m in mats], dtype=np.float64)
+
+
+def specular_vertex(loc: LocalRenderer, frag: dict[str, Any], k: Any, direction: Any, valid: Any, refl: Any,
+                    trans: Any, ior: Any, two_sided: Any, to_world: Any, eye: Any) -> dict[str, Any]:
+    """A mirror or glass vertex met by rays of world-space ``direction``: its frame, Fresnel and new directions.
+
+    Returns (Dr.Jit arrays, world space) ``p_w`` the point, ``n_w`` the interpolated shading normal (about which
+    rays reflect and refract, as Mitsuba's shading frame), ``ng_w`` the face normal, ``cos_i`` = n·ωᵢ
+    (ωᵢ = −direction), masks ``mirror`` (a mirror seen from its front, or two-sided) and ``glass``, ``f`` the
+    exact unpolarised Fresnel reflectance (``mi.fresnel``; 1 beyond the critical angle), ``eta_ti`` = η_i/η_t,
+    ``transmittance`` T, ``w_reflected`` the reflected ray's weight (R on a mirror, F on glass, 0 elsewhere)
+    and the unnormalised ``reflected`` and ``refracted`` directions.  Shared by Whitted's rays and the
+    reflection probes' look-ups (:mod:`compare.probes`).
+    """
+    import drjit as dr
+
+    mi, xp = loc.mi, loc.xp
+    p_w = to_world(frag["p"]) + xp.point(eye)
+    n_w = to_world(frag["n"])  # interpolated shading normal, as Mitsuba's shading frame
+    ng_w = to_world(xp.gather(loc.geometry.face_normals, frag["face"], valid))
+    wi = -direction
+    cos_i = dr.dot(n_w, wi)
+    material = frag["material"]
+    mirror = valid & (k == KIND_MIRROR)
+    glass = valid & (k == KIND_DIELECTRIC)
+    mirror = mirror & ((cos_i > 0) | xp.gather(two_sided, material, mirror))
+    eta = xp.gather(ior, material, glass)
+    f, cos_t, _, eta_ti = mi.fresnel(cos_i, eta)
+    w_reflected = dr.select(mirror, xp.gather(refl, material, mirror), dr.select(glass, f, 0.0))
+    return {"p_w": p_w, "n_w": n_w, "ng_w": ng_w, "cos_i": cos_i, "mirror": mirror, "glass": glass, "f": f,
+            "eta_ti": eta_ti, "transmittance": xp.gather(trans, material, glass), "w_reflected": w_reflected,
+            "reflected": n_w * (2.0 * cos_i) - wi,  # mirror and glass alike (either side)
+            "refracted": n_w * (cos_i * eta_ti + cos_t) - wi * eta_ti}  # Mitsuba's refract(wi, n, cos_θt, η_ti)

@@ -42,19 +42,25 @@ def _mean_images(scene) -> dict:
 
 def test_the_registry_holds_the_components_in_report_order():
     assert list(metrics.COMPONENTS) == ["gap.total", "gap.shadowing", "gap.ambient", "gap.sky_occlusion",
-                                        "gap.light_shape", "gap.reflection", "gap.indirect", "gap.bounce",
-                                        "gap.bounces_beyond", "ambient_fit.residual", "gap.radiosity_recovers",
-                                        "gap.radiosity_misses"]
+                                        "gap.light_shape", "gap.reflection", "gap.probe_reflection",
+                                        "gap.probe_error", "gap.indirect", "gap.bounce", "gap.bounces_beyond",
+                                        "ambient_fit.residual", "gap.radiosity_recovers", "gap.radiosity_misses"]
     spec = metrics.COMPONENTS
     assert spec["gap.total"].coefficients == {"global": 1.0, "local": -1.0}
     # indirect beyond Whitted's mirror and glass rays: with W = Lv (no mirror or glass) it is G − D
     assert spec["gap.indirect"].coefficients == {"global": 1.0, "direct": -1.0, "whitted": -1.0,
                                                  "local_shadowed": 1.0, "whitted_emitted": 1.0}
     assert spec["gap.reflection"].coefficients == {"whitted": 1.0, "local_shadowed": -1.0, "whitted_emitted": -1.0}
+    # the reflection probes' split of it: what they capture and what they miss, summing to it (not additive)
+    assert spec["gap.probe_reflection"].coefficients == {"local_probe": 1.0, "local_shadowed": -1.0,
+                                                         "whitted_emitted": -1.0}
+    assert spec["gap.probe_error"].coefficients == {"whitted": 1.0, "local_probe": -1.0}
+    assert comp.SPLITS == {"gap.reflection": ("gap.probe_reflection", "gap.probe_error")}
     assert spec["gap.bounce"].coefficients == {"global_k": 1.0, "global_k-1": -1.0}
     assert {n: s.layer for n, s in spec.items() if s.layer} == {
         "gap.total": "gap_total", "gap.shadowing": "gap_shadowing", "gap.ambient": "gap_ambient",
         "gap.sky_occlusion": "gap_sky_occlusion", "gap.light_shape": "gap_light_shape", "gap.reflection": "gap_reflection",
+        "gap.probe_reflection": "gap_probe_reflection", "gap.probe_error": "gap_probe_error",
         "gap.indirect": "gap_indirect", "gap.radiosity_recovers": "gap_radiosity_recovers",
         "gap.radiosity_misses": "gap_radiosity_misses"}
     # the report's colours (compare/report/charts.py) and the total's black tick
@@ -93,7 +99,8 @@ def test_components_of_a_decomposition_with_K_bounces(K):
     plain = metrics.components_for(K)
     names = [(c.name, c.bounce) for c in plain]
     expected = [("gap.total", None), ("gap.shadowing", None), ("gap.ambient", None), ("gap.sky_occlusion", None),
-                ("gap.light_shape", None), ("gap.reflection", None), ("gap.indirect", None)]
+                ("gap.light_shape", None), ("gap.reflection", None), ("gap.probe_reflection", None),
+                ("gap.probe_error", None), ("gap.indirect", None)]
     expected += [("gap.bounce", k) for k in range(2, K + 1)] + ([("gap.bounces_beyond", None)] if K else [])
     rungs = [("gap.radiosity_recovers", None), ("gap.radiosity_misses", None)]  # every image given: the rungs' too
     assert names == expected + rungs
@@ -191,8 +198,9 @@ def test_a_component_over_existing_images_is_one_registry_entry(registered, sims
     out = json.loads(json.dumps(d.to_dict()))
     assert out["gap.direct_gap"]["value"] == new.energy_fraction.value
     assert set(out["per_object"]["plane"]) >= {"gap.direct_gap", "gap.total"}
-    assert list(out)[:9] == ["reference_energy", "relmse", "gap.total", "gap.shadowing", "gap.ambient",
-                             "gap.sky_occlusion", "gap.light_shape", "gap.reflection", "gap.indirect"]
+    assert list(out)[:11] == ["reference_energy", "relmse", "gap.total", "gap.shadowing", "gap.ambient",
+                              "gap.sky_occlusion", "gap.light_shape", "gap.reflection", "gap.probe_reflection",
+                              "gap.probe_error", "gap.indirect"]
     assert "gap.direct_gap" in metrics.titles() and metrics.components_for()[-1].name == "gap.direct_gap"
 
 

@@ -274,7 +274,8 @@ def _brute_force_shares(scene, rho, counts, epsilon=metrics.images.DEFAULT_EPSIL
     w = 1.0 / (G.mean(axis=0) ** 2 + epsilon)
     T_p = G - L
     per_pass = {"gap.total": T_p, "gap.shadowing": None, "gap.ambient": None, "gap.sky_occlusion": None,
-                "gap.light_shape": D - Lv, "gap.reflection": None, "gap.indirect": G - D, "gap.bounce": B[1] - B[0],
+                "gap.light_shape": D - Lv, "gap.reflection": None,
+                "gap.probe_reflection": None, "gap.probe_error": None, "gap.indirect": G - D, "gap.bounce": B[1] - B[0],
                 "gap.bounces_beyond": G - B[-1], "ambient_fit.residual": T_p}
     out = []
     for n in counts:

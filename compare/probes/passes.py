@@ -1,0 +1,65 @@
+"""Le at the reference's own samples: one image per reference pass, paired with it (docs/design.md §2, §6).
+
+As the local frames (:func:`compare.local.passes.render_local_passes`), in the
+same shares of at most :data:`~compare.local.passes.LOCAL_SHARE` samples per
+pixel, summed and weighted the same way: pass p of Le integrates every pixel
+over the film points of the reference's pass p, and wherever a pixel's
+samples see no mirror or glass it is Lv's pass p bit for bit.  The probes are
+rendered once and serve every pass and share.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from types import ModuleType
+
+import numpy as np
+
+from ..geometry import frozen_array
+from ..local.passes import LOCAL_SHARE, check_passes, stack_passes
+from ..mitsuba.samples import PassSamples
+from ..scene import Scene
+from .render import PROBE_SIZE, Probe, ProbeRenderer
+
+__all__ = ["ProbePasses", "render_probe_passes"]
+
+
+@dataclass(frozen=True)
+class ProbePasses:
+    """Le at every reference pass's samples.
+
+    Attributes
+    ----------
+    total : ndarray, (H, W, 3) float32
+        Le averaged over the passes (the ``local_probe`` layer).
+    passes : ndarray, (P, H, W, 3) float32
+        Le of pass p at the film samples of the reference's pass p (the decomposition's image).
+    probes : list of Probe
+        The probes (their centres and cube maps), one per mirror or dielectric object.
+    size : int
+        Texels per cube-map face edge.
+    """
+
+    total: np.ndarray
+    passes: np.ndarray
+    probes: list[Probe]
+    size: int
+
+
+def render_probe_passes(scene: Scene, passes: Sequence[PassSamples], *, size: int = PROBE_SIZE,
+                        share: int = LOCAL_SHARE, mi: ModuleType | None = None) -> ProbePasses:
+    """Le of ``scene`` in physical units, pass p at the samples of the reference's pass p, in shares of at most
+    ``share`` samples per pixel (Lv's, for Le to be Lv bit for bit off the mirrors and glass); the probes, of
+    ``size``² texels a face, rendered once.  A :class:`~compare.local.options.LocalRenderError` for no passes,
+    passes of unequal sample counts, a probe size below 1, or a scalar variant.
+    """
+    spp = check_passes(passes, share, "render_probe_passes")
+    renderer = ProbeRenderer(scene, samples=passes[0].split(share)[0], size=size, mi=mi)
+
+    def frame(part: PassSamples) -> tuple[np.ndarray]:
+        renderer.use_samples(part)
+        return (renderer.render(),)
+
+    means, stacks = stack_passes(passes, share, spp, frame)
+    return ProbePasses(frozen_array(means[0]), frozen_array(stacks[0]), renderer.probes(), renderer.size)

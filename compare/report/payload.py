@@ -134,8 +134,7 @@ def _derivation(name: str, layers: Mapping[str, np.ndarray]) -> list[list[Any]] 
     pixel: an image the file does not hold (the exact sky Lx) makes the check
     fail, and the layer is stored.
     """
-    from ..metrics.components import COMPONENTS
-    from ..metrics.gap_images import IMAGES
+    from ..metrics.components import COMPONENTS, IMAGES
 
     spec = next((s for s in COMPONENTS.values() if s.layer == name), None)
     if spec is None or spec.fit is not None or spec.per_bounce:

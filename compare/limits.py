@@ -395,12 +395,25 @@ LOCAL_PAIRED_STACKS = 6
 #: layers (radiosity, radiosity_gather and its stderr, two gaps and their stderr: RGB; two significance maps).
 #: The radiosity solution itself is checked against the limit when its patches are cut (compare.radiosity.patches).
 RUNG_PAIRED_STACKS, RUNG_RGB_LAYERS, RUNG_MAPS = 1, 7, 2
+#: With mirrors or glass (compare.whitted, compare.probes): W, We and Le kept pass by pass, and their layers
+#: (whitted, local_probe, reflection and its two parts with their stderr: RGB; three significance maps).
+SPECULAR_PAIRED_STACKS, SPECULAR_RGB_LAYERS, SPECULAR_MAPS = 3, 8, 3
+#: Whitted's tree of rays, per pixel and sample of a share (at most WHITTED_SHARE = 32 samples at once,
+#: compare.whitted.passes): 173-242 B measured on smallpt (a mirror and a glass ball, depth 8).
+WHITTED_BYTES_PER_SAMPLE, WHITTED_SHARE = 256, 32
+#: Texels of one reflection probe (6 faces of compare.probes.render.PROBE_SIZE² texels), rendered like a local
+#: frame of that many pixels at one sample each and kept for the frame.
+PROBE_TEXELS = 6 * 256 * 256
 
 
 def render_memory_parts(width: int, height: int, *, passes: int, bounces: int, local_spp: int,
                         local_frames: int = 6, shadow_lights: int = 1, measure: bool = True,
-                        spp: int = 0) -> dict[str, int]:
-    """The bytes of each phase of one render (see :func:`render_memory`), by name."""
+                        spp: int = 0, specular_objects: int = 0) -> dict[str, int]:
+    """The bytes of each phase of one render (see :func:`render_memory`), by name.
+
+    ``specular_objects``: the mirrors and glass objects, each with its reflection probe, whose scene Whitted
+    ray tracing and the probes render too (their paired images, layers, ray trees and cube maps).
+    """
     px = int(width) * int(height)
     # global, K cumulative bounce images and the sky's direct light, per pass
     stacks = passes * (bounces + 2) * px * RGB32
@@ -413,14 +426,23 @@ def render_memory_parts(width: int, height: int, *, passes: int, bounces: int, l
         local = px * (local_frames * LOCAL_FRAME_BYTES_PER_PIXEL + LOCAL_BUFFER_BYTES_PER_PIXEL
                       + samples * (LOCAL_BYTES_PER_SAMPLE + shadow_lights * LOCAL_BYTES_PER_SAMPLE_AND_LIGHT)
                       + local_frames * 4 * 8 * 3)  # each mode's float64 sums (mean, pass, ρ_a, sky)
-        paired = passes * (LOCAL_PAIRED_STACKS + RUNG_PAIRED_STACKS) * px * RGB32
+        specular_stacks = SPECULAR_PAIRED_STACKS if specular_objects else 0
+        paired = passes * (LOCAL_PAIRED_STACKS + RUNG_PAIRED_STACKS + specular_stacks) * px * RGB32
     # the local frames render after the reference, next to its passes; their paired passes stay
     kept = px * (local_frames * RGB32 + RGB32 + 12) + paired if local_frames else 0
     parts = {"the reference passes": reference, "local rendering": stacks + local + paired}
+    if local_frames and specular_objects:
+        probes = specular_objects * PROBE_TEXELS * RGB32
+        probe_frame = PROBE_TEXELS * (LOCAL_FRAME_BYTES_PER_PIXEL + LOCAL_BUFFER_BYTES_PER_PIXEL
+                                      + LOCAL_BYTES_PER_SAMPLE + shadow_lights * LOCAL_BYTES_PER_SAMPLE_AND_LIGHT)
+        tree = px * min(max(int(spp), 1), WHITTED_SHARE) * WHITTED_BYTES_PER_SAMPLE
+        parts["Whitted ray tracing and the reflection probes"] = stacks + kept + probes + max(probe_frame, tree)
     if measure:
         # layers: local frames, local sky, direct, direct sky, global, 3 stderr, 2 per bounce, 6 gaps and their
         # stderr (RGB); depth, object id, 5 metric maps, 6 significance maps (one float32 channel)
-        layers = px * ((local_frames + 17 + RUNG_RGB_LAYERS + 2 * bounces) * RGB32 + (13 + RUNG_MAPS) * 4)
+        specular_layers = (SPECULAR_RGB_LAYERS, SPECULAR_MAPS) if specular_objects else (0, 0)
+        layers = px * ((local_frames + 17 + RUNG_RGB_LAYERS + specular_layers[0] + 2 * bounces) * RGB32
+                       + (13 + RUNG_MAPS + specular_layers[1]) * 4)
         # assembling the layers: the bounce stacks as float64 (K·P) and float64 differences, copies and
         # variance temporaries of one stack (4·P), next to everything above
         parts["the assembly of the layers"] = kept + stacks + layers + passes * (bounces + 4) * px * 2 * RGB32
@@ -449,6 +471,9 @@ def render_memory(width: int, height: int, *, passes: int, bounces: int, local_s
     layers            + the layers + the bounce stacks as float64 and the
                       float64 temporaries of one stack (:mod:`compare.pipeline`)
     metrics           + the layers + 1536 B per pixel (:mod:`compare.metrics`)
+    mirrors, glass    W, We, Le pass by pass with the local ones; next to the
+                      reference: the probes (6·256²·12 B each) and Whitted's
+                      tree of rays, min(spp, 32) · 256 B per pixel
     ================  =======================================================
 
     Parameters
@@ -512,9 +537,10 @@ def check_render_memory(scene: Scene, *, passes: int | None = None, bounces: int
     cam = scene.camera
     lights = sum(1 for light in scene.lights if light.type != "ambient")
     geometry = scene_geometry_memory(scene)
+    specular = sum(1 for o in scene.objects if scene.material_of(o).is_delta)
     parts = render_memory_parts(cam.width, cam.height, passes=passes, bounces=bounces, local_spp=local_spp,
                                 local_frames=local_frames, shadow_lights=lights, measure=measure,
-                                spp=r.spp if local_frames else 0)
+                                spp=r.spp if local_frames else 0, specular_objects=specular)
     need = RENDER_OVERHEAD + geometry + max(parts.values())
     over = over_limit_text(need)
     if over is None:

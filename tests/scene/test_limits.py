@@ -108,3 +108,29 @@ def test_render_memory_counts_the_reference_stacks():
     b = limits.render_memory(512, 512, passes=8, **kw)
     assert b - a >= 4 * 5 * 512 * 512 * 12
     assert limits.render_memory(512, 512, passes=1, bounces=0, local_spp=0, local_frames=0, measure=False) < a
+
+
+def test_mirrors_and_glass_count_whitteds_ray_tree_and_the_probes(monkeypatch):
+    """A scene with a mirror adds W, We, Le pass by pass, their layers, the probes and Whitted's tree of rays
+    (WHITTED_BYTES_PER_SAMPLE per pixel and sample of a share: measured 173-242 B on smallpt)."""
+    d = base_scene()
+    d["camera"]["resolution"] = [1024, 768]
+    d["render"] = {"spp": 32, "passes": 4}
+    plain = scene_from_dict(d)
+    d["materials"]["shiny"] = {"model": "mirror", "reflectance": 0.9}
+    mirror = scene_from_dict(d)
+    kw = dict(passes=4, bounces=2, local_spp=16, spp=32)
+    without = limits.render_memory_parts(1024, 768, **kw)
+    parts = limits.render_memory_parts(1024, 768, specular_objects=1, **kw)
+    tree = 1024 * 768 * 32 * limits.WHITTED_BYTES_PER_SAMPLE
+    assert parts["Whitted ray tracing and the reflection probes"] >= tree + limits.PROBE_TEXELS * limits.RGB32
+    assert parts["local rendering"] - without["local rendering"] == 4 * 3 * 1024 * 768 * limits.RGB32
+    assert "Whitted ray tracing and the reflection probes" not in without
+    # a limit the plain scene fits and the mirror scene does not: refused, naming the phase and the resolution
+    peak_plain = limits.RENDER_OVERHEAD + limits.scene_geometry_memory(plain) + max(without.values())
+    peak_mirror = limits.RENDER_OVERHEAD + limits.scene_geometry_memory(mirror) + max(parts.values())
+    assert peak_mirror > peak_plain
+    monkeypatch.setenv(limits.MEMORY_LIMIT_ENV, str((peak_plain + peak_mirror) // 2))
+    assert limits.check_render_memory(plain, passes=4, bounces=2, local_spp=16) is None
+    message = limits.check_render_memory(mirror, passes=4, bounces=2, local_spp=16)
+    assert message is not None and "1024x768" in message

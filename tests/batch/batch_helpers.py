@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import json
 import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -52,6 +53,13 @@ def scene_dir(tmp_path: Path, names=("a", "b", "c")) -> Path:
     for n in names:
         write_scene(folder / f"{n}.toml", tiny_scene(n))
     return folder
+
+
+def ctrl_c_able() -> None:
+    """``preexec_fn`` of a batch a test interrupts with SIGINT: Ctrl-C's default restored in the child, which
+    would otherwise inherit an ignored SIGINT from a test runner started as a background job of a shell
+    without job control (or under nohup), and Python then keeps it ignored."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def fake_env(**extra) -> dict:

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from batch_helpers import (ROOT, assert_same_results, fake_env, last_run, results, run, run_argv,  # noqa: E402
+from batch_helpers import (ROOT, assert_same_results, ctrl_c_able, fake_env, last_run, results, run, run_argv,  # noqa: E402
                      scene_dir, temporaries)
 
 NAMES = ("a", "b", "c", "d")
@@ -34,7 +34,7 @@ def clean(tmp_path_factory):
 def _interrupt(scenes: Path, out: Path, sig: int, log: Path) -> tuple[int, list[str]]:
     """Start a batch, wait until the third point is being rendered, send ``sig``; (exit code, log lines)."""
     proc = subprocess.Popen(run_argv(scenes, out), cwd=ROOT, env=fake_env(LIGHTGAP_FAKE_DELAY=DELAY, LIGHTGAP_FAKE_LOG=log),
-                            stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
+                            stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, preexec_fn=ctrl_c_able)
     lines: list[str] = []
     third = threading.Event()
 

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from batch_helpers import ROOT, fake_env, last_run, scene_dir  # noqa: E402
+from batch_helpers import ROOT, ctrl_c_able, fake_env, last_run, scene_dir  # noqa: E402
 
 CRASH = "crash_backend:CrashBackend"
 NAMES = ("a", "b", "c", "d")
@@ -80,7 +80,7 @@ def test_an_interrupted_parallel_batch_stops_promptly_and_leaves_no_worker(tmp_p
     argv = [sys.executable, "-m", "compare", "run", str(scenes), "--out", str(out), "--backend", CRASH,
             "--jobs", "2"]
     proc = subprocess.Popen(argv, cwd=ROOT, env=fake_env(LIGHTGAP_FAKE_DELAY=30), stderr=subprocess.PIPE,
-                            stdout=subprocess.DEVNULL, text=True)
+                            stdout=subprocess.DEVNULL, text=True, preexec_fn=ctrl_c_able)
     try:
         deadline = time.monotonic() + 60
         for line in proc.stderr:  # wait until both workers render

@@ -24,7 +24,7 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from batch_helpers import (ROOT, assert_same_results, fake_env, last_run, results, run, run_argv,  # noqa: E402
+from batch_helpers import (ROOT, assert_same_results, ctrl_c_able, fake_env, last_run, results, run, run_argv,  # noqa: E402
                            scene_dir, temporaries)
 from fake_backend import FakeBackend  # noqa: E402
 
@@ -123,7 +123,7 @@ def _count(log: Path) -> int:
 def _client(scenes: Path, out: Path, address: str):
     """``lightgap run --scheduler ADDRESS`` started in the background (its stderr piped); killed if still running."""
     proc = subprocess.Popen(run_argv(scenes, out, "--scheduler", address, "--no-report"), cwd=ROOT, env=fake_env(),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, preexec_fn=ctrl_c_able)
     try:
         yield proc
     finally:

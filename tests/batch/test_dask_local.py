@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from batch_helpers import (FAKE, ROOT, assert_same_results, fake_env, last_run, results, run,  # noqa: E402
+from batch_helpers import (FAKE, ROOT, assert_same_results, ctrl_c_able, fake_env, last_run, results, run,  # noqa: E402
                            run_argv, scene_dir, temporaries, tiny_scene, write_scene)
 
 pytest.importorskip("distributed")
@@ -124,7 +124,7 @@ def test_ctrl_c_stops_the_local_cluster_and_keeps_the_finished_points(tmp_path):
     log = tmp_path / "renders.log"
     proc = subprocess.Popen(run_argv(scenes, out, "--scheduler", "local:2", "--no-report"), cwd=ROOT,
                             env=fake_env(LIGHTGAP_FAKE_DELAY=1.5, LIGHTGAP_FAKE_LOG=log),
-                            stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
+                            stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, preexec_fn=ctrl_c_able)
     lines: list[str] = []
     try:
         deadline = time.monotonic() + 90

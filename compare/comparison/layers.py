@@ -159,6 +159,14 @@ LAYERS: tuple[LayerSpec, ...] = (
               "shadow rays, mirrors and glass shaded from a cube map (6 × 256² texels) the local renderer rendered "
               "from each such object's centre with the object hidden, at the reference passes' samples (scenes with "
               "a mirror or glass only); linear radiance [W·m⁻²·sr⁻¹]"),
+    LayerSpec("local_probe_flat", "radiance", "rungs", "local, flat + reflection probes", "flat Le: the flat "
+              "local frame with shadow rays, mirrors and glass looking up the same probes once per triangle (at "
+              "its centroid, about its face normal: faceted); scenes with a mirror or glass only; linear radiance "
+              "[W·m⁻²·sr⁻¹]"),
+    LayerSpec("local_probe_gouraud", "radiance", "rungs", "local, Gouraud + reflection probes", "Gouraud Le: the "
+              "Gouraud local frame with shadow rays, mirrors and glass looking up the same probes at their "
+              "vertices, the colours interpolated; scenes with a mirror or glass only; linear radiance "
+              "[W·m⁻²·sr⁻¹]"),
     LayerSpec("whitted", "radiance", "rungs", "Whitted ray tracing", "W: the local model with shadow rays at every "
               "non-specular hit, plus recursive Fresnel-weighted mirror and glass rays (to 8 specular vertices), at "
               "the reference passes' samples (scenes with a mirror or glass only); linear radiance [W·m⁻²·sr⁻¹]"),

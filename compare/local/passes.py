@@ -166,15 +166,19 @@ def check_passes(passes: Sequence[PassSamples], share: int, who: str) -> int:
 
 
 def stack_passes(passes: Sequence[PassSamples], share: int, spp: int,
-                 frame: Callable[[PassSamples], Sequence[np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
+                 frame: Callable[[PassSamples], Sequence[np.ndarray]],
+                 unrounded: Collection[int] = ()) -> tuple[np.ndarray, np.ndarray]:
     """K images of a renderer that follows the reference passes (a ladder's rung), pass by pass, in shares.
 
     ``frame(part)`` renders the K images (H, W, 3) of one share of at most ``share`` samples per pixel; a pass's
     image is the mean of its shares weighted by their samples (``spp`` per pass, :func:`check_passes`), in
     float64, rounded once.  Returns (means (K, H, W, 3), passes (K, P, H, W, 3)), float32: pass p at the film
-    samples of the reference's pass p, the means over the rounded passes.
+    samples of the reference's pass p, the means over the rounded passes, but for the images ``unrounded``
+    (their indices), whose means are over the float64 passes, rounded once, as the local modes' layers
+    (:func:`render_local_passes`).
     """
     stacks: np.ndarray | None = None
+    sums: np.ndarray | None = None
     for p, whole in enumerate(passes):
         current: np.ndarray | None = None
         for part in whole.split(share):
@@ -183,9 +187,16 @@ def stack_passes(passes: Sequence[PassSamples], share: int, spp: int,
         assert current is not None  # a whole pass has at least one share
         if stacks is None:
             stacks = np.empty((current.shape[0], len(passes), *current.shape[1:]), dtype=np.float32)
-        stacks[:, p] = current / spp
-    assert stacks is not None  # check_passes: at least one pass
-    return stacks.astype(np.float64).mean(axis=1).astype(np.float32), stacks
+            sums = np.zeros(current.shape)
+        current /= spp
+        stacks[:, p] = current
+        assert sums is not None
+        sums += current
+    assert stacks is not None and sums is not None  # check_passes: at least one pass
+    means = stacks.astype(np.float64).mean(axis=1).astype(np.float32)
+    for k in unrounded:
+        means[k] = (sums[k] / len(passes)).astype(np.float32)
+    return means, stacks
 
 
 def render_local_passes(scene: Scene, passes: Sequence[PassSamples], modes: Mapping[str, tuple[str, bool]], *,

@@ -10,13 +10,14 @@ rendered once and serve every pass and share.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from types import ModuleType
 
 import numpy as np
 
 from ..geometry import frozen_array
+from ..local.options import check_shading
 from ..local.passes import LOCAL_SHARE, check_passes, stack_passes
 from ..mitsuba.samples import PassSamples
 from ..scene import Scene
@@ -39,27 +40,35 @@ class ProbePasses:
         The probes (their centres and cube maps), one per mirror or dielectric object.
     size : int
         Texels per cube-map face edge.
+    shaded : Mapping of str to ndarray, (H, W, 3) float32
+        Flat and Gouraud Le (``"flat"``, ``"gouraud"``) averaged over the passes, as asked for.
     """
 
     total: np.ndarray
     passes: np.ndarray
     probes: list[Probe]
     size: int
+    shaded: Mapping[str, np.ndarray] = field(default_factory=dict)
 
 
 def render_probe_passes(scene: Scene, passes: Sequence[PassSamples], *, size: int = PROBE_SIZE,
-                        share: int = LOCAL_SHARE, mi: ModuleType | None = None) -> ProbePasses:
+                        share: int = LOCAL_SHARE, mi: ModuleType | None = None,
+                        shadings: Sequence[str] = ()) -> ProbePasses:
     """Le of ``scene`` in physical units, pass p at the samples of the reference's pass p, in shares of at most
     ``share`` samples per pixel (Lv's, for Le to be Lv bit for bit off the mirrors and glass); the probes, of
-    ``size``² texels a face, rendered once.  A :class:`~compare.local.options.LocalRenderError` for no passes,
-    passes of unequal sample counts, a probe size below 1, or a scalar variant.
+    ``size``² texels a face, rendered once; with ``shadings`` (``"flat"``, ``"gouraud"``) those variants of Le
+    too, at the same samples from the same probes.  A :class:`~compare.local.options.LocalRenderError` for no
+    passes, passes of unequal sample counts, a probe size below 1, an unknown shading, or a scalar variant.
     """
     spp = check_passes(passes, share, "render_probe_passes")
+    variants = tuple(check_shading(s) for s in shadings)
     renderer = ProbeRenderer(scene, samples=passes[0].split(share)[0], size=size, mi=mi)
 
-    def frame(part: PassSamples) -> tuple[np.ndarray]:
+    def frame(part: PassSamples) -> tuple[np.ndarray, ...]:
         renderer.use_samples(part)
-        return (renderer.render(),)
+        return tuple(renderer.render(shading=s) for s in ("phong", *variants))
 
-    means, stacks = stack_passes(passes, share, spp, frame)
-    return ProbePasses(frozen_array(means[0]), frozen_array(stacks[0]), renderer.probes(), renderer.size)
+    # the variants' means as the local modes' layers: their flat (Gouraud) shadowed layers off the mirrors
+    means, stacks = stack_passes(passes, share, spp, frame, unrounded=range(1, 1 + len(variants)))
+    shaded = {s: frozen_array(m) for s, m in zip(variants, means[1:], strict=True)}
+    return ProbePasses(frozen_array(means[0]), frozen_array(stacks[0]), renderer.probes(), renderer.size, shaded)

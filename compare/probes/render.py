@@ -40,6 +40,16 @@ glass samples, at each sample the surface it sees:
   where W loses its internal reflections beyond its depth and weight cut), and
   L_a·(F + (1 − F)·T·(η_i/η_t)²) through a sheet seen from inside, as W.
 
+**Flat and Gouraud Le** (``shading``): the probe term is, like the Phong terms, a function of the surface
+point, its normal and the viewer (the camera), so the shading frequencies apply to it as to them.  Flat
+evaluates it once per triangle (at the centroid, about the face normal, for the eye's ray to the centroid:
+one colour per face, a faceted mirror) and Gouraud at the vertices (the vertex normals, the eye's rays to
+the vertices), its colours interpolated with the perspective-correct barycentrics, as the local renderer's
+Gouraud interpolates its colours.  The rest of the frame is the flat (Gouraud) shadowed local frame's
+sample itself, bit for bit where no mirror or glass is seen.  The probes are the same in every variant:
+a probe is a texture rendered in its own pass, its texels shaded per texel from its centre (flat and
+Gouraud colours are computed for the camera as viewer and do not transfer to another viewpoint).
+
 The cube maps do not depend on the samples: a :class:`ProbeRenderer` renders
 them once (per unit system) and every frame, pass and share looks into them.
 JIT variants only (Dr.Jit's loop over a pixel's samples, as the local frames).
@@ -56,9 +66,10 @@ import numpy as np
 
 from ..geometry import frozen_array
 from ..local.cameras import camera_directions
-from ..local.options import LocalRenderError, check_units
+from ..local.options import LocalRenderError, check_shading, check_units
 from ..local.raycast import NO_FACE, Raycaster
 from ..local.render import LocalRenderer
+from ..local.shading import interpolate
 from ..mitsuba.samples import PassSamples
 from ..scene import Scene
 from ..whitted.trace import KIND_LOCAL, camera_frame, material_kinds, specular_vertex
@@ -192,6 +203,7 @@ class ProbeRenderer:
         self._views: list[ProbeView] | None = None
         self._probes: dict[str, list[Probe]] = {}
         self._texels: dict[str, Any] = {}
+        self._stage: dict[tuple[str, str], Any] = {}  # the probe term per face (flat) or vertex (Gouraud)
 
     def probes(self, units: str = "physical") -> list[Probe]:
         """Every probe of the scene in ``units``, rendered on first use (their views, the local renderers of the
@@ -209,22 +221,24 @@ class ProbeRenderer:
         scenes' BVHs, are kept): the next frame renders everything anew, as a benchmark of whole frames needs."""
         self._probes.clear()
         self._texels.clear()
+        self._stage.clear()
         self.local.reset()
 
     def use_samples(self, samples: PassSamples) -> None:
         """Take another reference pass's (or share's) samples for the next frames (the probes are kept)."""
         self.local.use_samples(samples)
 
-    def render(self, *, units: str = "physical") -> np.ndarray:
-        """One frame of Le: (H, W, 3) float32, the box filter's mean over each pixel's samples (module notes)."""
-        units = check_units(units)
+    def render(self, *, units: str = "physical", shading: str = "phong") -> np.ndarray:
+        """One frame of Le: (H, W, 3) float32, the box filter's mean over each pixel's samples (module notes);
+        ``shading`` ``"phong"``, ``"flat"`` or ``"gouraud"`` (flat and Gouraud Le, module notes)."""
+        units, shading = check_units(units), check_shading(shading)
         loc = self.local
         cam = loc.camera
         if not self.scene.objects:
             return np.broadcast_to(np.asarray(loc.ambient, dtype=np.float32), (cam.height, cam.width, 3)).copy()
         probes = self.probes(units)
         with loc._running():
-            return self._frame(units, probes)
+            return self._frame(units, probes, shading)
 
     def _texel_array(self, units: str, probes: list[Probe]) -> Any:
         if units not in self._texels:
@@ -232,24 +246,59 @@ class ProbeRenderer:
             self._texels[units] = self.local.xp.colours(flat)
         return self._texels[units]
 
-    def _frame(self, units: str, probes: list[Probe]) -> np.ndarray:
+    def _optics(self, units: str, probes: list[Probe]) -> dict[str, Any]:
+        """The probe term's inputs as arrays of the local renderer's variant: material kinds, R, T, η, the
+        texels, each object's probe slot and the camera frame."""
+        xp = self.local.xp
+        slot = np.zeros(max(len(self.scene.objects), 1), dtype=np.uint32)  # object → its probe
+        slot[self.objects] = np.arange(len(self.objects), dtype=np.uint32)
+        to_world, _, eye = camera_frame(self.local)
+        return {"kind": xp.uints(self._kind), "texels": self._texel_array(units, probes), "probe_of": xp.uints(slot),
+                "optics": (xp.colours(self._reflectance), xp.colours(self._transmittance), xp.floats(self._ior)),
+                "to_world": to_world, "eye": eye}
+
+    def _stage_probe(self, shading: str, units: str, o: dict[str, Any]) -> Any:
+        """The probe term of every face (flat: at its centroid, about its face normal) or vertex (Gouraud: its
+        normal), for the eye's ray to that point, computed once per option set (module notes)."""
+        import drjit as dr
+
+        key = (shading, units)
+        if key not in self._stage:
+            loc = self.local
+            xp, g, vb = loc.xp, loc.geometry, loc.vertices
+            if shading == "flat":
+                count = vb.face_count
+                frag = {"p": g.centroids, "n": g.face_normals, "material": g.face_material,
+                        "face": dr.arange(loc.mi.UInt32, count)}
+                obj = g.face_object
+            else:  # a face of each vertex, for its face normal (the vertices of a mesh are its faces' corners)
+                count = vb.vertex_count
+                face_of = np.zeros(count, dtype=np.uint32)
+                face_of[vb.faces.ravel()] = np.repeat(np.arange(vb.face_count, dtype=np.uint32), 3)
+                frag = {"p": g.positions, "n": g.normals, "material": g.vertex_material, "face": xp.uints(face_of)}
+                obj = xp.uints(vb.vertex_object)
+            valid = xp.trues(count)
+            k = xp.gather(o["kind"], frag["material"], valid)
+            colours = self._probe_light(frag, k, dr.normalize(o["to_world"](frag["p"])), valid, obj, o)
+            dr.eval(colours)
+            self._stage[key] = colours
+        return self._stage[key]
+
+    def _frame(self, units: str, probes: list[Probe], shading: str = "phong") -> np.ndarray:
         """One frame as one Dr.Jit kernel: a lane per pixel looping over its samples, as Lv's frame."""
         import drjit as dr
 
         loc = self.local
         mi, xp, cam, spp = loc.mi, loc.xp, loc.camera, loc.spp
         n_pix = cam.width * cam.height
-        texels = self._texel_array(units, probes)
-        kind, refl = xp.uints(self._kind), xp.colours(self._reflectance)
-        trans, ior = xp.colours(self._transmittance), xp.floats(self._ior)
-        slot = np.zeros(max(len(self.scene.objects), 1), dtype=np.uint32)  # object → its probe
-        slot[self.objects] = np.arange(len(self.objects), dtype=np.uint32)
-        probe_of = xp.uints(slot)
-        to_world, _, eye = camera_frame(loc)
+        o = self._optics(units, probes)
+        stage = None if shading == "phong" else self._stage_probe(shading, units, o)
         names = ("ambient", "diffuse", "specular", "emission", "probe")
         if loc._seen is None:
             loc._cast_primary_rays()  # the faces the samples see, as Lv's first frame finds them
         loc._shader(units)  # its arrays exist before the frame's kernel records (as in Lv's frame)
+        if shading != "phong":
+            loc._colours_at(shading, units, True)  # the flat (Gouraud) colours, as Lv's flat (Gouraud) frame
         pixel = dr.arange(mi.UInt32, n_pix)
         raycaster = loc.raycaster
         assert isinstance(raycaster, Raycaster)  # a JIT variant's (checked in __init__)
@@ -259,12 +308,17 @@ class ProbeRenderer:
             ray, d_cam = raycaster.rays(loc.samples, index)
             frag = loc.geometry.fragments(dr.gather(mi.UInt32, loc._seen, index), d_cam)
             valid = frag["valid"]
-            k = xp.gather(kind, frag["material"], valid)
+            k = xp.gather(o["kind"], frag["material"], valid)
             lit = valid & (k == KIND_LOCAL)
-            terms = loc._sample_terms(frag, "phong", units, True,
+            terms = loc._sample_terms(frag, shading, units, True,
                                       lambda light, f, dl, sl: loc._light_visible(light, f, lit), geometry=False)
-            terms["probe"] = self._probe_light(frag, k, mi.Vector3f(ray.d), valid, texels, probe_of,
-                                               (refl, trans, ior), to_world, eye)
+            if shading == "phong":
+                obj = xp.gather(loc.geometry.face_object, frag["face"], valid)
+                terms["probe"] = self._probe_light(frag, k, mi.Vector3f(ray.d), valid, obj, o)
+            elif shading == "flat":
+                terms["probe"] = xp.gather(stage, frag["face"], valid)
+            else:
+                terms["probe"] = interpolate([xp.gather(stage, c, valid) for c in frag["corners"]], frag["lam"])
             return [terms[name] for name in names]
 
         def body(j: Any, *acc: Any) -> tuple[Any, ...]:
@@ -278,18 +332,21 @@ class ProbeRenderer:
         dr.eval(total)
         return frozen_array(np.asarray(total.numpy(), dtype=np.float32).reshape(cam.height, cam.width, 3))
 
-    def _probe_light(self, frag: dict[str, Any], k: Any, direction: Any, valid: Any, texels: Any, probe_of: Any,
-                     optics: tuple[Any, Any, Any], to_world: Any, eye: Any) -> Any:
-        """What the probes add at the mirror and glass samples (0 elsewhere): R·P(r), F·P(r) + w_t·P(t)."""
+    def _probe_light(self, frag: dict[str, Any], k: Any, direction: Any, valid: Any, obj: Any,
+                     o: dict[str, Any]) -> Any:
+        """What the probes add at the mirror and glass points (0 elsewhere): R·P(r), F·P(r) + w_t·P(t); ``obj``
+        the object of each point, ``o`` :meth:`_optics`."""
         import drjit as dr
 
         loc = self.local
         mi, xp = loc.mi, loc.xp
-        refl, trans, ior = optics
-        v = specular_vertex(loc, frag, k, direction, valid, refl, trans, ior, self._two_sided, to_world, eye)
+        refl, trans, ior = o["optics"]
+        texels = o["texels"]
+        v = specular_vertex(loc, frag, k, direction, valid, refl, trans, ior, self._two_sided, o["to_world"],
+                            o["eye"])
         mirror, glass = v["mirror"], v["glass"]
         delta = mirror | glass
-        probe = xp.gather(probe_of, xp.gather(loc.geometry.face_object, frag["face"], delta), delta)
+        probe = xp.gather(o["probe_of"], obj, delta)
         t = v["transmittance"]
         w_t = dr.select(v["cos_i"] > 0, (1.0 - v["f"]) * (t * t), ((1.0 - v["f"]) * dr.square(v["eta_ti"])) * t)
         through = glass & (dr.max(w_t) > 0)

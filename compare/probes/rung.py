@@ -4,7 +4,9 @@ It applies to a scene with a mirror or a dielectric among its objects'
 materials (elsewhere Le is Lv, the image's default in the decomposition, and
 nothing is rendered): the layer ``local_probe`` (the mean of the passes) and
 the decomposition's image ``local_probe`` (Le) as passes paired with the
-reference's.  In a scalar variant (no reproducible reference samples, no
+reference's, and the layers of flat and Gouraud Le (:data:`SHADED_LAYERS`,
+at the same samples from the same probes; images only, the decomposition
+stays on Phong Le).  In a scalar variant (no reproducible reference samples, no
 Dr.Jit loops) it renders nothing and says so in its metadata: the
 decomposition then takes Le = Lv.
 """
@@ -22,7 +24,10 @@ if TYPE_CHECKING:
     from ..backends import LocalRender, ReferenceRender
     from ..scene import Scene
 
-__all__ = ["RUNG", "ProbeRung"]
+__all__ = ["RUNG", "SHADED_LAYERS", "ProbeRung"]
+
+#: Flat and Gouraud Le: shading → layer (docs/design.md §6).
+SHADED_LAYERS = {"flat": "local_probe_flat", "gouraud": "local_probe_gouraud"}
 
 
 @dataclass(frozen=True)
@@ -43,12 +48,14 @@ class ProbeRung:
         passes = reference_pass_samples(reference, "the reflection-probe renderer", "Le = Lv")
         if isinstance(passes, str):
             return RungRender(metadata={"skipped": passes, "size": self.size})
-        le = render_probe_passes(scene, passes, size=self.size)
+        le = render_probe_passes(scene, passes, size=self.size, shadings=tuple(SHADED_LAYERS))
         probes = [{"object": scene.objects[p.object_index].name, "centre": [float(x) for x in p.centre],
                    "hidden": p.hidden} for p in le.probes]
-        return RungRender(layers={"local_probe": le.total}, images={"local_probe": le.passes},
+        layers = {"local_probe": le.total, **{SHADED_LAYERS[s]: image for s, image in le.shaded.items()}}
+        return RungRender(layers=layers, images={"local_probe": le.passes},
                           metadata={"size": le.size, "probes": probes, "samples": "reference passes",
-                                    "units": "physical", "lookup": "bilinear within a face, seamless"})
+                                    "units": "physical", "lookup": "bilinear within a face, seamless",
+                                    "shadings": ["phong", *le.shaded]})
 
 
 RUNG = ProbeRung()

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy import ndimage
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "batch"))
 from batch_helpers import tiny_scene, write_scene  # noqa: E402
@@ -28,7 +29,8 @@ def test_a_batch_with_a_mirror_ball_stores_le_and_the_split_of_reflection(tmp_pa
     s = run_batch([path], out=tmp_path / "out")
     assert s.ok and s.rendered == 1, [o.reason for o in s.of("failed")]
     layers, _ = read_exr(tmp_path / "out" / "probe" / "probe.exr")
-    for name in ("local_probe", "whitted", "gap_probe_reflection", "gap_probe_error", "stderr_gap_probe_error",
+    for name in ("local_probe", "local_probe_flat", "local_probe_gouraud", "whitted",
+                 "gap_probe_reflection", "gap_probe_error", "stderr_gap_probe_error",
                  "significance_gap_probe_error", "significance_gap_probe_reflection"):
         assert name in layers and np.isfinite(layers[name]).all(), name
     le, lv, w = (layers[k].astype(np.float64) for k in ("local_probe", "local_shadowed", "whitted"))
@@ -40,6 +42,14 @@ def test_a_batch_with_a_mirror_ball_stores_le_and_the_split_of_reflection(tmp_pa
     np.testing.assert_allclose(layers["gap_probe_reflection"] + layers["gap_probe_error"], layers["gap_reflection"],
                                rtol=0, atol=4 * eps * scale)
     assert (le != lv).any() and (le >= 0).all()  # the ball shows its probe
+    # the flat and Gouraud Le layers: their shadowed local layers bit for bit where no sample sees the ball
+    # (pixels 2 away from any pixel whose centre sees it: a sample is within a pixel of its pixel's centre)
+    plain = ~ndimage.binary_dilation(layers["object_id"] == 1, iterations=2)
+    assert plain.mean() > 0.3
+    for shading in ("flat", "gouraud"):
+        le_s, lv_s = layers[f"local_probe_{shading}"], layers[f"local_{shading}_shadowed"]
+        np.testing.assert_array_equal(le_s[plain], lv_s[plain])
+        assert (le_s[~plain] != lv_s[~plain]).any()
     doc = json.loads((tmp_path / "out" / "metrics.json").read_text())
     m = doc["scenes"][0]["metrics"]
     for k in ("gap.probe_reflection", "gap.probe_error", "gap.reflection"):

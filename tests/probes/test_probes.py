@@ -17,6 +17,7 @@ from compare.local.render import LocalRenderer
 from compare.probes import ProbeRenderer, render_probe
 from compare.scene import scene_from_dict
 from compare.whitted import WhittedRenderer
+from tests.whitted.test_closed_forms import RTOL, mirror_facing_quad
 
 #: unit roundoff of float32
 U32 = float(np.finfo(np.float32).eps) / 2
@@ -100,20 +101,55 @@ def test_a_lit_quad_near_the_ball_makes_le_differ_from_w_by_its_parallax(jit):
     assert far < near / 3
 
 
-def test_where_the_samples_see_no_mirror_or_glass_le_is_lv_bit_for_bit(jit):
+def _ball_and_quad_scene():
     sun = {"type": "point", "position": [0.5, 3.0, 3.0], "intensity": 20.0}
     s = _ball_scene({"model": "mirror", "reflectance": 0.8}, extra=[_quad(1.6)], lights=[sun], size=(32, 24))
     s["materials"]["white"] = {"model": "phong", "k_diffuse": 0.6, "k_specular": 0.3, "exponent": 20.0}
-    scene = scene_from_dict(s)
+    return scene_from_dict(s)
+
+
+@pytest.mark.parametrize("shading", ["phong", "flat", "gouraud"])
+def test_where_the_samples_see_no_mirror_or_glass_le_is_lv_bit_for_bit(jit, shading):
+    """In each shading Le is that shading's shadowed local frame (Lv, flat or Gouraud + shadow rays) there."""
+    scene = _ball_and_quad_scene()
     for spp in (1, 4):
-        le = ProbeRenderer(scene, spp=spp, size=8, mi=jit).render()
-        lv = LocalRenderer(scene, spp=spp, mi=jit).render(shadows=True).total
+        le = ProbeRenderer(scene, spp=spp, size=8, mi=jit).render(shading=shading)
+        lv = LocalRenderer(scene, spp=spp, mi=jit).render(shading=shading, shadows=True).total
         loc = LocalRenderer(scene, spp=spp, mi=jit)
         faces = loc.faces_seen()
         plain = ((faces < 0) | (loc.vertices.face_object[np.maximum(faces, 0)] == 1)).all(axis=-1)
         assert plain.mean() > 0.3 and lv[plain].any()
         np.testing.assert_array_equal(le[plain], lv[plain])
         assert (le[~plain] > lv[~plain]).any()  # the ball shows its probe
+
+
+def test_flat_le_gives_each_mirror_triangle_one_colour_and_gouraud_and_phong_do_not(jit):
+    """Flat Le looks the probe up once per triangle: pixels whose one sample sees the same face of the ball are
+    equal bit for bit; Phong and Gouraud Le vary across a face (the normal, the colours interpolated)."""
+    scene = _ball_and_quad_scene()
+    renderer = ProbeRenderer(scene, spp=1, size=16, mi=jit)
+    faces = LocalRenderer(scene, spp=1, mi=jit).faces_seen()[..., 0]
+    ball = (faces >= 0) & (faces < renderer.local.vertices.face_offsets[1])
+    frames = {s: renderer.render(shading=s) for s in ("flat", "gouraud", "phong")}
+    shared = [f for f in np.unique(faces[ball]) if (faces == f).sum() >= 2]  # faces seen by 2 pixels or more
+    assert len(shared) >= 10
+
+    def spread(image):
+        return max(float(np.ptp(image[faces == f], axis=0).max()) for f in shared)
+
+    assert spread(frames["flat"]) == 0.0
+    assert spread(frames["gouraud"]) > 0 and spread(frames["phong"]) > 0
+    assert (frames["flat"][ball] != frames["phong"][ball]).any()
+
+
+@pytest.mark.parametrize("shading", ["phong", "flat", "gouraud"])
+def test_a_mirror_facing_a_diffuse_quad_shows_r_times_its_radiance_in_every_shading(jit, shading):
+    """The closed form of the Whitted test (tests/whitted/test_closed_forms.py): the quad's radiance is the same
+    everywhere (a directional light, a diffuse surface, nothing in the probe to shadow it), so every point of
+    the mirror, vertex, centroid or sample, looks up R times it, and interpolating equal colours keeps it."""
+    scene, expected = mirror_facing_quad()
+    le = ProbeRenderer(scene, spp=1, size=32, mi=jit).render(shading=shading)
+    np.testing.assert_allclose(le, np.broadcast_to(expected, le.shape), rtol=RTOL, atol=0)
 
 
 def test_a_clear_glass_ball_under_the_sky_is_the_sky_and_a_tinted_one_follows_the_model(jit):

@@ -12,7 +12,7 @@ from compare.local.render import LocalRenderer
 from compare.metrics import components as comp
 from compare.mitsuba.samples import PassSamples
 from compare.probes.passes import render_probe_passes
-from compare.probes.rung import RUNG
+from compare.probes.rung import RUNG, SHADED_LAYERS
 from compare.rungs import BUILTIN
 from compare.scene import scene_from_dict
 from tests.scene.helpers import base_scene
@@ -26,10 +26,14 @@ def _mirror_ball_scene() -> dict:
 
 
 def test_le_is_lv_pass_by_pass_bit_for_bit_wherever_the_samples_see_no_mirror(jit):
+    """And flat (Gouraud) Le the flat (Gouraud) shadowed local frames' means, from the same probes."""
     scene = scene_from_dict(_mirror_ball_scene())
     passes = [PassSamples(seed, 4) for seed in (11, 12)]
-    le = render_probe_passes(scene, passes, size=8, share=2, mi=jit)  # shares of 2: the weighting of shares
-    lv = render_local_passes(scene, passes, {"lv": ("phong", True)}, paired=("lv",), share=2, mi=jit)["lv"]
+    le = render_probe_passes(scene, passes, size=8, share=2, mi=jit,  # shares of 2: the weighting of shares
+                             shadings=tuple(SHADED_LAYERS))
+    modes = {"lv": ("phong", True), "flat": ("flat", True), "gouraud": ("gouraud", True)}
+    local = render_local_passes(scene, passes, modes, paired=("lv",), share=2, mi=jit)
+    lv = local["lv"]
     assert le.passes.shape == lv.total_passes.shape == (2, 24, 32, 3)
     np.testing.assert_array_equal(le.total, le.passes.astype(np.float64).mean(axis=0).astype(np.float32))
     plain = np.ones((24, 32), bool)
@@ -39,6 +43,10 @@ def test_le_is_lv_pass_by_pass_bit_for_bit_wherever_the_samples_see_no_mirror(ji
         plain &= ((faces < 0) | (renderer.vertices.face_object[np.maximum(faces, 0)] == 1)).all(axis=-1)
     assert plain.mean() > 0.5
     np.testing.assert_array_equal(le.passes[:, plain], lv.total_passes[:, plain])
+    assert set(le.shaded) == {"flat", "gouraud"}
+    for shading, image in le.shaded.items():
+        np.testing.assert_array_equal(image[plain], local[shading].total[plain])
+        assert (image[~plain] > local[shading].total[~plain]).any() and (image != le.total).any()
     [probe] = le.probes
     assert probe.object_index == 0 and probe.hidden and probe.texels.shape == (6, 8, 8, 3)
     np.testing.assert_allclose(probe.centre, [0.0, 1.0, 0.0], atol=1e-6)  # the ball's bounding-box centre

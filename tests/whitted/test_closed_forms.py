@@ -42,10 +42,11 @@ def fresnel(cos_i: np.ndarray, eta: float) -> np.ndarray:
     return np.where(tir, 1.0, 0.5 * (rs ** 2 + rp ** 2))
 
 
-def test_a_mirror_shows_the_diffuse_quad_it_faces_times_its_reflectance(jit):
-    # mirror in x = 0 facing +x, the camera between it and a white diffuse quad in x = 3 facing −x; a
-    # directional light along (1, 0, −1)/√2 lights the quad at cos θ = 1/√2 (the mirror's shadow falls on
-    # z < −2, outside what the mirror shows): the quad's radiance is ρ/π·E/√2 everywhere the mirror shows it
+def mirror_facing_quad():
+    """(scene, expected radiance): a mirror in x = 0 facing +x, the camera between it and a white diffuse quad in
+    x = 3 facing −x; a directional light along (1, 0, −1)/√2 lights the quad at cos θ = 1/√2 (the mirror's
+    shadow falls on z < −2, outside what the mirror shows): the quad's radiance is ρ/π·E/√2 everywhere the
+    mirror shows it, and every pixel sees the mirror (|tan| ≤ tan 20° < 1/1.5), which shows R times that."""
     reflectance, rho, e = (0.9, 0.6, 0.3), 0.8, 5.0
     scene = scene_from_dict({
         "name": "mirror",
@@ -62,9 +63,13 @@ def test_a_mirror_shows_the_diffuse_quad_it_faces_times_its_reflectance(jit):
         "lights": [{"type": "directional", "direction": [1.0, 0.0, -1.0], "irradiance": e}],
         "render": {"local_spp": 1},
     })
+    return scene, np.asarray(reflectance) * rho / math.pi * e / math.sqrt(2.0)
+
+
+def test_a_mirror_shows_the_diffuse_quad_it_faces_times_its_reflectance(jit):
+    scene, expected = mirror_facing_quad()
     w = WhittedRenderer(scene, spp=1, mi=jit).render()
-    expected = np.asarray(reflectance) * rho / math.pi * e / math.sqrt(2.0)
-    # every pixel sees the mirror (|tan| ≤ tan 20° < 1/1.5), which shows the quad: W is that constant
+    # every pixel sees the mirror, which shows the quad: W is that constant
     np.testing.assert_allclose(w, np.broadcast_to(expected, w.shape), rtol=RTOL, atol=0)
     # and a one-sided mirror seen from behind is black (Mitsuba's conductor)
     back = scene_from_dict({**scene.raw, "camera": {**scene.raw["camera"], "origin": [-1.5, 0.0, 0.0]}})

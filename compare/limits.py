@@ -396,8 +396,12 @@ LOCAL_PAIRED_STACKS = 6
 #: The radiosity solution itself is checked against the limit when its patches are cut (compare.radiosity.patches).
 RUNG_PAIRED_STACKS, RUNG_RGB_LAYERS, RUNG_MAPS = 1, 7, 2
 #: With mirrors or glass (compare.whitted, compare.probes): W, We and Le kept pass by pass, and their layers
-#: (whitted, local_probe, reflection and its two parts with their stderr: RGB; three significance maps).
-SPECULAR_PAIRED_STACKS, SPECULAR_RGB_LAYERS, SPECULAR_MAPS = 3, 8, 3
+#: (whitted, local_probe, reflection and its two parts with their stderr, and the flat and Gouraud variants
+#: local_probe_flat, local_probe_gouraud, whitted_flat: RGB; three significance maps).
+SPECULAR_PAIRED_STACKS, SPECULAR_RGB_LAYERS, SPECULAR_MAPS = 3, 11, 3
+#: The flat and Gouraud variants' float64 sums over the passes while the rungs render (compare.local.passes.
+#: stack_passes): three RGB images.
+SPECULAR_VARIANT_SUMS = 3
 #: Whitted's tree of rays, per pixel and sample of a share (at most WHITTED_SHARE = 32 samples at once,
 #: compare.whitted.passes): 173-242 B measured on smallpt (a mirror and a glass ball, depth 8).
 WHITTED_BYTES_PER_SAMPLE, WHITTED_SHARE = 256, 32
@@ -436,7 +440,9 @@ def render_memory_parts(width: int, height: int, *, passes: int, bounces: int, l
         probe_frame = PROBE_TEXELS * (LOCAL_FRAME_BYTES_PER_PIXEL + LOCAL_BUFFER_BYTES_PER_PIXEL
                                       + LOCAL_BYTES_PER_SAMPLE + shadow_lights * LOCAL_BYTES_PER_SAMPLE_AND_LIGHT)
         tree = px * min(max(int(spp), 1), WHITTED_SHARE) * WHITTED_BYTES_PER_SAMPLE
-        parts["Whitted ray tracing and the reflection probes"] = stacks + kept + probes + max(probe_frame, tree)
+        sums = SPECULAR_VARIANT_SUMS * px * 3 * 8
+        parts["Whitted ray tracing and the reflection probes"] = (stacks + kept + probes + sums
+                                                                  + max(probe_frame, tree))
     if measure:
         # layers: local frames, local sky, direct, direct sky, global, 3 stderr, 2 per bounce, 6 gaps and their
         # stderr (RGB); depth, object id, 5 metric maps, 6 significance maps (one float32 channel)

@@ -170,6 +170,10 @@ LAYERS: tuple[LayerSpec, ...] = (
     LayerSpec("whitted", "radiance", "rungs", "Whitted ray tracing", "W: the local model with shadow rays at every "
               "non-specular hit, plus recursive Fresnel-weighted mirror and glass rays (to 8 specular vertices), at "
               "the reference passes' samples (scenes with a mirror or glass only); linear radiance [W·m⁻²·sr⁻¹]"),
+    LayerSpec("whitted_flat", "radiance", "rungs", "Whitted ray tracing, flat", "flat W: Whitted ray tracing of "
+              "the faceted mesh, every triangle its face normal (mirrors and glass reflect and refract about it), one "
+              "colour per triangle at non-specular hits (its centroid, the ray's origin as viewer), at the reference "
+              "passes' samples (scenes with a mirror or glass only); linear radiance [W·m⁻²·sr⁻¹]"),
     LayerSpec("radiosity", "radiance", "rungs", "radiosity (Gouraud)", "radiosity on the scene's patches, the "
               "per-vertex radiosity interpolated across each patch (the classic look, with its artefacts), plus "
               "the lights' specular term with shadow rays; linear radiance [W·m⁻²·sr⁻¹]"),

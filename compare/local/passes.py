@@ -167,14 +167,14 @@ def check_passes(passes: Sequence[PassSamples], share: int, who: str) -> int:
 
 def stack_passes(passes: Sequence[PassSamples], share: int, spp: int,
                  frame: Callable[[PassSamples], Sequence[np.ndarray]],
-                 unrounded: Collection[int] = ()) -> tuple[np.ndarray, np.ndarray]:
+                 unrounded: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """K images of a renderer that follows the reference passes (a ladder's rung), pass by pass, in shares.
 
     ``frame(part)`` renders the K images (H, W, 3) of one share of at most ``share`` samples per pixel; a pass's
     image is the mean of its shares weighted by their samples (``spp`` per pass, :func:`check_passes`), in
-    float64, rounded once.  Returns (means (K, H, W, 3), passes (K, P, H, W, 3)), float32: pass p at the film
-    samples of the reference's pass p, the means over the rounded passes, but for the images ``unrounded``
-    (their indices), whose means are over the float64 passes, rounded once, as the local modes' layers
+    float64, rounded once.  Returns (means (K, H, W, 3), passes (K − ``unrounded``, P, H, W, 3)), float32: pass p
+    at the film samples of the reference's pass p, the means over the rounded passes; the last ``unrounded``
+    images keep no passes, their means over the float64 passes, rounded once, as the local modes' layers
     (:func:`render_local_passes`).
     """
     stacks: np.ndarray | None = None
@@ -185,17 +185,15 @@ def stack_passes(passes: Sequence[PassSamples], share: int, spp: int,
             images = part.count * np.stack(frame(part)).astype(np.float64)
             current = images if current is None else current + images
         assert current is not None  # a whole pass has at least one share
-        if stacks is None:
-            stacks = np.empty((current.shape[0], len(passes), *current.shape[1:]), dtype=np.float32)
-            sums = np.zeros(current.shape)
+        kept = current.shape[0] - unrounded
+        if stacks is None or sums is None:
+            stacks = np.empty((kept, len(passes), *current.shape[1:]), dtype=np.float32)
+            sums = np.zeros((unrounded, *current.shape[1:]))
         current /= spp
-        stacks[:, p] = current
-        assert sums is not None
-        sums += current
+        stacks[:, p] = current[:kept]
+        sums += current[kept:]
     assert stacks is not None and sums is not None  # check_passes: at least one pass
-    means = stacks.astype(np.float64).mean(axis=1).astype(np.float32)
-    for k in unrounded:
-        means[k] = (sums[k] / len(passes)).astype(np.float32)
+    means = np.concatenate([stacks.astype(np.float64).mean(axis=1), sums / len(passes)]).astype(np.float32)
     return means, stacks
 
 

@@ -69,6 +69,6 @@ def render_probe_passes(scene: Scene, passes: Sequence[PassSamples], *, size: in
         return tuple(renderer.render(shading=s) for s in ("phong", *variants))
 
     # the variants' means as the local modes' layers: their flat (Gouraud) shadowed layers off the mirrors
-    means, stacks = stack_passes(passes, share, spp, frame, unrounded=range(1, 1 + len(variants)))
+    means, stacks = stack_passes(passes, share, spp, frame, unrounded=len(variants))
     shaded = {s: frozen_array(m) for s, m in zip(variants, means[1:], strict=True)}
     return ProbePasses(frozen_array(means[0]), frozen_array(stacks[0]), renderer.probes(), renderer.size, shaded)

@@ -28,6 +28,14 @@ shadow rays (:class:`compare.local.shading.Shader`), its viewer the ray's
 origin.  Everything runs on the local renderer's Mitsuba BVH (the scene's own
 float32 triangles) and samples: a reference pass's, or the local renderer's
 stratified grid.  JIT variants only (the tree of wavefronts is Dr.Jit's).
+
+**Flat W** (``shading="flat"``): Whitted ray tracing of the faceted mesh with flat shading.  Every vertex
+of a path takes its triangle's face normal: mirrors and glass reflect and refract about it (each facet a
+plane mirror), and a non-specular hit gets one colour per face, the local model evaluated at the triangle's
+centroid about its face normal with the ray's origin as viewer (at the first hit the camera: the flat
+shadowed local frame's colours), its shadow rays from the hit itself as in the flat local frames.  Gouraud
+W is declined: its vertex colours are computed for one viewer, the camera, and do not transfer to a
+reflected ray's (docs/design.md §6).
 """
 
 from __future__ import annotations
@@ -37,14 +45,14 @@ from typing import Any
 
 import numpy as np
 
-from ..local.options import LocalRenderError, check_units
+from ..local.options import LocalRenderError, check_shading, check_units
 from ..local.raycast import NO_FACE, Raycaster
 from ..local.render import LocalRenderer
 from ..mitsuba.samples import PassSamples
 from ..scene import Scene
 
-__all__ = ["DEPTH", "KIND_DIELECTRIC", "KIND_LOCAL", "KIND_MIRROR", "MIN_WEIGHT", "WhittedRenderer", "camera_frame",
-           "material_kinds", "specular_vertex"]
+__all__ = ["DEPTH", "KIND_DIELECTRIC", "KIND_LOCAL", "KIND_MIRROR", "MIN_WEIGHT", "W_SHADINGS", "WhittedRenderer",
+           "camera_frame", "check_w_shading", "material_kinds", "specular_vertex"]
 
 #: The most specular (mirror or glass) vertices a Whitted path follows.
 DEPTH = 8
@@ -56,6 +64,17 @@ MIN_WEIGHT = 2.0 ** -24
 
 #: Material kinds: shaded by the local model, a mirror, a dielectric.
 KIND_LOCAL, KIND_MIRROR, KIND_DIELECTRIC = 0, 1, 2
+
+#: The shadings W is rendered in (module notes: Gouraud is declined).
+W_SHADINGS = ("phong", "flat")
+
+
+def check_w_shading(shading: str) -> str:
+    """``shading`` if W renders it (:data:`W_SHADINGS`), else a :class:`LocalRenderError` saying why not."""
+    if check_shading(shading) not in W_SHADINGS:
+        raise LocalRenderError(f"Whitted ray tracing has no {shading!r} shading: Gouraud's vertex colours are "
+                               "computed for the camera as viewer and do not transfer to reflected rays")
+    return shading
 
 
 class WhittedRenderer:
@@ -98,18 +117,19 @@ class WhittedRenderer:
         """Take another reference pass's (or share's) samples for the next frames."""
         self.local.use_samples(samples)
 
-    def render(self, *, units: str = "physical") -> np.ndarray:
-        """One frame of W: (H, W, 3) float32, the box filter's mean over each pixel's samples."""
-        return self.render_images(units=units)[0]
+    def render(self, *, units: str = "physical", shading: str = "phong") -> np.ndarray:
+        """One frame of W: (H, W, 3) float32, the box filter's mean over each pixel's samples; ``shading``
+        ``"phong"`` or ``"flat"`` (flat W, module notes)."""
+        return self.render_images(units=units, shading=shading)[0]
 
-    def render_images(self, *, units: str = "physical") -> tuple[np.ndarray, np.ndarray]:
+    def render_images(self, *, units: str = "physical", shading: str = "phong") -> tuple[np.ndarray, np.ndarray]:
         """(W, We) of one frame, (H, W, 3) float32 each, the box filter's means.
 
         We is the part of W that arrives after exactly one specular vertex as emission (an emitter's, or the
         sky where the ray leaves the scene) and nothing else: what Mitsuba's direct illumination D also counts
         on a mirror or glass (a delta BSDF's sampled ray that meets an emitter), docs/design.md §4.
         """
-        units = check_units(units)
+        units, shading = check_units(units), check_w_shading(shading)
         loc = self.local
         cam = loc.camera
         h, w, spp = cam.height, cam.width, loc.spp
@@ -117,7 +137,7 @@ class WhittedRenderer:
             return np.broadcast_to(np.asarray(loc.ambient, dtype=np.float32), (h, w, 3)).copy(), \
                 np.zeros((h, w, 3), dtype=np.float32)
         with loc._running():
-            samples = self._trace(units, h * w * spp)
+            samples = self._trace(units, h * w * spp, shading == "flat")
 
         def pixels(x: np.ndarray) -> np.ndarray:  # the box filter (one sample: the sample itself)
             if spp == 1:
@@ -128,12 +148,17 @@ class WhittedRenderer:
 
     # ------------------------------------------------------------------ the tree of rays
 
-    def _trace(self, units: str, n: int) -> tuple[np.ndarray, np.ndarray]:
+    def _trace(self, units: str, n: int, flat: bool = False) -> tuple[np.ndarray, np.ndarray]:
         import drjit as dr
 
         loc, mi = self.local, self.local.mi
         xp, geometry = loc.xp, loc.geometry
         shader = loc._shader(units)
+        colours = loc._colours_at("flat", units, True) if flat else None  # the flat local frame's, the camera's
+
+        def faceted(frag: dict[str, Any]) -> dict[str, Any]:  # flat W: the face normal at every vertex
+            return {**frag, "n": xp.gather(geometry.face_normals, frag["face"], frag["valid"])} if flat else frag
+
         kind, refl = xp.uints(self._kind), xp.colours(self._reflectance)
         trans, ior = xp.colours(self._transmittance), xp.floats(self._ior)
         to_world, to_camera, eye = camera_frame(loc)
@@ -142,13 +167,18 @@ class WhittedRenderer:
         acc, emitted = dr.zeros(mi.Color3f, n), dr.zeros(mi.Color3f, n)
         index = dr.arange(mi.UInt32, n)
         ray, d_cam = raycaster.rays(loc.samples, index)
-        frag = geometry.fragments(raycaster.first_face_of(ray), d_cam)
+        frag = faceted(geometry.fragments(raycaster.first_face_of(ray), d_cam))
         sample, weight, direction, view = index, mi.Color3f(1.0), mi.Vector3f(ray.d), None
+        origin: Any = None
         self.rays_per_level = [n]
         for level in range(self.depth + 1):
             valid = frag["valid"]
             k = xp.gather(kind, frag["material"], valid)
-            local, emission = self._local_terms(shader, frag, valid, valid & (k == KIND_LOCAL), view)
+            if flat:
+                shaded = self._flat_colours(shader, colours, frag, valid, origin, to_camera, eye)
+            else:
+                shaded = shader.shade(frag["p"], frag["n"], frag["material"], valid, per_light=True, view=view), None
+            local, emission = self._local_terms(shader, shaded, frag, valid, valid & (k == KIND_LOCAL))
             contribution = weight * local
             if level == 0:
                 acc = contribution
@@ -171,18 +201,35 @@ class WhittedRenderer:
             pi = raycaster.mi_scene.ray_intersect_preliminary(hit, coherent=False)
             face = dr.select(pi.is_valid(), pi.prim_index, NO_FACE)
             u, v = pi.prim_uv[0], pi.prim_uv[1]
-            frag = geometry.fragments(face, lam=[1.0 - u - v, u, v])
+            frag = faceted(geometry.fragments(face, lam=[1.0 - u - v, u, v]))
             view = -to_camera(direction)
         dr.eval(acc, emitted)
         return tuple(np.asarray(dr.ravel(x).numpy()).reshape(n, 3)  # type: ignore[return-value]  # float32
                      for x in (acc, emitted))
 
-    def _local_terms(self, shader: Any, frag: dict[str, Any], valid: Any, lit: Any, view: Any) -> tuple[Any, Any]:
-        """The local model with shadow rays at fragments (Lv's sample where ``view`` is None), the sky at misses;
-        and its emitted part alone (the emission, or the sky)."""
+    def _flat_colours(self, shader: Any, colours: Any, frag: dict[str, Any], valid: Any, origin: Any,
+                      to_camera: Any, eye: Any) -> tuple[Any, Any]:
+        """Flat W's (shaded, per-face gather) at fragments: the flat local frame's colours at the first hit
+        (``origin`` None), else the local model at the face's centroid about its normal, the ray's origin as
+        viewer."""
+        import drjit as dr
+
+        xp, g = self.local.xp, self.local.geometry
+        if origin is None:
+            return colours, frag["face"]
+        c = xp.gather(g.centroids, frag["face"], valid)
+        view = dr.normalize(to_camera(origin - self.local.mi.Point3f(*eye)) - c)
+        return shader.shade(c, frag["n"], frag["material"], valid, per_light=True, view=view), None
+
+    def _local_terms(self, shader: Any, shaded: tuple[Any, Any], frag: dict[str, Any], valid: Any,
+                     lit: Any) -> tuple[Any, Any]:
+        """The local model with shadow rays at fragments, ``shaded`` (its colours, and the faces to gather them
+        at or None: they are the fragments'), the sky at misses; and its emitted part alone (the emission, or
+        the sky)."""
         xp, loc = self.local.xp, self.local
-        shaded = shader.shade(frag["p"], frag["n"], frag["material"], valid, per_light=True, view=view)
-        terms = shader.fragment_terms(shaded, lambda x: x, frag, valid)
+        colours, faces = shaded
+        terms = shader.fragment_terms(colours, (lambda x: x) if faces is None else (
+            lambda x: xp.gather(x, faces, valid)), frag, valid)
         total = terms["ambient"]
         for light, dl, sl in zip(loc.lights, terms["diffuse"], terms["specular"], strict=True):
             vis = loc._light_visible(light, frag, lit)

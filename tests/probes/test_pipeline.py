@@ -29,7 +29,7 @@ def test_a_batch_with_a_mirror_ball_stores_le_and_the_split_of_reflection(tmp_pa
     s = run_batch([path], out=tmp_path / "out")
     assert s.ok and s.rendered == 1, [o.reason for o in s.of("failed")]
     layers, _ = read_exr(tmp_path / "out" / "probe" / "probe.exr")
-    for name in ("local_probe", "local_probe_flat", "local_probe_gouraud", "whitted",
+    for name in ("local_probe", "local_probe_flat", "local_probe_gouraud", "whitted", "whitted_flat",
                  "gap_probe_reflection", "gap_probe_error", "stderr_gap_probe_error",
                  "significance_gap_probe_error", "significance_gap_probe_reflection"):
         assert name in layers and np.isfinite(layers[name]).all(), name
@@ -50,6 +50,10 @@ def test_a_batch_with_a_mirror_ball_stores_le_and_the_split_of_reflection(tmp_pa
         le_s, lv_s = layers[f"local_probe_{shading}"], layers[f"local_{shading}_shadowed"]
         np.testing.assert_array_equal(le_s[plain], lv_s[plain])
         assert (le_s[~plain] != lv_s[~plain]).any()
+    # flat W there: the flat shadowed layer, but for the order of a pixel's float32 sums (W's own tolerance)
+    w_flat, lv_flat = layers["whitted_flat"], layers["local_flat_shadowed"]
+    np.testing.assert_allclose(w_flat[plain], lv_flat[plain], rtol=0, atol=8 * eps * float(np.abs(lv_flat).max()))
+    assert (w_flat[~plain] != lv_flat[~plain]).any()
     doc = json.loads((tmp_path / "out" / "metrics.json").read_text())
     m = doc["scenes"][0]["metrics"]
     for k in ("gap.probe_reflection", "gap.probe_error", "gap.reflection"):

@@ -42,28 +42,37 @@ def fresnel(cos_i: np.ndarray, eta: float) -> np.ndarray:
     return np.where(tir, 1.0, 0.5 * (rs ** 2 + rp ** 2))
 
 
-def mirror_facing_quad():
-    """(scene, expected radiance): a mirror in x = 0 facing +x, the camera between it and a white diffuse quad in
-    x = 3 facing −x; a directional light along (1, 0, −1)/√2 lights the quad at cos θ = 1/√2 (the mirror's
-    shadow falls on z < −2, outside what the mirror shows): the quad's radiance is ρ/π·E/√2 everywhere the
-    mirror shows it, and every pixel sees the mirror (|tan| ≤ tan 20° < 1/1.5), which shows R times that."""
-    reflectance, rho, e = (0.9, 0.6, 0.3), 0.8, 5.0
-    scene = scene_from_dict({
+#: the mirror's reflectance and the quad's ρ of the mirror-and-quad scenes
+REFLECTANCE, RHO = (0.9, 0.6, 0.3), 0.8
+
+
+def _mirror_and_quad(light: dict) -> dict:
+    """A mirror in x = 0 facing +x, the camera between it and a white diffuse quad in x = 3 facing −x; every
+    pixel sees the mirror (|tan| ≤ tan 20° < 1/1.5), which shows the quad."""
+    return {
         "name": "mirror",
         "camera": {"origin": [1.5, 0.0, 0.0], "target": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0], "fov": 40.0,
                    "resolution": [24, 18]},
-        "materials": {"mirror": {"model": "mirror", "reflectance": list(reflectance)},
-                      "white": {"k_diffuse": rho, "color_diffuse": [1.0, 1.0, 1.0]}},
+        "materials": {"mirror": {"model": "mirror", "reflectance": list(REFLECTANCE)},
+                      "white": {"k_diffuse": RHO, "color_diffuse": [1.0, 1.0, 1.0]}},
         "objects": [
             {"name": "mirror", "shape": "rectangle", "material": "mirror",
              "transform": {"rotate": [{"axis": [0, 1, 0], "angle": 90.0}]}},
             {"name": "quad", "shape": "rectangle", "material": "white",
              "transform": {"scale": 2.5, "rotate": [{"axis": [0, 1, 0], "angle": -90.0}], "translate": [3.0, 0, 0]}},
         ],
-        "lights": [{"type": "directional", "direction": [1.0, 0.0, -1.0], "irradiance": e}],
+        "lights": [light],
         "render": {"local_spp": 1},
-    })
-    return scene, np.asarray(reflectance) * rho / math.pi * e / math.sqrt(2.0)
+    }
+
+
+def mirror_facing_quad():
+    """(scene, expected radiance) of :func:`_mirror_and_quad` under a directional light along (1, 0, −1)/√2: it
+    lights the quad at cos θ = 1/√2 (the mirror's shadow falls on z < −2, outside what the mirror shows), so the
+    quad's radiance is ρ/π·E/√2 everywhere the mirror shows it, and the mirror shows R times that."""
+    e = 5.0
+    scene = scene_from_dict(_mirror_and_quad({"type": "directional", "direction": [1.0, 0.0, -1.0], "irradiance": e}))
+    return scene, np.asarray(REFLECTANCE) * RHO / math.pi * e / math.sqrt(2.0)
 
 
 def test_a_mirror_shows_the_diffuse_quad_it_faces_times_its_reflectance(jit):
@@ -74,6 +83,37 @@ def test_a_mirror_shows_the_diffuse_quad_it_faces_times_its_reflectance(jit):
     # and a one-sided mirror seen from behind is black (Mitsuba's conductor)
     back = scene_from_dict({**scene.raw, "camera": {**scene.raw["camera"], "origin": [-1.5, 0.0, 0.0]}})
     assert not WhittedRenderer(back, spp=1, mi=jit).render().any()
+
+
+def test_flat_w_shows_r_times_the_flat_colour_of_the_quads_triangle_each_reflected_ray_meets(jit):
+    """Flat W under a point light: the quad's two triangles each have one colour, ρ/π·I·cos θ_c/r_c² at the
+    centroid c (a diffuse colour, whatever the viewer), so each pixel shows R times the colour of the triangle its
+    mirrored centre ray meets (the mirror is one plane: its face normal is its shading normal), while Phong W
+    varies across each triangle."""
+    intensity, light = 6.0, np.array([2.0, 0.5, 1.5])  # between mirror and quad: nothing shadows the quad
+    scene = scene_from_dict(_mirror_and_quad({"type": "point", "position": light.tolist(), "intensity": intensity}))
+    w_flat = WhittedRenderer(scene, spp=1, mi=jit).render(shading="flat").astype(np.float64)
+    w = WhittedRenderer(scene, spp=1, mi=jit).render().astype(np.float64)
+    d = pixel_directions(scene)
+    m = scene.camera.origin + (-scene.camera.origin[0] / d[..., :1]) * d  # on the mirror, x = 0
+    r = d * np.array([-1.0, 1.0, 1.0])  # mirrored about its normal (1, 0, 0)
+    q = m + ((3.0 - m[..., :1]) / r[..., :1]) * r  # on the quad, x = 3
+    quad = next(o for o in scene.objects if o.name == "quad").world_mesh()
+    expected = np.full(d.shape, np.nan)
+    for tri in quad.faces:
+        a, b, c = quad.positions[tri]
+        # barycentrics in the plane x = 3 (y, z), and the triangle's flat colour at its centroid
+        t = np.linalg.solve(np.stack([(b - a)[1:], (c - a)[1:]], -1), (q - a)[..., 1:, None])[..., 0]
+        lam = np.stack([1.0 - t[..., 0] - t[..., 1], t[..., 0], t[..., 1]], -1)
+        n = np.cross(b - a, c - a)
+        n /= np.linalg.norm(n)
+        to = light - (a + b + c) / 3.0
+        colour = RHO / math.pi * intensity * (n @ to) / np.linalg.norm(to) ** 3
+        expected[lam.min(axis=-1) > RTOL] = np.asarray(REFLECTANCE) * colour  # clear of the diagonal's rounding
+    inside = ~np.isnan(expected[..., 0])
+    assert inside.mean() > 0.9 and len(np.unique(expected[inside][:, 0])) == 2
+    np.testing.assert_allclose(w_flat[inside], expected[inside], rtol=RTOL, atol=0)
+    assert np.ptp(w[inside][:, 0]) > 100 * RTOL * w[inside][:, 0].max()  # Phong W is not flat
 
 
 def _slab(depth_camera: float = 6.0) -> dict:

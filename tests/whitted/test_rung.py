@@ -19,7 +19,7 @@ from compare.mitsuba.samples import PassSamples  # noqa: E402
 from compare.scene import scene_from_dict  # noqa: E402
 from compare.whitted import WhittedRenderer  # noqa: E402
 from compare.whitted.passes import render_whitted_passes  # noqa: E402
-from compare.whitted.rung import RUNG  # noqa: E402
+from compare.whitted.rung import RUNG, SHADED_LAYERS  # noqa: E402
 from tests.scene.helpers import base_scene  # noqa: E402
 
 EPS32 = float(np.finfo(np.float32).eps)
@@ -28,8 +28,11 @@ EPS32 = float(np.finfo(np.float32).eps)
 def test_w_is_lv_pass_by_pass_wherever_the_samples_see_no_mirror_or_glass(jit):
     scene = scene_from_dict(_scene())
     passes = [PassSamples(seed, 4) for seed in (11, 12)]
-    w = render_whitted_passes(scene, passes, share=2, mi=jit)  # shares of 2 samples: the weighting of shares
-    lv = render_local_passes(scene, passes, {"lv": ("phong", True)}, paired=("lv",), mi=jit)["lv"]
+    w = render_whitted_passes(scene, passes, share=2, mi=jit,  # shares of 2 samples: the weighting of shares
+                              shadings=tuple(SHADED_LAYERS))
+    local = render_local_passes(scene, passes, {"lv": ("phong", True), "flat": ("flat", True)}, paired=("lv",),
+                                mi=jit)
+    lv = local["lv"]
     assert w.passes.shape == lv.total_passes.shape == (2, 36, 48, 3)
     np.testing.assert_array_equal(w.total, w.passes.astype(np.float64).mean(axis=0).astype(np.float32))
     # pixels all of whose samples see the floor or the Phong ball (object ids 1 and 4), in every pass: the
@@ -43,10 +46,14 @@ def test_w_is_lv_pass_by_pass_wherever_the_samples_see_no_mirror_or_glass(jit):
     assert plain.mean() > 0.1
     scale = float(np.abs(lv.total_passes).max())
     np.testing.assert_allclose(w.passes[:, plain], lv.total_passes[:, plain], rtol=0, atol=8 * EPS32 * scale)
+    # flat W there: the flat shadowed local frame (its means, as the layers)
+    assert set(w.shaded) == {"flat"}
+    np.testing.assert_allclose(w.shaded["flat"][plain], local["flat"].total[plain], rtol=0, atol=8 * EPS32 * scale)
     # where the samples see the mirror or the glass, Lv is black (no Phong terms) and W shows what they show
     delta = np.all([np.isin(o, (2, 3)).all(axis=-1) for o in ids.values()], axis=0)
     assert delta.mean() > 0.05 and not lv.total_passes[:, delta].any()
     assert (w.passes[:, delta] >= 0).all() and (w.passes[:, delta].max(axis=-1) > 0).mean() > 0.25
+    assert (w.shaded["flat"][delta] >= 0).all() and (w.shaded["flat"][delta] != w.total[delta]).any()
 
 
 def test_we_is_the_emitter_a_mirror_shows_and_nothing_else(jit):
@@ -106,3 +113,13 @@ def test_a_negative_depth_is_refused(jit, depth):
 
     with pytest.raises(LocalRenderError, match="depth"):
         WhittedRenderer(scene_from_dict(base_scene()), spp=1, depth=depth, mi=jit)
+
+
+def test_gouraud_w_is_declined_with_its_reason_and_an_unknown_shading_refused(jit):
+    from compare.local.options import LocalRenderError
+
+    renderer = WhittedRenderer(scene_from_dict(_scene()), spp=1, mi=jit)
+    with pytest.raises(LocalRenderError, match="camera as viewer"):
+        renderer.render(shading="gouraud")
+    with pytest.raises(LocalRenderError, match="unknown shading"):
+        render_whitted_passes(scene_from_dict(_scene()), [PassSamples(1, 1)], shadings=("toon",), mi=jit)

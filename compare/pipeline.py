@@ -23,6 +23,7 @@ from .errors import PipelineError, SceneError
 from .jsonable import plain
 from .limits import require_render_memory
 from .presets import MIN_ADAPTIVE_PASSES, RenderOptions, prepare_scene
+from .reference.statistics import stderr_bits
 from .scene import Scene
 
 
@@ -127,6 +128,8 @@ def render_scene(scene: Scene, options: RenderOptions | None = None, *, backend:
         "render": {"spp": ref.spp or r.spp, "passes": int(ref.global_passes.shape[0]), "max_depth": r.max_depth,
                    "bounces": r.bounces, "local_spp": r.local_spp, "seed": r.seed,
                    "local_samples": _local_samples(local),
+                   # the stderr_* layers' precision (compare.reference.statistics.stored_stderr: rounded up)
+                   "stderr_mantissa_bits": stderr_bits(int(ref.global_passes.shape[0])),
                    "resolution": [effective.camera.width, effective.camera.height]},
         "backend": backend.name,
         "variant": ref.variant or versions.get("variant", ""),

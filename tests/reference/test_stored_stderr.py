@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 from pathlib import Path
@@ -82,11 +83,17 @@ def test_the_batch_stores_rounded_standard_errors_and_significance_follows_them(
     path = write_scene(tmp_path / "scenes" / "se.toml", d)
     s = run_batch([path], out=tmp_path / "out")
     assert s.ok, [o.reason for o in s.of("failed")]
-    layers, _ = read_exr(tmp_path / "out" / "se" / "se.exr")
+    layers, attrs = read_exr(tmp_path / "out" / "se" / "se.exr")
     names = [n for n in layers if n.startswith("stderr_")]
     assert "stderr_global" in names and "stderr_gap_total" in names
+    # the header says how many mantissa bits the standard errors keep, and their normal values keep no more
+    bits = json.loads(attrs["lightgap.render"])["stderr_mantissa_bits"]
+    assert bits == stderr_bits(3)
+    low = np.uint32((1 << (23 - bits)) - 1)
     for name in names:
         np.testing.assert_array_equal(stored_stderr(layers[name], 3), layers[name], err_msg=name)
+        normal = layers[name] >= np.finfo(np.float32).smallest_normal
+        assert not np.any(layers[name][normal].view(np.uint32) & low), name
     # the significance maps in the file are those of its own layers: a reader of the EXR recomputes them exactly
     again, _ = significance_layers(layers, 3)
     assert again

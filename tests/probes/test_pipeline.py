@@ -16,6 +16,7 @@ from batch_helpers import tiny_scene, write_scene  # noqa: E402
 
 from compare.batch import run_batch  # noqa: E402
 from compare.exr import read_exr  # noqa: E402
+from tests.rounding import gamma  # noqa: E402
 
 
 @pytest.mark.slow  # a whole batch point: the reference, the local frames, every rung, the measures (15 s)
@@ -59,4 +60,8 @@ def test_a_batch_with_a_mirror_ball_stores_le_and_the_split_of_reflection(tmp_pa
     for k in ("gap.probe_reflection", "gap.probe_error", "gap.reflection"):
         assert m[k]["ci_low"] <= m[k]["value"] <= m[k]["ci_high"], k
     split = m["gap.probe_reflection"]["value"] + m["gap.probe_error"]["value"]
-    assert abs(split - m["gap.reflection"]["value"]) < 1e-9  # float64 ratios of sums over 384 pixels
+    # float64 ratios over Σ Y(G) of sums over the pixels' channels of images no larger than W, Le, Lv (and We ≤ W):
+    # each sum γ_N of its magnitude, each combination and ratio a few roundings more
+    lum = np.array([0.2126, 0.7152, 0.0722])
+    magnitude = sum(float((np.abs(x) @ lum).sum()) for x in (w, le, lv, w)) / float((layers["global"] @ lum).sum())
+    assert abs(split - m["gap.reflection"]["value"]) <= 2 * gamma(w.size + 8) * magnitude

@@ -17,16 +17,9 @@ from compare.local.render import LocalRenderer
 from compare.probes import ProbeRenderer, render_probe
 from compare.scene import scene_from_dict
 from compare.whitted import WhittedRenderer
+from tests.rounding import U32
+from tests.rounding import gamma32 as _gamma
 from tests.whitted.test_closed_forms import RTOL, mirror_facing_quad
-
-#: unit roundoff of float32
-U32 = float(np.finfo(np.float32).eps) / 2
-
-
-def _gamma(n: int) -> float:
-    """γ_n = n·u/(1 − n·u): the relative bound of n float32 roundings (Higham)."""
-    return n * U32 / (1 - n * U32)
-
 
 SKY = 0.7
 BALL = {"name": "ball", "shape": "sphere", "material": "mirror", "segments": 32, "rings": 16}
@@ -206,4 +199,22 @@ def test_a_probe_face_is_the_local_renderers_shadowed_frame_from_the_objects_cen
                    "fov_axis": "x", "resolution": [n, n]}
     frame = LocalRenderer(scene_from_dict(t), spp=1, mi=jit).render(shadows=True).total[::-1, ::-1]
     assert (frame != np.float32(SKY)).any(axis=-1).mean() > 0.1  # the quad, lit and in shadow, beside the sky
-    np.testing.assert_allclose(probe.texels[4], frame, rtol=64 * U32, atol=0)
+    # Each way rounds a texel's direction by a few float32 roundings (δ ≤ 2γ_8 apart). Where the ray meets the
+    # quad (x = 1.6, normal −x) at distance t, that moves the point by t·δ/cos θ_v, and its diffuse radiance
+    # ∝ cos θ_l/r² by (2 + 1/cos θ_l)/r per unit of that (r, θ_l: to the light); the shading's own
+    # rounding is a few ulps more (γ_16). Where the ray meets nothing both are the sky.
+    i = (2 * np.arange(n) + 1) / n - 1
+    d = np.stack(np.broadcast_arrays(i[None, :], i[:, None], 1.0), axis=-1)  # face +z: (u, v, 1), row j column i
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    toward = d[..., 0] > 0
+    hit_t = np.where(toward, (1.6 - c[0]) / np.where(toward, d[..., 0], 1.0), np.inf)
+    point = np.asarray(c) + np.where(toward, hit_t, 0.0)[..., None] * d
+    on_quad = toward & (np.abs(point[..., 1]) <= 2.4) & (np.abs(point[..., 2]) <= 2.4)
+    to_light = np.array([0.5, 0.0, 2.0]) - point
+    r = np.linalg.norm(to_light, axis=-1)
+    cos_l = -to_light[..., 0] / r  # the quad's normal is −x
+    assert np.all(cos_l[on_quad] > 0) and on_quad.mean() > 0.1
+    kappa = np.where(on_quad, hit_t / np.where(on_quad, d[..., 0], 1.0) * (2 + 1 / np.where(on_quad, cos_l, 1.0))
+                     / r, 0.0)
+    rel = kappa * 2 * _gamma(8) + _gamma(16)
+    assert np.all(np.abs(probe.texels[4] - frame) <= rel[..., None] * np.abs(frame))

@@ -15,6 +15,7 @@ from compare.probes.passes import render_probe_passes
 from compare.probes.rung import RUNG, SHADED_LAYERS
 from compare.rungs import BUILTIN
 from compare.scene import scene_from_dict
+from tests.rounding import gamma32
 from tests.scene.helpers import base_scene
 
 
@@ -49,7 +50,9 @@ def test_le_is_lv_pass_by_pass_bit_for_bit_wherever_the_samples_see_no_mirror(ji
         assert (image[~plain] > local[shading].total[~plain]).any() and (image != le.total).any()
     [probe] = le.probes
     assert probe.object_index == 0 and probe.hidden and probe.texels.shape == (6, 8, 8, 3)
-    np.testing.assert_allclose(probe.centre, [0.0, 1.0, 0.0], atol=1e-6)  # the ball's bounding-box centre
+    # the ball's bounding-box centre: its float32 vertices (the unit sphere's, scaled by 0.5 and moved to y = 1:
+    # a few roundings, γ32_4, of |t| + s = 1.5 each), their extremes halved in float64
+    np.testing.assert_allclose(probe.centre, [0.0, 1.0, 0.0], rtol=0, atol=gamma32(4) * 1.5)
     assert (le.passes[:, ~plain] > lv.total_passes[:, ~plain]).any()  # the ball shows the floor and the sky
 
 

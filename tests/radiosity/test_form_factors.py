@@ -8,12 +8,14 @@ from the rays themselves (``helpers.standard_error``); a tolerance of 4σ
 
 from __future__ import annotations
 
+import inspect
 import math
 
 import numpy as np
 import pytest
 
 from compare.radiosity.formfactors import pairing, reciprocal
+from tests.rounding import gamma
 
 from .helpers import (
     closed_sphere_scene,
@@ -106,9 +108,13 @@ def test_the_form_factors_are_exactly_reciprocal_and_closed(mi, which):
     area = patches.element_area * raw.exposed
     g = ff.matrix.multiply(area[:, None]).tocsr()
     scale = float(abs(g).max())
-    assert abs(g - g.T).max() <= 1e-14 * scale
+    # g_ij = (G_ij·d_i·d_j/A_i)·A_i from the exactly symmetric G: 4 roundings on either side of the diagonal
+    assert abs(g - g.T).max() <= 2 * gamma(4) * scale
     rows = np.asarray(ff.matrix.sum(axis=1)).reshape(-1)
-    assert np.abs(rows + ff.sky + ff.back - 1.0).max() <= 1e-12
+    # sky + back = lost·share + lost·(1 − share), lost = 1 − Σ_j F_ij: the row's sum (γ_k, k its entries), the
+    # difference, the products and the test's two additions: γ_{k+6} of values ≤ 1
+    per_row = int(np.diff(ff.matrix.indptr).max())
+    assert np.abs(rows + ff.sky + ff.back - 1.0).max() <= gamma(per_row + 6)
     assert ff.matrix.min() >= 0
 
 
@@ -119,8 +125,13 @@ def test_inside_a_closed_sphere_every_ray_lands_and_the_rows_sum_to_one(mi):
     assert np.all(raw.sky[inner] == 0) and np.all(raw.back[inner] == 0) and np.all(raw.exposed == 1)
     ff = reciprocal(raw, patches.element_area)
     rows = np.asarray(ff.matrix.sum(axis=1)).reshape(-1)
-    assert np.abs(rows[inner] - 1.0).max() <= 1e-9
-    assert ff.closure_residual <= 1e-9
+    # the scaling stops once every row of exchange areas is within tol·max A of its target: a row of F (over
+    # A_i) within tol·max A/min A of 1, and its sum's rounding (γ_{k+4}, k the row's entries)
+    tol = inspect.signature(reciprocal).parameters["tol"].default
+    area = patches.element_area * raw.exposed
+    bound = tol * area.max() / area[area > 0].min() + gamma(int(np.diff(ff.matrix.indptr).max()) + 4)
+    assert np.abs(rows[inner] - 1.0).max() <= bound
+    assert ff.closure_residual <= bound
     assert np.all(raw.sky[~inner] == 1)  # the outside looks out
 
 

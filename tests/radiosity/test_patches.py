@@ -13,6 +13,7 @@ import pytest
 
 from compare.radiosity import RadiosityError, patch_count, patch_size_for
 from compare.radiosity.patches import MAX_PATCHES, Patches, locate
+from tests.rounding import gamma
 
 from .helpers import CAMERA, closed_box_scene, load, open_room_scene
 
@@ -28,8 +29,10 @@ def test_a_triangle_is_cut_into_n_squared_patches_of_equal_area(h, n):
     patches = Patches.from_scene(load(quad()), h)
     assert patches.patch_count == 2 * n * n
     assert np.all(patches.face_subdivision == n)
-    assert np.allclose(patches.area, 2.0 / n**2, rtol=1e-12)
-    assert patches.area.sum() == pytest.approx(4.0, rel=1e-12)
+    # the float32 corners ±1 are exact in float64: a face's area is |cross|/2 (its norm: 3 roundings), a
+    # patch's that over n² (one more); the expected 2/n² is one rounding; the sum of 2n² of them, γ_{2n²}
+    assert np.allclose(patches.area, 2.0 / n**2, rtol=gamma(5), atol=0)
+    assert patches.area.sum() == pytest.approx(4.0, rel=gamma(5) + gamma(2 * n * n), abs=0)
     assert patch_count(load(quad()), h) == patches.patch_count
 
 
@@ -38,18 +41,28 @@ def test_patches_tile_their_triangle_with_its_orientation():
     scene = load(open_room_scene())
     patches = Patches.from_scene(scene, 0.3)
     c = patches.corners
-    n = np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0])
+    e1, e2 = c[:, 1] - c[:, 0], c[:, 2] - c[:, 0]
+    n = np.cross(e1, e2)
     area = 0.5 * np.linalg.norm(n, axis=1)
-    assert np.allclose(area, patches.area, rtol=1e-9)
+    # a corner is its triangle's corners weighted by barycentrics (3 products, 2 sums): off by γ_3·X at most,
+    # X the largest coordinate; an edge then by 2γ_3·X, the cross product (and so the area and the normal)
+    # relative to itself by 2γ_3·X·(|e1| + |e2|)/|e1 × e2| and its own few roundings (γ_8)
+    x = float(np.abs(patches.triangles).max())
+    rel = 2 * gamma(3) * x * (np.linalg.norm(e1, axis=1) + np.linalg.norm(e2, axis=1)) / (2 * area) + gamma(8)
+    assert np.all(np.abs(area - patches.area) <= (rel + gamma(5)) * patches.area)  # the patch's: face area/n²
     face_n = patches.face_normal[patches.patch_face]
-    assert np.allclose(n / (2 * area[:, None]), face_n, atol=1e-9)
+    assert np.all(np.abs(n / (2 * area[:, None]) - face_n) <= 2 * (rel + gamma(8))[:, None])
     tri = patches.triangles[patches.patch_face]
+    # a corner's distance from its triangle's plane: its own error and that of the difference (2γ_3·X), the
+    # unit normal's (γ_8) over the difference's length (≤ 2X), and the dot product's (γ_3)
     offset = np.einsum("pkx,px->pk", c - tri[:, :1], face_n)
-    assert np.abs(offset).max() < 1e-12
+    assert np.abs(offset).max() <= 2 * gamma(3) * x + (gamma(8) + gamma(3)) * 2 * x
     per_face = np.bincount(patches.patch_face, weights=patches.area)
     t = patches.triangles
     face_area = 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
-    assert np.allclose(per_face, face_area, rtol=1e-12)
+    # n² patches of face area/n² each (γ_5 with the face's own area), summed in float64 (γ_{n²})
+    subdivision = int(patches.face_subdivision.max())
+    assert np.allclose(per_face, face_area, rtol=gamma(5) + gamma(subdivision**2), atol=0)
 
 
 @pytest.mark.parametrize("n", [1, 2, 5, 17])
@@ -69,8 +82,12 @@ def test_locate_finds_the_patch_holding_a_point_and_its_barycentrics(n):
         assert index.min() >= 0 and index.max() < n * n
         p = tri[0] * (1 - uv.sum(1))[:, None] + tri[1] * uv[:, :1] + tri[2] * uv[:, 1:]
         c = patches.corners[patches.first_patch[t] + index]
-        assert np.abs(np.einsum("nk,nkx->nx", w, c) - p).max() < 1e-12
-        assert w.min() > -1e-12 and np.allclose(w.sum(1), 1.0)
+        # p and the corners: barycentric combinations of the triangle's corners (γ_3·X each), the weights
+        # from u·n, v·n and their floors (within γ_4·n each, over the 3 corners); the combination itself γ_3
+        x = float(np.abs(tri).max())
+        bound = (gamma(3) + gamma(3) + 3 * n * gamma(4) + gamma(3)) * x
+        assert np.abs(np.einsum("nk,nkx->nx", w, c) - p).max() <= bound
+        assert w.min() >= -3 * n * gamma(4) and np.allclose(w.sum(1), 1.0, rtol=0, atol=3 * n * gamma(4))
 
 
 def test_elements_are_fronts_and_the_backs_of_two_sided_materials():

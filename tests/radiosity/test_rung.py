@@ -19,6 +19,7 @@ from compare.pipeline import render_scene
 from compare.radiosity import patch_count
 from compare.radiosity.rung import RUNG, settings_for
 from compare.scene import load_scene, scene_from_dict, with_value
+from tests.rounding import gamma, gamma32
 
 from .helpers import CAMERA, load, open_room_scene
 
@@ -113,16 +114,24 @@ def test_on_a_lone_surface_radiosity_is_local_illumination_with_shadow_rays(mi):
         assert name in layers, name
         assert layer_spec(name) is not None and layer_spec(name).help
     lv = layers["local_shadowed"].astype(np.float64)
-    assert np.abs(layers["radiosity_gather"] - lv).max() <= 1e-5 * np.abs(lv).max()
+    # the same light at the same samples, in two float32 shaders: each pixel a box filter of spp samples
+    # (γ32_spp on either side), the samples' own terms a few roundings apart (γ32_8), the passes' mean rounded
+    spp = int(result.metadata["render"]["spp"])
+    tol = (2 * gamma32(spp) + gamma32(8) + gamma32(2)) * np.abs(lv).max()
+    assert np.abs(layers["radiosity_gather"] - lv).max() <= tol
     # the Gouraud image interpolates the patches' mean radiosity: the same light, but only to the patch size
     lit = lv.sum(-1) > 0
     assert np.array_equal(layers["radiosity"].sum(-1) > 0, lit)
-    assert np.abs(layers["gap_radiosity_recovers"]).max() <= 1e-5 * np.abs(lv).max()
+    assert np.abs(layers["gap_radiosity_recovers"]).max() <= tol + gamma32(1) * np.abs(lv).max()
     for name in ("gap.radiosity_recovers", "gap.radiosity_misses"):
         m = result.metrics[name]
         assert m["ci_low"] <= m["value"] <= m["ci_high"]
         assert COMPONENTS[name].layer in layers
-    assert abs(result.metrics["gap.radiosity_recovers"]["value"]) <= 1e-5
+    # its energy fraction Σ Y(R − Lv)/Σ Y(G): at most the per-pixel bound over every pixel (Rec. 709 weights sum
+    # to 1), over the reference's luminance sum
+    y_global = float((layers["global"].astype(np.float64) @ np.array([0.2126, 0.7152, 0.0722])).sum())
+    pixels = lv.shape[0] * lv.shape[1]
+    assert abs(result.metrics["gap.radiosity_recovers"]["value"]) <= pixels * tol / y_global * (1 + gamma(pixels))
     per_object = {o["name"]: o for o in result.objects}
     for name in ("gap.radiosity_recovers", "gap.radiosity_misses"):
         m = per_object["q"][name]

@@ -24,6 +24,7 @@ from compare.scene.gltf import PHOTOMETRIC_SCALE, GltfOptions
 from compare.scene.gltf.arguments import GLTF_FLAGS, gltf_options
 from tests.batch.batch_helpers import FAKE, HERE, tiny_scene, write_scene
 from tests.gltf.helpers import textured_room, write
+from tests.rounding import gamma
 
 SIDE = [3.0, 1.5, 3.0]
 
@@ -98,8 +99,9 @@ def test_light_scale_scales_every_lights_radiance_linearly(tmp_path):
     scaled = _run_scenes([room], "--light-scale", repr(3 * PHOTOMETRIC_SCALE))["room"]
     assert len(base.lights) == len(scaled.lights) == 2
     for a, b in zip(base.lights, scaled.lights, strict=True):
+        # I·(3s) against 3·(I·s): the candela times the scale, either way, a rounding or two on each side
         assert np.max(a.intensity) > 0 and np.allclose(np.asarray(b.intensity), 3 * np.asarray(a.intensity),
-                                                       rtol=1e-12)
+                                                       rtol=gamma(4), atol=0)
     # the bulb is 683·20 cd of white light: 20 W/sr at the default 1/683 W/lm
     assert np.allclose(base.lights[0].intensity, 20.0)
 

@@ -26,6 +26,11 @@ LOCAL_MODES: Mapping[str, tuple[str, bool]] = {
     "local_flat_shadowed": ("flat", True),
 }
 
+#: The layer that holds a decomposition image's mean (compare.metrics.gap_images.IMAGES) where its name is not
+#: the image's: Ds is ``direct_sky`` (measure.assemble_layers), R the gathered radiosity (the rung's Gouraud
+#: image is the layer ``radiosity``); every other image is held by the layer of its own name, when written.
+IMAGE_LAYERS: Mapping[str, str] = {"sky_direct": "direct_sky", "radiosity": "radiosity_gather"}
+
 #: How a layer is shown, by kind.
 KINDS = {
     "radiance": "linear radiance: exposure and a tone mapper apply",

@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from ..comparison.layers import layer_kind, layer_order, stderr_layer_of
+from ..comparison.layers import IMAGE_LAYERS, layer_kind, layer_order, stderr_layer_of
 
 #: How a chunk's values are packed (see the module notes).
 CODEC = "shuffle+deflate+base93"
@@ -118,11 +118,6 @@ def combine_like_the_viewer(terms: Sequence[tuple[str, float]], layers: Mapping[
         x = np.asarray(layers[name], dtype=np.float64)
         acc = acc + x if c == 1.0 else (acc - x if c == -1.0 else acc + c * x)
     return acc.astype(np.float32)
-
-
-#: The layer that holds a decomposition image's mean where its name is not the image's
-#: (:data:`compare.metrics.gap_images.IMAGES`); every other image is held by the layer of its own name.
-IMAGE_LAYERS = {"sky_direct": "direct_sky", "radiosity": "radiosity_gather"}
 
 
 def _derivation(name: str, layers: Mapping[str, np.ndarray]) -> list[list[Any]] | None:

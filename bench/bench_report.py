@@ -20,7 +20,9 @@ flags), from ``file://``:
 - Beside each wall time, the CPU time of the page's main thread (DevTools' ``ThreadTime``): on a machine shared
   with other work (the load average is printed first) the wall times include the wait for a CPU; the CPU time
   says what the page itself costs.
-- The report's size on disk per kind of file (with ``--report``).
+- The report's size on disk per kind of file (with ``--report``): the report (pages, the viewer's script, its
+  display data, thumbnails) and, beside it, the batch's results (EXR, JSON, CSV), from which the inspector reads
+  the exact values.
 
 The drawing path is printed: the viewer draws with typed-array loops over 65 536-entry lookup tables on the
 main thread (2D canvas); it does not use WebGL.
@@ -143,13 +145,23 @@ def interactive_ms(browser, path: Path, viewport=(1400, 900)) -> tuple[float, fl
     return float(ms), cpu
 
 
-def sizes(report: Path) -> dict[str, int]:
-    out: dict[str, int] = {}
+#: The batch's results beside its report: the EXR files (the values of record, which the inspector reads), the
+#: JSON of every point and of the batch, the CSV; everything else is the report (pages, script, data, thumbnails).
+RESULTS = {".exr": "EXR", ".json": "JSON", ".csv": "CSV"}
+
+
+def sizes(report: Path) -> dict[str, dict[str, int]]:
+    """Bytes on disk per kind of file, split into the report and the results beside it."""
+    out: dict[str, dict[str, int]] = {"report": {}, "results": {}}
     for p in report.rglob("*"):
         if p.is_file():
-            kind = {".exr": "EXR", ".js": "viewer data (.js)", ".png": "thumbnails (.png)", ".html": "pages (.html)",
-                    ".json": "JSON", ".csv": "CSV"}.get(p.suffix, "other")
-            out[kind] = out.get(kind, 0) + p.stat().st_size
+            if p.suffix in RESULTS:
+                part, kind = "results", RESULTS[p.suffix]
+            else:
+                part = "report"
+                kind = {".js": "viewer data (.js)" if p.parent.name == "data" else "viewer script (.js)",
+                        ".png": "thumbnails (.png)", ".html": "pages (.html)"}.get(p.suffix, "other")
+            out[part][kind] = out[part].get(kind, 0) + p.stat().st_size
     return out
 
 
@@ -214,9 +226,9 @@ def main() -> None:
                       f"median {statistics.median(cpus.values()):.0f} ms")
             browser.close()
     if args.report:
-        s = sizes(args.report)
-        print("report size: " + ", ".join(f"{k} {v / 1e6:.1f} MB" for k, v in sorted(s.items(), key=lambda kv: -kv[1]))
-              + f"; total {sum(s.values()) / 1e6:.1f} MB")
+        for part, s in sizes(args.report).items():
+            print(f"{part}: " + ", ".join(f"{k} {v / 1e6:.2f} MB" for k, v in sorted(s.items(), key=lambda kv: -kv[1]))
+                  + f"; total {sum(s.values()) / 1e6:.2f} MB")
 
 
 if __name__ == "__main__":

@@ -1,12 +1,15 @@
 """The HTML report of a batch: an index of scenes × metrics and one interactive page per scene.
 
 Everything is self-contained and works from ``file://`` without a network:
-the pages inline their CSS and JavaScript (``static/``), charts are inline
-SVG (:mod:`.charts`), the index's thumbnails are sibling PNG files
-(:mod:`.pictures`), and the viewer's exact layer values are sibling script
-files, one per layer of each sweep point, loaded by ``<script>`` tags when the
-viewer needs them (``fetch()`` of local files fails under ``file://``;
-:mod:`.payload`).
+the pages inline their CSS, the scene pages share one viewer script
+(:data:`VIEWER_SCRIPT`, from ``static/``), charts are inline SVG
+(:mod:`.charts`), the index's thumbnails are sibling PNG files
+(:mod:`.pictures`), and the viewer's display copies of the layers (half
+floats; :mod:`.payload`) are sibling script files, one per layer of each sweep
+point, loaded by ``<script>`` tags when the viewer needs them (``fetch()`` of
+local files fails under ``file://``).  The pixel inspector reads the exact
+float32 values from the point's EXR file: fetched over http(s), opened by the
+user from ``file://``.
 
 Each scene page opens on what it found (:mod:`.headline`): the dominant gap
 component with its interval and share of the relMSE, the total gap over the
@@ -67,8 +70,10 @@ log = logging.getLogger("compare.report")
 __all__ = ["write_report", "write_scene_page", "write_index", "report_source_digest", "script_json", "encode_png",
            "gap_chart", "line_plot", "convergence_plot", "layer_picture", "display_ranges", "stack_bar"]
 
-#: The static files inlined into a scene page, in this order (one script).
-VIEWER_JS = ("viewer_data.js", "viewer_draw.js", "viewer.js")
+#: The static files of the viewer, in this order: one script, written once beside the scene folders.
+VIEWER_JS = ("viewer_data.js", "viewer_exr.js", "viewer_draw.js", "viewer.js")
+#: That script's name in the output folder.
+VIEWER_SCRIPT = "lightgap-viewer.js"
 
 
 def _vocabulary() -> dict[str, Any]:
@@ -189,18 +194,40 @@ def write_scene_page(out: Path, name: str, items: Sequence[tuple[Any, SceneResul
         points.append(point_context(entry, result, viewer, i))
     _remove_stale(folder, written)
     first = items[0][0] if items else None
-    meta = {"scene": name, "points": viewers, "colourmaps": dict(colour_tables()), "palette": PALETTE.tolist(),
-            "tone_mappers": list(TONE_MAPPERS), "epsilon": _epsilon()}
+    meta = {"scene": name, "points": viewers, "words": _hoist_words(viewers), "colourmaps": dict(colour_tables()),
+            "palette": PALETTE.tolist(), "tone_mappers": list(TONE_MAPPERS), "epsilon": _epsilon()}
     page = _templates().get_template("scene.html.j2").render(
         name=name, description=getattr(first, "description", "") if first else "",
         source=getattr(first, "source", "") if first else "", points=points,
         plots=[Markup(s) for s in sweep_plots(points)], failures=list(failures), meta=meta,
-        settings=settings or {}, markup=Markup, css=_inline_static("report.css"), js=_inline_static(*VIEWER_JS),
+        settings=settings or {}, markup=Markup, css=_inline_static("report.css"), viewer_script=f"../{VIEWER_SCRIPT}",
         **_vocabulary(),
     )
     path = folder / "index.html"
     write_text_atomic(path, page)
+    _write_viewer_script(out)
     return path
+
+
+def _hoist_words(viewers: Sequence[dict[str, Any]]) -> dict[str, list[str]]:
+    """Each layer's title, explanation and group, once a page (``words``), taken out of every point's entries."""
+    words: dict[str, list[str]] = {}
+    for viewer in viewers:
+        for e in viewer["layers"]:
+            words[e["name"]] = [e.pop("title"), e.pop("help"), e.pop("group")]
+    return words
+
+
+def _write_viewer_script(out: Path) -> None:
+    """The viewer's code, one file beside the scene folders that every scene page loads (one copy, not one a page)."""
+    text = "\n".join(_static(n) for n in VIEWER_JS)
+    path = out / VIEWER_SCRIPT
+    try:
+        if path.read_text(encoding="utf-8") == text:
+            return
+    except OSError:
+        pass
+    write_text_atomic(path, text)
 
 
 def _epsilon() -> float:

@@ -1,34 +1,44 @@
-"""The viewer's data: every layer's exact values, one script file per layer, loaded when the viewer needs it.
+"""The viewer's data: every layer's display copy, one script file per layer, loaded when the viewer needs it.
 
 The viewer runs from ``file://``, where ``fetch()`` of local files fails, so its
 data arrive by ``<script>`` tags: ``data/STEM.LAYER.js`` assigns one layer's
-payload to ``window.LIGHTGAP_CHUNKS["STEM/LAYER"]``.  What is written, per
-layer of the EXR file, is the smallest exact form:
+payload to ``window.LIGHTGAP_CHUNKS["STEM/LAYER"]``.  These files are what the
+viewer draws from; the exact float32 values of record are the point's EXR file
+beside the page, which the pixel inspector reads for the inspected pixel only
+(``viewer_exr.js``: fetched over http(s), or the file the user opens from
+``file://``).  Per layer of the EXR file, what is written is the smallest form
+that shows it:
 
 ``alias``
     a layer bit-identical to an earlier one (bounce 1 is Mitsuba's direct
     light): no data, the other layer's values.
 ``derived``
     a gap layer that its component's coefficients over the layers in the file
-    reproduce bit for bit (float64 arithmetic left to right, then rounded to
-    float32, as :func:`compare.comparison.measure.gap_layers` and the viewer do):
-    no data, checked here for every pixel before it is left out.
+    reproduce bit for bit in float32 (float64 arithmetic left to right, then
+    rounded to float32, as :func:`compare.comparison.measure.gap_layers` does):
+    no data; checked here for every pixel before it is left out, and drawn from
+    the same sum over the display copies of its terms.
 ``chunk``
-    the values themselves (or, with ``xor``, their bits XOR those of an earlier
-    float32 chunk of the same shape, where that packs smaller: the layers with
-    shadow rays differ from those without only in the shadows): float32 (``f32``), or a narrower integer type that
-    holds every value exactly (``i8`` for the significance maps' −1/0/+1,
-    ``u8``/``u16``/``u32`` for object ids); little-endian, the bytes regrouped
-    by position within a value (the sign/exponent bytes of neighbouring pixels
-    are alike), zlib, then written as printable ASCII at 13 bits per two
-    characters (:data:`ALPHABET`: the 93 printable characters but the quote and
-    the backslash, so no character needs an escape in a JavaScript string):
-    16/13 of the compressed size, where base64 takes 4/3.  (UTF-16 text at 15
-    bits per character would take 16/15, but the files would no longer be UTF-8
-    like every other text file of the report.)
-
-The inspector therefore shows the EXR's float32 values exactly; the display
-uses the same values (rounded to half floats only for the colour lookup).
+    the values themselves: radiance, metric maps and AOVs as **half floats**
+    (``f16``, round to nearest even: what the colour lookups index, and 11
+    significant bits, 2⁻¹¹ relative, below the reference's noise at every
+    default point: its median relative standard error per pixel is 0.08 % at
+    the least noisy point, 1.1 % at the median one; packed, 46 % of the bytes of
+    their float32 values for the default batch); the standard errors in float32 (``f32``): they are stored
+    rounded to the bits their own spread warrants
+    (:func:`compare.reference.statistics.stored_stderr`), pack smaller so than
+    as half floats and are exact; a narrower integer type where it holds every
+    value exactly (``i8`` for the significance maps' −1/0/+1, ``u8``/``u16``/
+    ``u32`` for object ids).  With ``xor``, the bits XOR those of an earlier
+    chunk of the same type and shape, where that packs smaller (the layers with
+    shadow rays differ from those without only in the shadows).  Little-endian,
+    the bytes regrouped by position within a value (the sign/exponent bytes of
+    neighbouring pixels are alike), zlib, then written as printable ASCII at 13
+    bits per two characters (:data:`ALPHABET`: the 93 printable characters but
+    the quote and the backslash, so no character needs an escape in a
+    JavaScript string): 16/13 of the compressed size, where base64 takes 4/3.
+    (UTF-16 text at 15 bits per character would take 16/15, but the files
+    would no longer be UTF-8 like every other text file of the report.)
 """
 
 from __future__ import annotations
@@ -42,8 +52,9 @@ import numpy as np
 
 from ..comparison.layers import IMAGE_LAYERS, layer_kind, layer_order, stderr_layer_of
 
-#: How a chunk's values are packed (see the module notes).
+#: How a chunk's values are packed (see the module notes); half floats with their bytes also delta-coded.
 CODEC = "shuffle+deflate+base93"
+DELTA_CODEC = "shuffle+delta+deflate+base93"
 #: The 93 characters of the text: printable ASCII but ``"`` and ``\``; two of them hold 13 bits (93² ≥ 2¹³).
 ALPHABET = "".join(chr(c) for c in range(0x20, 0x7F) if chr(c) not in '"\\')
 _DTYPES = {"f32": "<f4", "f16": "<f2", "u32": "<u4", "u16": "<u2", "u8": "u1", "i8": "i1"}
@@ -57,11 +68,18 @@ def chunk_name(stem: str, layer: str) -> str:
 # --------------------------------------------------------------------------- packing
 
 
-def pack(values: np.ndarray) -> tuple[bytes, int]:
-    """(ASCII text of the packed values, the number of compressed bytes it holds)."""
+def pack(values: np.ndarray, *, delta: bool = False) -> tuple[bytes, int]:
+    """(ASCII text of the packed values, the number of compressed bytes it holds).
+
+    With ``delta``, each byte of a byte plane is stored as its difference
+    (mod 256) from the one before it in the plane: neighbouring pixels' half
+    floats pack 6 % smaller so.
+    """
     le = np.ascontiguousarray(values).astype(values.dtype.newbyteorder("<"), copy=False)
-    planes = le.view(np.uint8).reshape(-1, le.dtype.itemsize).T
-    raw = zlib.compress(np.ascontiguousarray(planes).tobytes(), 6)  # 9 saves 0.1 % on rendered noise, 3× slower
+    planes = np.ascontiguousarray(le.view(np.uint8).reshape(-1, le.dtype.itemsize).T)
+    if delta:
+        planes[:, 1:] = planes[:, 1:] - planes[:, :-1]  # uint8: mod 256
+    raw = zlib.compress(planes.tobytes(), 6)  # 9 saves 0.1 % on rendered noise, 3× slower
     groups = _groups13(raw)
     chars = np.frombuffer(ALPHABET.encode("ascii"), np.uint8)
     return np.stack([chars[groups % 93], chars[groups // 93]], axis=1).tobytes(), len(raw)
@@ -83,7 +101,7 @@ def _groups13(raw: bytes) -> np.ndarray:
     return np.stack(groups, axis=1).reshape(-1).astype(np.int64)[: (8 * len(raw) + 12) // 13]
 
 
-def unpack(text: bytes | str, nbytes: int, dtype: str, shape: Sequence[int]) -> np.ndarray:
+def unpack(text: bytes | str, nbytes: int, dtype: str, shape: Sequence[int], *, delta: bool = False) -> np.ndarray:
     """Inverse of :func:`pack` (``text`` as bytes or a string), as the viewer does it."""
     if isinstance(text, str):
         text = text.encode("ascii")
@@ -95,7 +113,10 @@ def unpack(text: bytes | str, nbytes: int, dtype: str, shape: Sequence[int]) -> 
     raw = np.packbits(bits[: 8 * nbytes], bitorder="little").tobytes()
     kind = np.dtype(_DTYPES[dtype])
     planes = np.frombuffer(zlib.decompress(raw), np.uint8).reshape(kind.itemsize, -1)
+    if delta:
+        planes = np.cumsum(planes, axis=1, dtype=np.uint8)
     return np.ascontiguousarray(planes.T).view(kind).reshape(shape)
+
 
 
 def chunk_script(stem: str, layer: str, text: bytes) -> bytes:
@@ -148,13 +169,23 @@ def _derivation(name: str, layers: Mapping[str, np.ndarray]) -> list[list[Any]] 
     return [[s, c] for s, c in terms] if np.array_equal(mine.view(np.uint32), target.view(np.uint32)) else None
 
 
-def _narrow(a: np.ndarray) -> tuple[np.ndarray, str]:
-    """The narrowest of the chunk types that holds every value of ``a`` exactly."""
+def display_values(name: str, a: np.ndarray) -> tuple[np.ndarray, str]:
+    """A layer's values as the viewer holds them, and their chunk type (see the module notes).
+
+    Integer-valued layers keep every value (the narrowest integer type that
+    holds them), standard errors keep their float32 bits, every other float
+    layer is rounded to the nearest half float.
+    """
+    if a.dtype == np.float64:
+        a = a.astype(np.float32)
     if a.dtype == np.float32:
         small = a.astype(np.int8)
         if np.array_equal(small.astype(np.float32).view(np.uint32), a.view(np.uint32)):
             return small, "i8"
-        return a, "f32"
+        if name.startswith("stderr_"):
+            return a, "f32"
+        with np.errstate(over="ignore"):  # beyond 65504: inf, as the colour lookups would take it
+            return a.astype(np.float16), "f16"
     if a.dtype == np.float16:
         return a, "f16"
     if np.issubdtype(a.dtype, np.integer) or a.dtype == np.bool_:
@@ -167,7 +198,7 @@ def _narrow(a: np.ndarray) -> tuple[np.ndarray, str]:
 
 
 def layer_entries(stem: str, layers: Mapping[str, np.ndarray]) -> tuple[list[dict], dict[str, bytes]]:
-    """Every layer's entry for the viewer (its form, type, channels, standard-error layer) and the data files.
+    """Every layer's entry for the viewer (its form, display type, channels, standard-error layer) and its files.
 
     Returns
     -------
@@ -198,16 +229,24 @@ def layer_entries(stem: str, layers: Mapping[str, np.ndarray]) -> tuple[list[dic
 FIRST_VIEW = ("local", "global")
 #: A chunk is stored against another layer only when that packs it to this fraction of its own size or less.
 XOR_GAIN = 0.9
+#: The chunk types stored against another chunk of the same type, and the unsigned integers of their bits.
+_BITS = {"f32": np.uint32, "f16": np.uint16}
+
+
+def bits_of(values: np.ndarray) -> np.ndarray:
+    """A float chunk's bits as unsigned integers of its width (what ``xor`` combines)."""
+    return np.ascontiguousarray(values).view(_BITS["f16" if values.dtype == np.float16 else "f32"])
 
 
 def _xor_base(name: str, a: np.ndarray, plain: Mapping[str, np.ndarray]) -> str | None:
-    """The earlier plain float32 chunk whose bits XOR ``a``'s pack smallest (ranked on every 8th row), or None."""
-    if a.dtype != np.float32 or name in FIRST_VIEW or a.ndim < 2:
+    """The earlier plain chunk of ``a``'s float type whose bits XOR ``a``'s pack smallest (ranked on every 8th
+    row), or None."""
+    if a.dtype not in (np.float32, np.float16) or name in FIRST_VIEW or a.ndim < 2:
         return None
-    rows = np.ascontiguousarray(a[::8]).view(np.uint32)
+    rows = bits_of(a[::8])
     alone = _packed_size(rows)
-    scores = {other: _packed_size(rows ^ np.ascontiguousarray(b[::8]).view(np.uint32))
-              for other, b in plain.items() if b.shape == a.shape}
+    scores = {other: _packed_size(rows ^ bits_of(b[::8]))
+              for other, b in plain.items() if b.shape == a.shape and b.dtype == a.dtype}
     best = min(scores, key=lambda k: scores[k], default=None)
     return best if best is not None and scores[best] <= XOR_GAIN * alone else None
 
@@ -219,8 +258,8 @@ def _packed_size(values: np.ndarray) -> int:
 
 def _entry(stem: str, name: str, layers: Mapping[str, np.ndarray], seen: dict[tuple, str],
            files: dict[str, bytes], plain: dict[str, np.ndarray]) -> dict:
-    """One layer's entry: an alias of a layer in ``seen``, derived, or a chunk added to ``files`` (plain float32
-    chunks added to ``plain``, against which a later chunk may be stored)."""
+    """One layer's entry: an alias of a layer in ``seen``, derived, or a chunk added to ``files`` (plain float
+    chunks added to ``plain``, against which a later chunk of their type may be stored)."""
     a = np.asarray(layers[name])
     entry: dict[str, Any] = {"name": name, "kind": layer_kind(name), "channels": 1 if a.ndim == 2 else int(a.shape[2]),
                              "stderr": stderr_layer_of(name, layers)}
@@ -231,20 +270,21 @@ def _entry(stem: str, name: str, layers: Mapping[str, np.ndarray], seen: dict[tu
     elif terms is not None:
         entry.update(form="derived", terms=terms)
     else:
-        values, dtype = _narrow(a)
-        base = _xor_base(name, values, plain) if dtype == "f32" else None
-        text, nbytes = pack(values)
+        values, dtype = display_values(name, a)
+        base = _xor_base(name, values, plain) if dtype in _BITS else None
+        delta = dtype == "f16"
+        text, nbytes = pack(values, delta=delta)
         if base is not None:
-            xored, xbytes = pack(np.ascontiguousarray(values).view(np.uint32) ^ plain[base].view(np.uint32))
+            xored, xbytes = pack(bits_of(values) ^ bits_of(plain[base]), delta=delta)
             if xbytes < nbytes:
                 text, nbytes = xored, xbytes
                 entry["xor"] = base
             else:
                 base = None
-        if base is None and dtype == "f32" and name not in plain:
+        if base is None and dtype in _BITS and name not in plain:
             plain[name] = np.ascontiguousarray(values)
         rel = chunk_name(stem, name)
         files[rel] = chunk_script(stem, name, text)
-        entry.update(form="chunk", dtype=dtype, file=rel, bytes=nbytes, codec=CODEC)
+        entry.update(form="chunk", dtype=dtype, file=rel, bytes=nbytes, codec=DELTA_CODEC if delta else CODEC)
     seen.setdefault(digest, name)
     return entry

@@ -88,7 +88,8 @@ def viewer_point(stem: str, label: str, result: SceneResult) -> tuple[dict[str, 
     return {"stem": stem, "label": label, "width": int(first.shape[1]), "height": int(first.shape[0]),
             "display": display_ranges(result.layers), "layers": entries,
             "groups": [[g, [n for n in ns if n in names]] for g, ns in grouped_layers(result.layers)],
-            "keys": keys[:9], "grid": [n for n in GRID if n in result.layers]}, files
+            "keys": keys[:9], "grid": [n for n in GRID if n in result.layers],
+            "exr": {"file": f"{stem}.exr", "scene": result.scene, "label": result.label}}, files
 
 
 def point_context(entry: Any, result: SceneResult, viewer: Mapping[str, Any], index: int = 0) -> dict[str, Any]:

@@ -6,12 +6,15 @@ picture at image resolution) or of its on-screen canvases, and the DOM.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 
 import numpy as np
 import pytest
 
 from compare.exr import read_exr
+from compare.report import VIEWER_SCRIPT
 from compare.metrics.display import DisplayModel
 
 pytestmark = pytest.mark.browser
@@ -467,36 +470,170 @@ def test_the_address_holds_the_view_and_a_reload_restores_it(page, report_dir):
 # --------------------------------------------------------------------------- exact values, words
 
 
-def test_pixel_inspector_shows_the_exr_values_exactly(page, report_dir):
+def _inspector_rows(page):
+    return page.evaluate("""() => Object.fromEntries([...document.querySelectorAll('#inspector tbody tr[data-layer]')].map(
+        r => [r.dataset.layer, {values: JSON.parse(r.dataset.values), stderr: r.dataset.stderr ? JSON.parse(r.dataset.stderr) : null,
+                                aliases: r.dataset.aliases ? r.dataset.aliases.split(',') : [], approx: r.dataset.approx === '1',
+                                text: r.cells[1].textContent, help: r.cells[0].title}]))""")
+
+
+def _inspect(page, x, y, exact):
+    page.evaluate(f"() => lightgapViewer.inspect({x}, {y})")
+    page.evaluate("() => lightgapViewer.loadAll()")
+    page.evaluate(f"() => lightgapViewer.inspect({x}, {y})")
+    page.wait_for_function(f"""() => document.getElementById('pixel').textContent.startsWith('pixel ({x}, {y})')
+        && !document.querySelector('#inspector').textContent.includes('loading')
+        && document.querySelector('#inspector tbody').dataset.exact === {json.dumps("1" if exact else "0")}""")
+    return _inspector_rows(page)
+
+
+def _assert_exact(rows, layers, x, y):
+    """Every layer's row holds the EXR's values at (x, y) bit for bit, and prints them as float32 reads them back."""
+    shown = set(rows) | {a for r in rows.values() for a in r["aliases"]}
+    assert shown == set(layers)  # every layer, each duplicate on its original's row
+    for name, r in rows.items():
+        expected = np.atleast_1d(layers[name][y, x])
+        got = np.asarray(r["values"], dtype=expected.dtype)
+        assert np.array_equal(got.view(np.uint8), expected.view(np.uint8)), name  # the stored values themselves
+        assert not r["approx"], name
+        for alias in r["aliases"]:
+            assert np.array_equal(np.atleast_1d(layers[alias][y, x]).view(np.uint8), expected.view(np.uint8))
+        if expected.dtype == np.float32:
+            text = [float(t) for t in r["text"].split(",")]
+            assert np.array_equal(np.asarray(text, np.float32).view(np.uint32), expected.view(np.uint32)), name
+        assert r["help"].strip(), name
+    assert np.array_equal(np.asarray(rows["global"]["stderr"], np.float32), layers["stderr_global"][y, x])
+
+
+def test_pixel_inspector_shows_the_display_copy_marked_then_the_exr_values_exactly(page, report_dir):
+    """From file:// the inspector first shows the display copies (half floats, marked ≈; standard errors and
+    integer layers exact), then, once the user opens the point's EXR, its float32 values bit for bit."""
+    from compare.report.payload import combine_like_the_viewer
+
     _open(page, report_dir / "plain" / "index.html")
     layers = _layers(report_dir, "plain")
-    box = _panel_box(page)
-    for x, y in ((16, 10), (3, 20), (31, 0)):
-        sx, sy = page.evaluate(f"() => lightgapViewer.toScreen(0, {x} + 0.5, {y} + 0.5)")
-        page.mouse.move(box["x"] + sx, box["y"] + sy)
-        page.wait_for_function(f"() => document.getElementById('pixel').textContent.startsWith('pixel ({x}, {y})')")
-        page.evaluate("() => lightgapViewer.loadAll()")
-        page.mouse.move(box["x"] + sx + 0.1, box["y"] + sy)
-        page.wait_for_function("() => !document.querySelector('#inspector').textContent.includes('loading')")
-        rows = page.evaluate("""() => Object.fromEntries([...document.querySelectorAll('#inspector tbody tr[data-layer]')].map(
-            r => [r.dataset.layer, {values: JSON.parse(r.dataset.values), stderr: r.dataset.stderr ? JSON.parse(r.dataset.stderr) : null,
-                                    aliases: r.dataset.aliases ? r.dataset.aliases.split(',') : [],
-                                    text: r.cells[1].textContent, help: r.cells[0].title}]))""")
-        shown = set(rows) | {a for r in rows.values() for a in r["aliases"]}
-        assert shown == set(layers)  # every layer, each duplicate on its original's row
+    entries = {e["name"]: e for e in page.evaluate("() => lightgapViewer.state.meta.layers")}
+    halves = {n: a.astype(np.float16).astype(np.float32) if a.dtype == np.float32 else a for n, a in layers.items()}
+    assert "Open plain.exr" in page.locator("#exact-status").text_content()
+    for x, y in ((16, 10), (3, 20)):
+        rows = _inspect(page, x, y, exact=False)
         for name, r in rows.items():
-            expected = np.atleast_1d(layers[name][y, x])
-            got = np.asarray(r["values"], dtype=expected.dtype)
-            assert np.array_equal(got.view(np.uint8), expected.view(np.uint8)), name  # the stored values themselves
-            for alias in r["aliases"]:
-                assert np.array_equal(np.atleast_1d(layers[alias][y, x]).view(np.uint8), expected.view(np.uint8))
-            if expected.dtype == np.float32:
-                text = [float(t) for t in r["text"].split(",")]
-                assert np.array_equal(np.asarray(text, np.float32).view(np.uint32), expected.view(np.uint32)), name
-            assert r["help"].strip(), name
-        assert np.array_equal(np.asarray(rows["global"]["stderr"], np.float32), layers["stderr_global"][y, x])
-        assert rows["gap_total"]["stderr"] == rows["global"]["stderr"]
+            e, expected = entries[name], np.atleast_1d(layers[name][y, x])
+            got = np.asarray(r["values"], dtype=np.float64)
+            if e["form"] == "derived":  # the viewer's sum over its terms' display copies, as the pipeline sums
+                want = np.atleast_1d(combine_like_the_viewer([tuple(t) for t in e["terms"]], halves)[y, x])
+                assert r["approx"] and np.array_equal(got.astype(np.float32), want), name
+            elif e.get("dtype") == "f16":
+                assert r["approx"] and r["text"].startswith("≈"), name
+                assert np.array_equal(got.astype(np.float16), expected.astype(np.float16)), name
+            else:  # standard errors (float32 as stored), significance (−1/0/+1), object ids: exact already
+                assert not r["approx"] and np.array_equal(got.astype(expected.dtype), expected), name
+    page.set_input_files("#exr-file", str(report_dir / "plain" / "plain.exr"))
+    page.wait_for_function("() => document.querySelector('#inspector tbody').dataset.exact === '1'")
+    assert "float32 values of record, read from plain.exr" in page.locator("#exact-status").text_content()
+    for x, y in ((16, 10), (3, 20), (31, 0), (0, 23)):
+        _assert_exact(_inspect(page, x, y, exact=True), layers, x, y)
     _assert_clean(page, report_dir)
+
+
+def test_an_exr_that_is_not_the_points_result_is_refused_by_name(page, report_dir):
+    _open(page, report_dir / "hostile" / "index.html")
+    page.set_input_files("#exr-file", str(report_dir / "plain" / "plain.exr"))
+    page.wait_for_function("() => document.getElementById('exact-status').classList.contains('error')")
+    text = page.locator("#exact-status").text_content()
+    assert text.startswith("plain.exr ") and "not of " in text, text
+    _inspect(page, 2, 2, exact=False)  # the display copy, still marked
+    (report_dir / "bogus.exr").write_bytes(b"not an EXR at all")
+    page.set_input_files("#exr-file", str(report_dir / "bogus.exr"))
+    page.wait_for_function("() => document.getElementById('exact-status').textContent.includes('not an OpenEXR file')")
+    _assert_clean(page, report_dir)
+
+
+@contextlib.contextmanager
+def _served(page, folder, ranges):
+    """``folder`` over http on 127.0.0.1, with "Range: bytes=a-b" answered 206 for EXR files (each range recorded);
+    the page may reach that origin and nothing else. Yields the origin's URL."""
+    import functools
+    import re
+    import threading
+    from http.server import SimpleHTTPRequestHandler, ThreadingHTTPServer
+
+    class Ranged(SimpleHTTPRequestHandler):
+        def log_message(self, *args):
+            pass
+
+        def do_GET(self):
+            m = re.fullmatch(r"bytes=(\d+)-(\d+)", self.headers.get("Range", ""))
+            path = self.translate_path(self.path)
+            if not m or not path.endswith(".exr") or not os.path.isfile(path):
+                return super().do_GET()
+            data = open(path, "rb").read()
+            a, b = int(m.group(1)), min(int(m.group(2)), len(data) - 1)
+            ranges.append((a, b))
+            self.send_response(206)
+            self.send_header("Content-Range", f"bytes {a}-{b}/{len(data)}")
+            self.send_header("Content-Length", str(b - a + 1))
+            self.end_headers()
+            self.wfile.write(data[a:b + 1])
+
+    server = ThreadingHTTPServer(("127.0.0.1", 0), functools.partial(Ranged, directory=str(folder)))
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    origin = f"http://127.0.0.1:{server.server_address[1]}/"
+    page.blocked_elsewhere = []
+    page.unroute("**/*")  # the fixture lets file:// through only: here the page's own origin, and nothing else
+    page.route("**/*", lambda r: r.continue_() if r.request.url.startswith(origin) else (
+        page.blocked_elsewhere.append(r.request.url), r.abort()))
+    try:
+        yield origin
+    finally:
+        server.shutdown()
+        server.server_close()
+
+
+def test_served_over_http_the_inspector_reads_only_the_chunk_of_the_inspected_pixel(page, report_dir):
+    """Over http the inspector fetches the EXR itself, with Range requests: the header, then the one ZIP chunk
+    (16 scanlines) that holds the pixel, and shows its float32 values bit for bit."""
+    ranges: list[tuple[int, int]] = []
+    with _served(page, report_dir, ranges) as origin:
+        page.goto(origin + "plain/index.html")
+        page.wait_for_selector("body[data-ready]", timeout=20000)
+        layers = _layers(report_dir, "plain")
+        for x, y in ((16, 10), (31, 23)):
+            _assert_exact(_inspect(page, x, y, exact=True), layers, x, y)
+        assert "read from plain.exr" in page.locator("#exact-status").text_content()
+        assert page.locator("#exact-open").is_hidden()
+    data = (report_dir / "plain" / "plain.exr").read_bytes()
+    header, chunks = ranges[0], ranges[1:]  # the header, then one range a pixel: its chunk's, and no more
+    assert header[0] == 0 and len(chunks) == 2, ranges
+    # each range starts at a chunk (its first scanline, 0 and 16, then its size) and ends where the next starts
+    assert [int.from_bytes(data[a:a + 4], "little") for a, _ in chunks] == [0, 16], ranges
+    assert [a + 8 + int.from_bytes(data[a + 4:a + 8], "little") - 1 for a, _ in chunks] == [b for _, b in chunks]
+    assert chunks[0][1] + 1 == chunks[1][0] and chunks[1][1] == len(data) - 1
+    log = page.log
+    assert log.errors == [] and page.blocked_elsewhere == [] and log.dialogs == []
+    assert all(u.startswith(origin) for u in log.requests), log.requests
+
+
+def test_served_without_its_exr_the_inspector_says_so_once_and_takes_the_file_instead(page, report_dir, tmp_path):
+    import shutil
+
+    shutil.copytree(report_dir / "plain", tmp_path / "plain")
+    shutil.copy(report_dir / VIEWER_SCRIPT, tmp_path / VIEWER_SCRIPT)
+    (tmp_path / "plain" / "plain.exr").unlink()
+    with _served(page, tmp_path, []) as origin:
+        page.goto(origin + "plain/index.html")
+        page.wait_for_selector("body[data-ready]", timeout=20000)
+        page.evaluate("() => lightgapViewer.inspect(3, 4)")
+        page.wait_for_function("() => document.getElementById('exact-status').classList.contains('error')")
+        text = page.locator("#exact-status").text_content()
+        assert "plain.exr could not be read" in text and "404" in text, text
+        for x in range(5, 9):  # asked for once, not at every pixel
+            _inspect(page, x, 4, exact=False)
+        assert sum(u.endswith("plain.exr") for u in page.log.requests) == 1, page.log.requests
+        assert page.locator("#exact-open").is_visible()
+        page.set_input_files("#exr-file", str(report_dir / "plain" / "plain.exr"))
+        _assert_exact(_inspect(page, 8, 4, exact=True), _layers(report_dir, "plain"), 8, 4)
+    assert page.log.errors == [] and page.blocked_elsewhere == []
 
 
 def test_every_metric_and_layer_shown_has_an_explanation(page, report_dir):

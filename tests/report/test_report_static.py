@@ -10,9 +10,17 @@ import zlib
 import numpy as np
 import pytest
 
-from compare.report import encode_png, gap_chart, line_plot, script_json
+from compare.report import VIEWER_SCRIPT, encode_png, gap_chart, line_plot, script_json
 from compare.report.labels import fmt, layer_label, metric_label, pct, pct_interval
-from compare.report.payload import chunk_script, combine_like_the_viewer, layer_entries, pack, unpack
+from compare.report.payload import (
+    bits_of,
+    chunk_script,
+    combine_like_the_viewer,
+    display_values,
+    layer_entries,
+    pack,
+    unpack,
+)
 
 XSS = "<script>alert(1)</script>"
 
@@ -79,13 +87,26 @@ def test_packed_values_come_back_bit_for_bit():
     assert np.array_equal(unpack(*pack(ids), "u32", ids.shape), ids)
 
 
-def test_chunks_are_ascii_scripts_and_each_layer_takes_its_smallest_exact_form():
+def test_half_floats_packed_with_delta_coded_bytes_come_back_bit_for_bit():
+    rng = np.random.default_rng(4)
+    a = (rng.standard_normal((9, 11, 3)) * 50).astype(np.float16)
+    a[0, 0] = [np.nan, np.inf, -np.inf]
+    a[0, 1] = [-0.0, np.float16(6e-8), np.finfo(np.float16).max]
+    text, nbytes = pack(a, delta=True)
+    assert np.array_equal(unpack(text, nbytes, "f16", a.shape, delta=True).view(np.uint16), a.view(np.uint16))
+    assert not np.array_equal(unpack(text, nbytes, "f16", a.shape).view(np.uint16), a.view(np.uint16))
+
+
+def test_chunks_are_ascii_scripts_and_each_layer_takes_its_smallest_form_that_shows_it():
+    """Radiance as half floats (the nearest), standard errors and integer layers exactly, duplicates as aliases,
+    gaps that their terms reproduce bit for bit as derived."""
     rng = np.random.default_rng(2)
     local = rng.uniform(0, 1, (6, 5, 3)).astype(np.float32)
     glob = rng.uniform(0, 2, (6, 5, 3)).astype(np.float32)
     layers = {"local": local, "global": glob, "direct": glob.copy(), "bounce1": glob.copy(),
               "gap_total": (glob.astype(np.float64) - local).astype(np.float32),
               "gap_indirect": np.zeros_like(glob) + np.float32(0.5),  # not G − D: must be stored
+              "stderr_global": rng.uniform(0, 0.1, (6, 5, 3)).astype(np.float32),
               "significance_gap_total": np.sign(rng.standard_normal((6, 5))).astype(np.float32),
               "object_id": rng.integers(0, 4, (6, 5)).astype(np.uint32)}
     entries, files = layer_entries("s@1", layers)
@@ -94,13 +115,18 @@ def test_chunks_are_ascii_scripts_and_each_layer_takes_its_smallest_exact_form()
     assert by["gap_indirect"]["form"] == "chunk"  # the check found it is not G − D bit for bit
     assert by["direct"]["form"] == "alias" and by["bounce1"]["form"] == "alias"  # both identical to global
     assert by["significance_gap_total"]["dtype"] == "i8" and by["object_id"]["dtype"] == "u8"
+    assert by["local"]["dtype"] == by["global"]["dtype"] == by["gap_indirect"]["dtype"] == "f16"
+    assert by["stderr_global"]["dtype"] == "f32"
     for e in entries:
         if e["form"] != "chunk":
             continue
         text = files[e["file"]].decode("ascii")
         assert text.startswith('(window.LIGHTGAP_CHUNKS = window.LIGHTGAP_CHUNKS || {})["s@1/' + e["name"] + '"] = "')
-        back = unpack(_payload(text), e["bytes"], e["dtype"], layers[e["name"]].shape)
-        assert np.array_equal(back.astype(layers[e["name"]].dtype), layers[e["name"]]), e["name"]
+        back = unpack(_payload(text), e["bytes"], e["dtype"], layers[e["name"]].shape, delta="delta" in e["codec"])
+        a = layers[e["name"]]
+        want = a.astype(np.float16) if e["dtype"] == "f16" else a  # the nearest half float; the others exactly
+        assert np.array_equal(back.astype(np.float64), want.astype(np.float64)), e["name"]
+        assert np.array_equal(display_values(e["name"], a)[0], want), e["name"]
     assert chunk_script("a", "b", b"x").endswith(b'] = "x";\n')
 
 
@@ -140,11 +166,12 @@ def test_a_layer_that_differs_from_another_in_a_few_pixels_is_stored_against_it_
     by = {e["name"]: e for e in entries}
     assert by["local_shadowed"]["xor"] == "local" and "xor" not in by["local_gouraud"]
     assert "xor" not in by["local"] and "xor" not in by["global"]  # the first view loads them alone
-    alone = len(zlib.compress(np.ascontiguousarray(shadowed.view(np.uint8).reshape(-1, 4).T).tobytes(), 6))
+    halves = {n: a.astype(np.float16) for n, a in layers.items()}
+    alone = pack(halves["local_shadowed"], delta=True)[1]
     assert by["local_shadowed"]["bytes"] < alone / 4
     e = by["local_shadowed"]
-    bits = unpack(_payload(files[e["file"]].decode("ascii")), e["bytes"], "f32", shadowed.shape).view(np.uint32)
-    assert np.array_equal(bits ^ local.view(np.uint32), shadowed.view(np.uint32))
+    bits = unpack(_payload(files[e["file"]].decode("ascii")), e["bytes"], "f16", shadowed.shape, delta=True)
+    assert np.array_equal(bits_of(bits) ^ bits_of(halves["local"]), bits_of(halves["local_shadowed"]))
 
 
 # --------------------------------------------------------------------------- words and numbers
@@ -229,9 +256,11 @@ def test_sweep_plots_do_not_exaggerate_noise_and_show_their_bands():
 def test_report_files_are_self_contained_and_escaped(report_dir):
     for path in list(report_dir.rglob("*.html")) + list(report_dir.rglob("*.js")):
         text = _script_text(path) if path.suffix == ".js" else path.read_text(encoding="utf-8")
-        # no URL that would leave the machine, no fetch() of local files
+        # no URL that would leave the machine; one fetch(): the point's EXR beside its page, when served over http(s)
         assert not re.search(r"(https?:)?//[a-z0-9.-]+\.[a-z]{2,}/", text, re.I) or "w3.org" in text, path
-        assert "fetch(" not in text and "XMLHttpRequest" not in text, path
+        assert text.count("fetch(") == (path.name == VIEWER_SCRIPT) and "XMLHttpRequest" not in text, path
+        if path.suffix == ".html":  # and the pages may connect to their own origin only
+            assert re.search(r"connect-src '(self|none)';", text), path
         assert XSS not in text, path
     page = (report_dir / "hostile" / "index.html").read_text()
     assert "&lt;script&gt;alert(1)&lt;/script&gt;" in page
@@ -240,7 +269,7 @@ def test_report_files_are_self_contained_and_escaped(report_dir):
     assert "&lt;script&gt;alert(1)&lt;/script&gt;" in index
 
 
-def test_every_layer_has_exact_viewer_data_and_the_index_its_thumbnails(report_dir):
+def test_every_layer_has_viewer_data_and_the_index_its_thumbnails(report_dir):
     from compare.exr import read_exr
 
     layers, _ = read_exr(report_dir / "plain" / "plain.exr")
@@ -250,18 +279,22 @@ def test_every_layer_has_exact_viewer_data_and_the_index_its_thumbnails(report_d
     by = {e["name"]: e for e in point["layers"]}
     assert sorted(by) == sorted(layers)
     for name, e in by.items():
+        shown = display_values(name, layers[name])[0]  # half floats, but the standard errors' and integers' values
         if e["form"] == "chunk":
             text = _script_text(report_dir / "plain" / e["file"])
-            back = unpack(_payload(text), e["bytes"], e["dtype"], layers[name].shape).astype(layers[name].dtype)
-            if e.get("xor"):  # its bits XOR those of a plain float32 chunk
+            back = unpack(_payload(text), e["bytes"], e["dtype"], layers[name].shape, delta="delta" in e["codec"])
+            if e.get("xor"):  # its bits XOR those of a plain chunk of its type
                 assert by[e["xor"]]["form"] == "chunk" and not by[e["xor"]].get("xor"), name
-                back = back.view(np.uint32) ^ layers[e["xor"]].view(np.uint32)
-            assert np.array_equal(back.view(np.uint8), layers[name].view(np.uint8)), name
+                back = bits_of(back) ^ bits_of(display_values(e["xor"], layers[e["xor"]])[0])
+            assert np.array_equal(back.view(np.uint8), shown.view(np.uint8)), name
+            if e["dtype"] != "f16":
+                assert np.array_equal(shown.astype(layers[name].dtype), layers[name]), name
         elif e["form"] == "alias":
             assert np.array_equal(layers[name].view(np.uint8), layers[e["of"]].view(np.uint8)), name
         else:
             assert e["form"] == "derived", name
-        assert e["title"].strip() and e["help"].strip()
+        title, help_text, group = meta["words"][name]  # once a page, for every point
+        assert title.strip() and help_text.strip() and group.strip()
     assert by["global"]["stderr"] == "stderr_global" and by["local"]["stderr"] is None
     for name in ("global", "local"):
         png = _decode_png((report_dir / "plain" / "thumbs" / "plain" / f"{name}.png").read_bytes())

@@ -1,10 +1,15 @@
-// lightgap scene viewer: canvases, no network, works from file:// (data: viewer_data.js, pictures: viewer_draw.js).
+// lightgap scene viewer: canvases, works from file:// and asks nothing of any other origin (data: viewer_data.js,
+// pictures: viewer_draw.js, exact values: viewer_exr.js).
 // Handles like tev / JERI: fit by default, wheel zoom at the cursor, drag to pan, the wipe handle dragged on the
 // image, 2×2 synced view with a magnifier, a marker on the pinned pixel, keys (? lists them), and the view in the
-// address (#p=…&a=…&b=…&m=…&ev=…), so that a link reproduces it. The inspector shows the EXR's float32 values.
+// address (#p=…&a=…&b=…&m=…&ev=…), so that a link reproduces it. The pictures are drawn from half-float display copies;
+// the inspector shows the EXR's float32 values (viewer_exr.js), read for the inspected pixel.
 (function (LG) {
   "use strict";
   var META = JSON.parse(document.getElementById("lg-meta").textContent);
+  META.points.forEach(function (p) {  // each layer's words, written once a page
+    p.layers.forEach(function (e) { var w = META.words[e.name]; e.title = w[0]; e.help = w[1]; e.group = w[2]; });
+  });
   var D = LG.data, P = new LG.draw.Painter(META), VIEWS = LG.draw.VIEWS, fmt = LG.draw.fmt;
   var bar = LG.draw.bar, classes = function (text) { return P.legendOfClasses(text); };
   var $ = function (id) { return document.getElementById(id); };
@@ -330,37 +335,130 @@
     for (var c = 0; c < layer.channels; c++) out.push(layer.values[layer.channels * i + c]);
     return out;
   }
+  function halfText(v) {  // the shortest decimal that reads back as the same half float, marked as a display value
+    if (typeof v !== "number" || !isFinite(v)) return String(v);
+    if (v === 0) return "0";
+    for (var p = 1; p <= 5; p++) { var s = v.toPrecision(p); if (D.halves(new Float32Array([Number(s)]))[0] === D.halves(new Float32Array([v]))[0]) return "≈" + Number(s); }
+    return "≈" + v;
+  }
+  function isHalf(pt, name) {  // shown from a half-float display copy (a derived layer: a sum of such copies)
+    var e = pt.entries[pt.original(name)];
+    if (!e) return false;
+    if (e.form === "derived") return e.terms.some(function (t) { return isHalf(pt, t[0]); });
+    return e.dtype === "f16";
+  }
+
+  // ------------------------------------------------------------------ exact values: the point's EXR file
+
+  var exact = {};  // stem → Promise of an LG.exr reader of its EXR file
+  var exactPixel = null;  // {stem, x, y, values} of the last pixel read from an EXR file
+  function exrName(meta) { return meta.exr ? meta.exr.file : meta.stem + ".exr"; }
+  function exactStatus(text, error) {
+    var el = $("exact-status");
+    if (el) { el.textContent = text; el.classList.toggle("error", !!error); }
+  }
+  var unreadable = {};  // stem → why its EXR could not be fetched: not asked for again (the user may open it instead)
+  function exactSource(meta) {  // the reader of a point's EXR file, if there is one yet (fetched over http(s))
+    if (!exact[meta.stem] && !unreadable[meta.stem] && /^https?:$/.test(location.protocol) && LG.exr) {
+      exact[meta.stem] = LG.exr.openUrl(exrName(meta).split("/").map(encodeURIComponent).join("/")).then(function (r) {
+        return checked(meta, r);
+      });
+      exact[meta.stem].catch(function (e) {
+        delete exact[meta.stem];
+        unreadable[meta.stem] = String(e.message || e);
+        if (state.meta === meta) showExact();
+      });
+    }
+    return exact[meta.stem] || null;
+  }
+  function checked(meta, reader) {  // the reader, if its file is this point's result (its scene, sweep label and size)
+    var a = reader.attributes, want = meta.exr || {}, name = reader.src.name.split("/").pop();
+    if (reader.width !== meta.width || reader.height !== meta.height) {
+      throw LG.exr.ExrError(name + " is " + reader.width + "×" + reader.height + ", " + meta.stem + " " + meta.width + "×" + meta.height);
+    }
+    if (want.scene !== undefined && (a["lightgap.scene"] !== want.scene || (a["lightgap.label"] || "") !== want.label)) {
+      throw LG.exr.ExrError(name + " is the result of " + (a["lightgap.scene"] || "no lightgap scene") +
+                            (a["lightgap.label"] ? "@" + a["lightgap.label"] : "") + ", not of " + meta.stem);
+    }
+    return reader;
+  }
+  function openFiles(files) {  // EXR files the user opened: each is matched to the point whose result it is
+    var metas = META.points, msgs = [];
+    return Promise.all(Array.prototype.map.call(files, function (file) {
+      return LG.exr.openFile(file).then(function (r) {
+        var fits = metas.filter(function (m) { try { checked(m, r); return true; } catch (e) { return false; } });
+        if (!fits.length) { try { checked(state.meta, r); } catch (e) { msgs.push(e.message); } return; }
+        fits.forEach(function (m) { exact[m.stem] = Promise.resolve(r); delete unreadable[m.stem]; });
+      }, function (e) { msgs.push(String(e.message || e)); });
+    })).then(function () {
+      exactPixel = null;
+      showExact(msgs.join("; "));
+      if (state.last) inspect(state.last[0], state.last[1]);
+    });
+  }
+  function showExact(error) {
+    var m = state.meta;
+    if (!m) return;
+    var have = !!exact[m.stem], served = /^https?:$/.test(location.protocol) && !unreadable[m.stem];
+    if (error) exactStatus(error, true);
+    else if (unreadable[m.stem]) {
+      exactStatus("Values marked ≈: the display copy; " + exrName(m) + " could not be read (" + unreadable[m.stem] +
+                  "): open it for the exact float32 values.", true);
+    }
+    else if (have) exactStatus("Values: the float32 values of record, read from " + exrName(m) + ".");
+    else exactStatus("Values marked ≈: the display copy (half floats, 11 significant bits). " +
+                     (served ? "The exact float32 values are read from " + exrName(m) + " when a pixel is inspected."
+                      : "Open " + exrName(m) + " (beside this page) for the exact float32 values of record."));
+    var b = $("exact-open");
+    if (b) b.hidden = have || served;
+  }
+
   var inspecting = null;
   function inspect(x, y) {
     var m = state.meta;
     if (!m || x < 0 || y < 0 || x >= m.width || y >= m.height) return;
     var i = y * m.width + x, pt = state.point, body = $("inspector").tBodies[0];
     $("pixel").textContent = "pixel (" + x + ", " + y + ")" + (state.pinned ? " — pinned (click it again or Esc to unpin)" : "");
-    if (!inspecting) {  // the exact values of every layer, loaded the first time a pixel is inspected
+    if (!inspecting) {  // the display copies of every layer, loaded the first time a pixel is inspected
       inspecting = pt.getAll(pt.names()).then(function () { inspecting = "done"; if (state.last) inspect(state.last[0], state.last[1]); });
     }
     state.last = [x, y];
+    var here = exactPixel && exactPixel.stem === m.stem && exactPixel.x === x && exactPixel.y === y ? exactPixel.values : null;
+    var source = here ? null : exactSource(m);
+    if (source) {
+      source.then(function (r) { return r.pixel(x, y); }).then(function (values) {
+        exactPixel = {stem: m.stem, x: x, y: y, values: values};
+        showExact();
+        if (state.meta === m && state.last && state.last[0] === x && state.last[1] === y) inspect(x, y);
+      }, function (e) { if (unreadable[m.stem]) showExact(); else exactStatus(String(e.message || e), true); });
+    }
     while (body.firstChild) body.removeChild(body.firstChild);
+    body.setAttribute("data-exact", here ? "1" : "0");
     m.groups.forEach(function (g) {
       var head = document.createElement("tr"), td = document.createElement("td");
       head.className = "group"; td.colSpan = 3; td.textContent = g[0]; head.appendChild(td); body.appendChild(head);
-      g[1].forEach(function (name) { body.appendChild(row(pt, name, i)); });
+      g[1].forEach(function (name) { body.appendChild(row(pt, name, i, here)); });
     });
   }
-  function row(pt, name, i) {
+  function row(pt, name, i, here) {
     var e = pt.entries[name], L = pt.loaded[name], tr = document.createElement("tr"), aliases = pt.aliases(name);
     var td1 = document.createElement("td"), td2 = document.createElement("td"), td3 = document.createElement("td");
     tr.setAttribute("data-layer", name);
     if (aliases.length) tr.setAttribute("data-aliases", aliases.join(","));
     td1.textContent = e.title + (aliases.length ? " = " + aliases.map(title).join(" = ") : "");
-    td1.title = e.help + (e.form === "derived" ? " (computed here from the exact layers, bit for bit as stored)" : "");
+    td1.title = e.help;
     if (name === state.a || name === state.b) tr.className = "selected";
-    if (L) {
-      var vals = valuesAt(L, i);
+    var S = e.stderr, vals = null, se = null, approx = false, approxSe = false;
+    if (here && here[name]) { vals = here[name]; se = S && here[S] ? here[S] : null; }
+    else if (L) {
+      vals = valuesAt(L, i); approx = isHalf(pt, name);
+      if (S && pt.loaded[S]) { se = valuesAt(pt.loaded[S], i); approxSe = isHalf(pt, S); }
+    }
+    if (vals) {
       tr.setAttribute("data-values", JSON.stringify(vals));
-      td2.textContent = vals.map(f32text).join(", ");
-      var S = e.stderr ? pt.loaded[e.stderr] : null;
-      if (S) { var se = valuesAt(S, i); tr.setAttribute("data-stderr", JSON.stringify(se)); td3.textContent = se.map(f32text).join(", "); }
+      if (approx) tr.setAttribute("data-approx", "1");
+      td2.textContent = vals.map(approx ? halfText : f32text).join(", ");
+      if (se) { tr.setAttribute("data-stderr", JSON.stringify(se)); td3.textContent = se.map(approxSe ? halfText : f32text).join(", "); }
       else if (e.kind === "radiance" && name.indexOf("local") === 0) td3.textContent = "exact (deterministic)";
     } else td2.textContent = "loading…";
     tr.appendChild(td1); tr.appendChild(td2); tr.appendChild(td3);
@@ -573,6 +671,11 @@
     $("magnifier").addEventListener("click", toggleLoupe);
     $("help-button").addEventListener("click", KEYS["?"]);
     if ($("point")) $("point").addEventListener("change", function (e) { showPoint(e.target.value); });
+    $("exact-open").addEventListener("click", function () { $("exr-file").click(); });
+    $("exr-file").addEventListener("change", function (e) { openFiles(e.target.files); });
+    var wrap = $("inspector-wrap");  // EXR files dropped on the inspector
+    wrap.addEventListener("dragover", function (e) { e.preventDefault(); });
+    wrap.addEventListener("drop", function (e) { e.preventDefault(); if (e.dataTransfer.files.length) openFiles(e.dataTransfer.files); });
     if ($("description")) $("description").addEventListener("click", function () { this.classList.toggle("open"); });
     window.addEventListener("hashchange", function () {
       if (location.hash === written) return;
@@ -599,6 +702,7 @@
       if (state.requested !== meta.stem) return;  // the last point asked for wins
       var first = !state.meta;
       state.point = pt; state.meta = meta; state.a = a; state.b = b; state.ready = true; inspecting = null;
+      showExact();
       if (first && !state.exposureSet) { state.exposure = meta.display.exposure || 0; }
       buildPicker(); fillSelect($("layer-a"), a); fillSelect($("layer-b"), b); buildPanels();
       changed();

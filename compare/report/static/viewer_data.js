@@ -1,9 +1,10 @@
-// lightgap viewer, data: a sweep point's layers, loaded when needed and decoded exactly (compare.report.payload).
+// lightgap viewer, data: a sweep point's layers, loaded when needed (compare.report.payload): the display copies, half
+// floats but for the standard errors (float32, as stored) and the integer layers; the exact float32 values of every layer are the EXR's (viewer_exr.js).
 // Under file:// a fetch of local files fails, so each layer arrives as data/STEM.LAYER.js through a <script> tag: ASCII
 // text, two characters of 93 per 13 bits, of a zlib stream of the little-endian values, their bytes grouped by position.
 // "alias" layers share another layer's values, a chunk with "xor" holds its bits XOR another's; "derived" ones are
-// recomputed from their terms exactly as the pipeline computed them (float64, left to right, rounded once to
-// float32), which the writer checked bit for bit.
+// summed from their terms' display copies as the pipeline summed the exact ones (float64, left to right, rounded once
+// to float32), a sum the writer checked bit for bit on the exact values.
 (function (LG) {
   "use strict";
   var INDEX = new Int16Array(128);  // character code → its place in the 93 characters (printable ASCII but " and \)
@@ -52,11 +53,21 @@
     }
     return out;
   }
+  function undelta(planes, size) {  // each byte of a plane was stored as its difference from the one before it
+    var n = planes.length / size;
+    for (var k = 0; k < size; k++) for (var i = k * n + 1, end = (k + 1) * n; i < end; i++) planes[i] = (planes[i] + planes[i - 1]) & 255;
+    return planes;
+  }
   function halfToFloat(h) {
     var s = (h & 0x8000) ? -1 : 1, e = (h >> 10) & 0x1f, f = h & 0x3ff;
     if (e === 0) return s * Math.pow(2, -24) * f;
     if (e === 31) return f ? NaN : s * Infinity;
     return s * Math.pow(2, e - 15) * (1 + f / 1024);
+  }
+  var HALF = null;
+  function halfTable() {  // every half float's value, by its bits (256 KiB, made once)
+    if (!HALF) { HALF = new Float32Array(65536); for (var i = 0; i < 65536; i++) HALF[i] = halfToFloat(i); }
+    return HALF;
   }
   // float32 values → the bits of the nearest half floats (round to nearest even): what the colour lookups index
   function halves(src) {
@@ -84,14 +95,15 @@
     if (dtype === "u16") return Uint32Array.from(new Uint16Array(bytes.buffer, bytes.byteOffset, n));
     if (dtype === "u8") return Uint32Array.from(bytes.subarray(0, n));
     if (dtype === "i8") return Float32Array.from(new Int8Array(bytes.buffer, bytes.byteOffset, n));
-    var h = new Uint16Array(bytes.buffer, bytes.byteOffset, n), out = new Float32Array(n);
-    for (var i = 0; i < n; i++) out[i] = halfToFloat(h[i]);
+    var h = new Uint16Array(bytes.buffer, bytes.byteOffset, n), out = new Float32Array(n), lut = halfTable();
+    for (var i = 0; i < n; i++) out[i] = lut[h[i]];
     return out;
   }
-  function xor(values, base) {  // a chunk stored as its bits XOR those of another float32 layer: its own bits
-    var u = new Uint32Array(values.buffer, values.byteOffset, values.length), b = new Uint32Array(base.buffer, base.byteOffset, base.length);
+  function xor(bytes, base) {  // a chunk stored as its bits XOR those of another chunk of its type: its own bits
+    var u = new Uint32Array(bytes.buffer, bytes.byteOffset, bytes.length >> 2), b = new Uint32Array(base.buffer, base.byteOffset, base.length >> 2);
     for (var i = 0; i < u.length; i++) u[i] ^= b[i];
-    return values;
+    for (var j = u.length << 2; j < bytes.length; j++) bytes[j] ^= base[j];
+    return bytes;
   }
   // Σ c_i·x_i in doubles, left to right (±1: an addition or subtraction), rounded once to float32 (the store)
   function combine(terms, sources, n) {
@@ -134,6 +146,7 @@
     this.entries = {};
     this.promises = {};
     this.loaded = {};
+    this.bits = {};  // a chunk's own bytes (little-endian values), which a chunk stored with "xor" combines with
     var self = this;
     meta.layers.forEach(function (e) { self.entries[e.name] = e; });
   }
@@ -149,7 +162,7 @@
       .map(function (e) { return e.name; });
   };
   Point.prototype.get = function (name) {  // → Promise of the layer {name, kind, channels, values, entry}
-    var self = this, e = this.entries[name];
+    var self = this, e = this.entries[name], bits = this.bits;
     if (!e) return Promise.reject(new Error("no layer " + name));
     if (this.promises[name]) return this.promises[name];
     var values;
@@ -162,12 +175,19 @@
       values = loadChunk(e.file, this.meta.stem + "/" + name).then(function (text) {
         return inflate(unpack(text, e.bytes));
       }).then(function (planes) {
-        var v = typed(e.dtype, unshuffle(planes, SIZES[e.dtype]), self.n * e.channels);
-        return e.xor ? self.get(e.xor).then(function (base) { return xor(v, base.values); }) : v;
-      });
+        if (e.codec && e.codec.indexOf("delta") >= 0) undelta(planes, SIZES[e.dtype]);
+        var bytes = unshuffle(planes, SIZES[e.dtype]);
+        if (bytes === planes) bytes = planes.slice();
+        bits[name] = bytes;
+        return e.xor ? self.get(e.xor).then(function () { return xor(bytes, bits[e.xor]); }) : bytes;
+      }).then(function (bytes) { return typed(e.dtype, bytes, self.n * e.channels); });
     }
     this.promises[name] = values.then(function (v) {
-      var layer = {name: name, kind: e.kind, channels: e.channels, values: v, entry: e};
+      var layer = {name: name, kind: e.kind, channels: e.channels, values: v, entry: e}, o = self.entries[self.original(name)];
+      if (o.form === "chunk" && o.dtype === "f16") {  // the half floats the colour lookups index: the chunk's own bits
+        var b = bits[o.name];
+        layer.halves = new Uint16Array(b.buffer, b.byteOffset, v.length);
+      }
       self.loaded[name] = layer;
       return layer;
     });
@@ -201,6 +221,6 @@
     return v[Math.min(v.length - 1, Math.floor(q * (v.length - 1)))];
   }
 
-  LG.data = {Point: Point, halves: halves, halfToFloat: halfToFloat, scalar: scalar, percentile: percentile,
+  LG.data = {Point: Point, halves: halves, halfToFloat: halfToFloat, inflate: inflate, scalar: scalar, percentile: percentile,
              combine: combine, unpack: unpack, W709: W709};
 })(window.LIGHTGAP = window.LIGHTGAP || {});

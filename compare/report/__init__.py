@@ -194,8 +194,8 @@ def write_scene_page(out: Path, name: str, items: Sequence[tuple[Any, SceneResul
         points.append(point_context(entry, result, viewer, i))
     _remove_stale(folder, written)
     first = items[0][0] if items else None
-    meta = {"scene": name, "points": viewers, "words": _hoist_words(viewers), "colourmaps": dict(colour_tables()),
-            "palette": PALETTE.tolist(), "tone_mappers": list(TONE_MAPPERS), "epsilon": _epsilon()}
+    meta = {"scene": name, "points": viewers, "words": _hoist_words(viewers), "tone_mappers": list(TONE_MAPPERS),
+            "epsilon": _epsilon()}
     page = _templates().get_template("scene.html.j2").render(
         name=name, description=getattr(first, "description", "") if first else "",
         source=getattr(first, "source", "") if first else "", points=points,
@@ -219,8 +219,10 @@ def _hoist_words(viewers: Sequence[dict[str, Any]]) -> dict[str, list[str]]:
 
 
 def _write_viewer_script(out: Path) -> None:
-    """The viewer's code, one file beside the scene folders that every scene page loads (one copy, not one a page)."""
-    text = "\n".join(_static(n) for n in VIEWER_JS)
+    """The viewer's code, one file beside the scene folders that every scene page loads (one copy, not one a page),
+    after the colour tables it draws with (those of :mod:`compare.metrics.colourmaps`, as the thumbnails)."""
+    tables = {"colourmaps": dict(colour_tables()), "palette": PALETTE.tolist()}
+    text = "\n".join([f"window.LIGHTGAP_TABLES = {script_json(tables)};"] + [_static(n) for n in VIEWER_JS])
     path = out / VIEWER_SCRIPT
     try:
         if path.read_text(encoding="utf-8") == text:

@@ -536,6 +536,25 @@ def test_pixel_inspector_shows_the_display_copy_marked_then_the_exr_values_exact
     _assert_clean(page, report_dir)
 
 
+@pytest.mark.parametrize("compression", ["zips", "none", "piz"])
+def test_the_inspector_reads_the_exr_rewritten_uncompressed_or_one_scanline_a_chunk_and_names_what_it_cannot(
+        page, report_dir, tmp_path, compression):
+    from compare.exr import write_exr
+
+    layers, attributes = read_exr(report_dir / "plain" / "plain.exr")
+    path = tmp_path / "plain.exr"
+    write_exr(path, layers, attributes, compression=compression)
+    _open(page, report_dir / "plain" / "index.html")
+    page.set_input_files("#exr-file", str(path))
+    if compression == "piz":
+        page.wait_for_function("() => document.getElementById('exact-status').classList.contains('error')")
+        assert "plain.exr: PIZ compression; lightgap writes ZIP" in page.locator("#exact-status").text_content()
+        return
+    for x, y in ((16, 10), (31, 23)):
+        _assert_exact(_inspect(page, x, y, exact=True), layers, x, y)
+    _assert_clean(page, report_dir)
+
+
 def test_an_exr_that_is_not_the_points_result_is_refused_by_name(page, report_dir):
     _open(page, report_dir / "hostile" / "index.html")
     page.set_input_files("#exr-file", str(report_dir / "plain" / "plain.exr"))

@@ -7,6 +7,7 @@
 (function (LG) {
   "use strict";
   var META = JSON.parse(document.getElementById("lg-meta").textContent);
+  META.colourmaps = window.LIGHTGAP_TABLES.colourmaps; META.palette = window.LIGHTGAP_TABLES.palette;  // one copy
   META.points.forEach(function (p) {  // each layer's words, written once a page
     p.layers.forEach(function (e) { var w = META.words[e.name]; e.title = w[0]; e.help = w[1]; e.group = w[2]; });
   });

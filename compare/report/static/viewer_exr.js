@@ -136,7 +136,9 @@
       }
       var data = bytes.slice(8, 8 + size);
       if (h.compression === 0 || size === expected) return data;  // stored as is (ZIP keeps what would not shrink)
-      return LG.data.inflate(data).then(unpredict);
+      return LG.data.inflate(data).then(unpredict, function (e) {
+        throw ExrError(self.src.name + ": chunk " + k + " does not inflate (" + (e.message || e) + ")");
+      });
     }).then(function (pixels) {
       if (pixels.length !== expected) throw ExrError(self.src.name + ": chunk " + k + " holds " + pixels.length + " bytes, not " + expected);
       return pixels;

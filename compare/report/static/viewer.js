@@ -460,7 +460,11 @@
       if (approx) tr.setAttribute("data-approx", "1");
       td2.textContent = vals.map(approx ? halfText : f32text).join(", ");
       if (se) { tr.setAttribute("data-stderr", JSON.stringify(se)); td3.textContent = se.map(approxSe ? halfText : f32text).join(", "); }
-      else if (e.kind === "radiance" && name.indexOf("local") === 0) td3.textContent = "0 (deterministic)";
+      else if (e.kind === "radiance" && name.indexOf("local") === 0) {
+        td3.textContent = "— (no estimate)";
+        td3.title = "local illumination is evaluated at the reference's own pixel samples, pass by pass: it is no " +
+                    "Monte Carlo estimate of its own, and the standard error of a gap against the reference covers both";
+      }
     } else td2.textContent = "loading…";
     tr.appendChild(td1); tr.appendChild(td2); tr.appendChild(td3);
     return tr;

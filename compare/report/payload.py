@@ -52,8 +52,9 @@ import numpy as np
 
 from ..comparison.layers import IMAGE_LAYERS, layer_kind, layer_order, stderr_layer_of
 
-#: How a chunk's values are packed (see the module notes); half floats with their bytes also delta-coded.
+#: How a chunk's values are packed (see the module notes).
 CODEC = "shuffle+deflate+base93"
+#: How half-float chunks are packed: their bytes also delta-coded within each byte plane.
 DELTA_CODEC = "shuffle+delta+deflate+base93"
 #: The 93 characters of the text: printable ASCII but ``"`` and ``\``; two of them hold 13 bits (93² ≥ 2¹³).
 ALPHABET = "".join(chr(c) for c in range(0x20, 0x7F) if chr(c) not in '"\\')
@@ -116,7 +117,6 @@ def unpack(text: bytes | str, nbytes: int, dtype: str, shape: Sequence[int], *, 
     if delta:
         planes = np.cumsum(planes, axis=1, dtype=np.uint8)
     return np.ascontiguousarray(planes.T).view(kind).reshape(shape)
-
 
 
 def chunk_script(stem: str, layer: str, text: bytes) -> bytes:

@@ -1,5 +1,6 @@
 // lightgap viewer, data: a sweep point's layers, loaded when needed (compare.report.payload): the display copies, half
-// floats but for the standard errors (float32, as stored) and the integer layers; the exact float32 values of every layer are the EXR's (viewer_exr.js).
+// floats but for the standard errors (float32, as stored) and the integer layers; the exact float32 values of every
+// layer are the EXR's (viewer_exr.js).
 // Under file:// a fetch of local files fails, so each layer arrives as data/STEM.LAYER.js through a <script> tag: ASCII
 // text, two characters of 93 per 13 bits, of a zlib stream of the little-endian values, their bytes grouped by position.
 // "alias" layers share another layer's values, a chunk with "xor" holds its bits XOR another's; "derived" ones are
@@ -55,7 +56,9 @@
   }
   function undelta(planes, size) {  // each byte of a plane was stored as its difference from the one before it
     var n = planes.length / size;
-    for (var k = 0; k < size; k++) for (var i = k * n + 1, end = (k + 1) * n; i < end; i++) planes[i] = (planes[i] + planes[i - 1]) & 255;
+    for (var k = 0; k < size; k++) {
+      for (var i = k * n + 1, end = (k + 1) * n; i < end; i++) planes[i] = (planes[i] + planes[i - 1]) & 255;
+    }
     return planes;
   }
   function halfToFloat(h) {
@@ -65,9 +68,15 @@
     return s * Math.pow(2, e - 15) * (1 + f / 1024);
   }
   var HALF = null;
-  function halfTable() {  // every half float's value, by its bits (256 KiB, made once)
-    if (!HALF) { HALF = new Float32Array(65536); for (var i = 0; i < 65536; i++) HALF[i] = halfToFloat(i); }
-    return HALF;
+  function halfTable() {  // every half float's value (halfToFloat) by its bits, built from bits once: no Math.pow
+    if (HALF) return HALF;
+    var out = new Float32Array(65536), bits = new Uint32Array(out.buffer);
+    for (var h = 0; h < 65536; h++) {
+      var sign = (h & 0x8000) << 16, e = (h >> 10) & 0x1f, f = h & 0x3ff;
+      if (e === 0) out[h] = (sign ? -f : f) * 5.9604644775390625e-8;  // subnormal: f · 2⁻²⁴, exact
+      else bits[h] = (sign | (e === 31 ? 0x7f800000 : (e + 112) << 23) | (f << 13)) >>> 0;
+    }
+    return (HALF = out);
   }
   // float32 values → the bits of the nearest half floats (round to nearest even): what the colour lookups index
   function halves(src) {
@@ -100,7 +109,8 @@
     return out;
   }
   function xor(bytes, base) {  // a chunk stored as its bits XOR those of another chunk of its type: its own bits
-    var u = new Uint32Array(bytes.buffer, bytes.byteOffset, bytes.length >> 2), b = new Uint32Array(base.buffer, base.byteOffset, base.length >> 2);
+    var u = new Uint32Array(bytes.buffer, bytes.byteOffset, bytes.length >> 2),
+      b = new Uint32Array(base.buffer, base.byteOffset, base.length >> 2);
     for (var i = 0; i < u.length; i++) u[i] ^= b[i];
     for (var j = u.length << 2; j < bytes.length; j++) bytes[j] ^= base[j];
     return bytes;
@@ -221,6 +231,6 @@
     return v[Math.min(v.length - 1, Math.floor(q * (v.length - 1)))];
   }
 
-  LG.data = {Point: Point, halves: halves, halfToFloat: halfToFloat, inflate: inflate, scalar: scalar, percentile: percentile,
+  LG.data = {Point: Point, halves: halves, halfToFloat: halfToFloat, halfTable: halfTable, inflate: inflate, scalar: scalar, percentile: percentile,
              combine: combine, unpack: unpack, W709: W709};
 })(window.LIGHTGAP = window.LIGHTGAP || {});

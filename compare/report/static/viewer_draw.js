@@ -7,17 +7,8 @@
 // over their range; significance: three classes; depth: magma; ids: a palette; normals: (n + 1)/2.
 (function (LG) {
   "use strict";
-  var D = LG.data, HALF = halfTable(), SRGB = srgbTable();
+  var D = LG.data, HALF = D.halfTable(), SRGB = srgbTable();
 
-  function halfTable() {  // every half float's value (D.halfToFloat), from its bits: no Math.pow at page load
-    var out = new Float32Array(65536), bits = new Uint32Array(out.buffer);
-    for (var h = 0; h < 65536; h++) {
-      var sign = (h & 0x8000) << 16, e = (h >> 10) & 0x1f, f = h & 0x3ff;
-      if (e === 0) out[h] = (sign ? -f : f) * 5.9604644775390625e-8;  // subnormal: f · 2⁻²⁴, exact
-      else bits[h] = (sign | (e === 31 ? 0x7f800000 : (e + 112) << 23) | (f << 13)) >>> 0;
-    }
-    return out;
-  }
   function srgbTable() {  // SRGB[q] = round(255 · srgb(q / 65535)), 8-bit sRGB of display-linear q/65535: it only
     var out = new Uint8Array(65536), level = function (q) { return Math.round(255 * srgb(q / 65535)); }, from = 0;
     for (var k = 1; k <= 255; k++) {  // grows, so each level's first q is found by bisection (4 080 evaluations)
